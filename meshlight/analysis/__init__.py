@@ -1,0 +1,1 @@
+"""Analysis: image metrics against the exact reference, studies, charts and reports."""

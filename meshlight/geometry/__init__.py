@@ -1,0 +1,1 @@
+"""Geometry: spheres, subdivision, normals, quality, simplification, silhouettes."""

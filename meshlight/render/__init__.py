@@ -1,0 +1,1 @@
+"""Rendering: camera, clipping, rasterization, OpenGL lighting, shading, exact reference."""

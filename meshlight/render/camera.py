@@ -1,0 +1,127 @@
+"""gluLookAt + gluPerspective, and the window convention every renderer shares.
+
+Coordinate systems (OpenGL's): right-handed world and eye space, the eye at the origin of eye
+space looking down -z with +y up. clip = P @ V @ [x, y, z, 1]; NDC = clip.xyz / clip.w in
+[-1, 1]^3 inside the view volume.
+
+Window/image coordinates (the one place the y flip happens): x_img = (x_ndc + 1) / 2 * W and
+y_img = (1 - y_ndc) / 2 * H, so image row 0 is the top of the picture (as image files are);
+GL's window y is H - y_img. Pixel (row r, column c) samples at (x_img, y_img) = (c + 0.5, r + 0.5).
+Depth is GL's window z = (z_ndc + 1) / 2 in [0, 1] (glDepthRange(0, 1)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import MeshlightError
+
+
+def _unit(v: np.ndarray, what: str) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    if not np.isfinite(n) or n < 1e-12:
+        raise MeshlightError(f"{what} has zero length or is not finite: {v.tolist()}")
+    return v / n
+
+
+def look_at(eye, target, up) -> np.ndarray:
+    """The (4, 4) view matrix of gluLookAt(eye, target, up)."""
+    eye, target, up = (np.asarray(a, dtype=np.float64) for a in (eye, target, up))
+    f = _unit(target - eye, "camera: target - eye")
+    s = np.cross(f, _unit(up, "camera.up"))
+    if np.linalg.norm(s) < 1e-9:
+        raise MeshlightError("camera.up is parallel to the viewing direction; choose another up")
+    s = s / np.linalg.norm(s)
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def perspective(fovy_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """The (4, 4) projection matrix of gluPerspective (fovy in degrees, aspect = W / H)."""
+    if not (0.0 < fovy_deg < 180.0):
+        raise MeshlightError(f"camera.fovy must lie in (0, 180) degrees, got {fovy_deg}")
+    if not (0.0 < near < far):
+        raise MeshlightError(f"camera: need 0 < near < far, got near={near}, far={far}")
+    f = 1.0 / np.tan(np.radians(fovy_deg) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+@dataclass(frozen=True, eq=False)
+class CameraMatrices:
+    """The matrices of one view: ``view`` and ``projection`` (4, 4), image size in pixels."""
+
+    view: np.ndarray
+    projection: np.ndarray
+    width: int
+    height: int
+
+    @classmethod
+    def from_camera(cls, camera, width: int, height: int) -> CameraMatrices:
+        """From a scene ``Camera`` (eye, target, up, fovy, near, far) and an image size."""
+        return cls(
+            view=look_at(camera.eye, camera.target, camera.up),
+            projection=perspective(camera.fovy, width / height, camera.near, camera.far),
+            width=int(width),
+            height=int(height),
+        )
+
+    @property
+    def eye_position(self) -> np.ndarray:
+        """The eye's world position (3,)."""
+        return -self.view[:3, :3].T @ self.view[:3, 3]
+
+    def to_eye(self, points: np.ndarray) -> np.ndarray:
+        """World points (k, 3) -> eye-space points (k, 3)."""
+        return points @ self.view[:3, :3].T + self.view[:3, 3]
+
+    def normals_to_eye(self, normals: np.ndarray) -> np.ndarray:
+        """World normals (k, 3) -> eye-space normals (k, 3) (the view is a rigid motion)."""
+        return normals @ self.view[:3, :3].T
+
+    def eye_to_clip(self, points_eye: np.ndarray) -> np.ndarray:
+        """Eye-space points (k, 3) -> clip coordinates (k, 4)."""
+        p = self.projection
+        return points_eye @ p[:, :3].T + p[:, 3]
+
+    def clip_to_window(self, clip: np.ndarray) -> np.ndarray:
+        """Clip coordinates (k, 4) with w > 0 -> (k, 3) image x, image y (row down), depth."""
+        ndc = clip[:, :3] / clip[:, 3:4]
+        out = np.empty_like(ndc)
+        out[:, 0] = (ndc[:, 0] + 1.0) * (0.5 * self.width)
+        out[:, 1] = (1.0 - ndc[:, 1]) * (0.5 * self.height)
+        out[:, 2] = (ndc[:, 2] + 1.0) * 0.5
+        return out
+
+    def pixel_rays(self, samples: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """World-space rays through every sample of the image.
+
+        Returns (origin (3,), directions (H*s, W*s, 3) unit) for an s x s grid of samples per
+        pixel at ((c + (i + 0.5) / s), (r + (j + 0.5) / s)), the same positions the rasterizer
+        samples when it supersamples.
+        """
+        s = int(samples)
+        xs = (np.arange(self.width * s) + 0.5) / s
+        ys = (np.arange(self.height * s) + 0.5) / s
+        x_ndc = xs / self.width * 2.0 - 1.0
+        y_ndc = 1.0 - ys / self.height * 2.0
+        # eye-space direction through (x_ndc, y_ndc) on the plane z_eye = -1
+        dx = x_ndc / self.projection[0, 0]
+        dy = y_ndc / self.projection[1, 1]
+        d_eye = np.empty((len(ys), len(xs), 3))
+        d_eye[..., 0] = dx[None, :]
+        d_eye[..., 1] = dy[:, None]
+        d_eye[..., 2] = -1.0
+        d_world = d_eye @ self.view[:3, :3]  # inverse rotation = transpose
+        d_world /= np.linalg.norm(d_world, axis=-1, keepdims=True)
+        return self.eye_position, d_world
