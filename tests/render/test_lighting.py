@@ -1,0 +1,364 @@
+"""The GL lighting equation, term by term against hand-computed values and a scalar oracle."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from meshlight.errors import MeshlightError
+from meshlight.render.camera import look_at
+from meshlight.render.fog import apply_fog
+from meshlight.render.lighting import eye_space_lights, light
+from meshlight.scene import GL_DEFAULT_LIGHT, Light, LightModel, Material
+
+BLACK = (0.0, 0.0, 0.0)
+NO_AMBIENT = LightModel(ambient=BLACK)
+I4 = np.eye(4)
+
+
+def unit(v):
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def shade(points, normals, lights, material=None, model=None, view=I4, **kw):
+    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    nrm = np.atleast_2d(unit(normals))
+    return light(
+        pts,
+        nrm,
+        eye_space_lights(lights, view),
+        material or Material(),
+        model or LightModel(),
+        **kw,
+    )
+
+
+def test_default_state_gives_0_04_plus_0_8_nz():
+    rng = np.random.default_rng(1)
+    n = unit(rng.normal(size=(500, 3)))
+    p = rng.normal(size=(500, 3)) - (0, 0, 5)
+    c = shade(p, n, [GL_DEFAULT_LIGHT])
+    expected = 0.04 + 0.8 * np.maximum(n[:, 2], 0.0)
+    np.testing.assert_allclose(c, np.repeat(expected[:, None], 3, axis=1), rtol=0, atol=1e-12)
+
+
+def test_emission_alone():
+    m = Material(emission=(0.1, 0.2, 0.3), ambient=BLACK)
+    np.testing.assert_allclose(shade([0, 0, -1], [0, 0, 1], [], m), [[0.1, 0.2, 0.3]])
+
+
+def test_light_model_ambient_times_material_ambient():
+    m = Material(ambient=(0.5, 0.25, 1.0))
+    c = shade([0, 0, -1], [0, 0, -1], [], m, LightModel(ambient=(0.2, 0.4, 0.6)))
+    np.testing.assert_allclose(c, [[0.1, 0.1, 0.6]], atol=1e-15)
+
+
+def test_per_light_ambient_ignores_the_normal():
+    li = Light(ambient=(0.3, 0.3, 0.3), diffuse=BLACK, specular=BLACK)
+    c = shade([[0, 0, -1]] * 2, [[0, 0, 1], [0, 0, -1]], [li], model=NO_AMBIENT)
+    np.testing.assert_allclose(c, 0.06, atol=1e-15)
+
+
+def test_diffuse_is_lambert_with_clamp():
+    li = Light(diffuse=(1.0, 0.5, 0.25))
+    normals = [[0, math.sin(math.pi / 3), 0.5], [0, 0, -1]]  # n . l = 0.5, then -1
+    c = shade([[0, 0, -1]] * 2, normals, [li], Material(ambient=BLACK))
+    np.testing.assert_allclose(c, [[0.4, 0.2, 0.1], [0, 0, 0]], atol=1e-15)
+
+
+def test_lecture_per_channel_product():
+    li = Light(diffuse=(1.0, 0.5, 0.5), specular=BLACK)
+    m = Material(ambient=BLACK, diffuse=(0.0, 1.0, 0.5))
+    np.testing.assert_allclose(shade([0, 0, -1], [0, 0, 1], [li], m), [[0.0, 0.5, 0.25]])
+
+
+SPEC_ONLY = Material(ambient=BLACK, diffuse=BLACK, specular=(1.0, 1.0, 1.0), shininess=8.0)
+
+
+def test_specular_needs_n_dot_l_positive():
+    li = Light(position=(1.0, 0.0, 0.0, 0.0))  # l = +x, v = +z, h = (1, 0, 1)/sqrt2
+    away, toward = unit([-0.1, 0, 1]), unit([0.1, 0, 1])
+    assert away @ unit([1, 0, 1]) > 0  # n . h > 0 although n . l < 0
+    c = shade([[0, 0, -1]] * 2, [away, toward], [li], SPEC_ONLY, NO_AMBIENT)
+    assert c[0].tolist() == [0.0, 0.0, 0.0]
+    np.testing.assert_allclose(c[1], (toward @ unit([1, 0, 1])) ** 8, rtol=1e-12)
+
+
+def test_shininess_zero_gives_exactly_one_where_lit():
+    li = Light(position=(1.0, 0.0, 0.0, 0.0))
+    m = Material(ambient=BLACK, diffuse=BLACK, specular=(0.5, 0.5, 0.5), shininess=0.0)
+    # n . l = 0.707 > 0 but n . h = 0 exactly: 0^0 counts as 1; n . l < 0: 0
+    normals = [unit([1, 0, -1]), unit([-1, 0, 1])]
+    c = shade([[0, 0, -1]] * 2, normals, [li], m, NO_AMBIENT)
+    assert c.tolist() == [[0.5, 0.5, 0.5], [0.0, 0.0, 0.0]]
+
+
+def test_attenuation_constant_linear_quadratic():
+    li = Light(
+        position=(0.0, 0.0, 5.0, 1.0),
+        ambient=(0.35, 0.35, 0.35),
+        attenuation=(1.0, 0.5, 0.25),
+        specular=BLACK,
+    )
+    c = shade([0, 0, 1], [0, 0, 1], [li])  # d = 4: 1 / (1 + 2 + 4) = 1/7
+    np.testing.assert_allclose(c, 0.04 + (0.2 * 0.35 + 0.8) / 7, rtol=1e-14)
+    directional = Light(position=(0.0, 0.0, 5.0, 0.0), attenuation=(1.0, 0.5, 0.25))
+    np.testing.assert_allclose(shade([0, 0, 1], [0, 0, 1], [directional]), 0.84, rtol=1e-14)
+
+
+def test_spot_inside_outside_and_exponent():
+    li = Light(
+        position=(0.0, 0.0, 0.0, 1.0),
+        spot_direction=(0.0, 0.0, -2.0),
+        spot_cutoff=30.0,
+        spot_exponent=2.0,
+        ambient=(0.5, 0.5, 0.5),
+        specular=BLACK,
+    )
+    inside, outside = math.radians(20), math.radians(40)
+    pts = np.array([[math.tan(inside), 0, -1], [math.tan(outside), 0, -1]])
+    c = shade(pts, -pts, [li])  # normals face the light: n . l = 1
+    spot = math.cos(inside) ** 2
+    np.testing.assert_allclose(c[0], 0.04 + spot * (0.2 * 0.5 + 0.8), rtol=1e-13)
+    np.testing.assert_allclose(c[1], 0.04, rtol=1e-13)  # not even its ambient outside the cone
+
+
+def test_local_versus_infinite_viewer():
+    li = Light(position=(0.0, 0.0, 1.0, 0.0))
+    p, n = [1.0, 0.0, -2.0], [0.0, 0.0, 1.0]
+    infinite = shade(p, n, [li], SPEC_ONLY, NO_AMBIENT)
+    np.testing.assert_allclose(infinite, 1.0)  # h = l = n
+    local = shade(p, n, [li], SPEC_ONLY, LightModel(ambient=BLACK, local_viewer=True))
+    v = unit([-1.0, 0.0, 2.0])
+    h = unit(v + [0, 0, 1])
+    np.testing.assert_allclose(local, h[2] ** 8, rtol=1e-12)
+    assert local[0, 0] < 0.9
+
+
+def test_phong_mirror_versus_blinn_half_vector():
+    li = Light(position=(1.0, 0.0, 1.0, 0.0))  # 45 degrees off the normal and the viewer
+    m = Material(ambient=BLACK, diffuse=BLACK, specular=(1, 1, 1), shininess=4.0)
+    blinn = shade([0, 0, -3], [0, 0, 1], [li], m, NO_AMBIENT)
+    phong = shade([0, 0, -3], [0, 0, 1], [li], m, NO_AMBIENT, reflection="phong")
+    np.testing.assert_allclose(blinn, math.cos(math.radians(22.5)) ** 4, rtol=1e-13)
+    np.testing.assert_allclose(phong, 0.25, rtol=1e-13)  # r . v = cos 45
+
+
+def test_colours_are_clamped():
+    li = Light(diffuse=(5.0, 0.5, 5.0))
+    c = shade([[0, 0, -1]] * 2, [[0, 0, 1], [0, 0, -1]], [li], Material(ambient=(9.0, 0, 0)))
+    assert c.tolist()[0] == [1.0, 0.4, 1.0] and c[1, 0] == 1.0
+
+
+def test_three_coloured_lights_add_per_channel():
+    dirs = [unit([-1, 0, 1]), unit([1, 0, 1]), unit([0, 1, 1])]
+    colours = [(1, 0, 0), (0, 1, 0), (0, 0, 1)]
+    lights = [
+        Light(position=(*d, 0.0), diffuse=c, specular=BLACK)
+        for d, c in zip(dirs, colours, strict=True)
+    ]
+    n = unit([0.2, -0.1, 1])
+    c = shade([0, 0, -1], n, lights, Material(ambient=BLACK, diffuse=(1, 1, 1)))
+    np.testing.assert_allclose(c[0], [max(n @ d, 0) for d in dirs], rtol=1e-13)
+
+
+def test_world_lights_follow_the_view_eye_lights_do_not():
+    view = look_at([3.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0])  # eye +z = world +x
+    world = Light(space="world", position=(1.0, 0.0, 0.0, 0.0))
+    eye = Light(space="eye", position=(1.0, 0.0, 0.0, 0.0))
+    spot = Light(
+        space="world", position=(3.0, 0.0, 0.0, 1.0), spot_direction=(-1, 0, 0), spot_cutoff=10
+    )
+    el = eye_space_lights([world, eye, spot], view)
+    np.testing.assert_allclose(el.position[0], [0, 0, 1, 0], atol=1e-15)
+    np.testing.assert_allclose(el.position[1], [1, 0, 0, 0])
+    np.testing.assert_allclose(el.position[2], [0, 0, 0, 1], atol=1e-15)
+    np.testing.assert_allclose(el.spot_direction[2], [0, 0, -1], atol=1e-15)
+    np.testing.assert_allclose(el.spot_cos_cutoff, [-1, -1, math.cos(math.radians(10))])
+    assert el.is_spot.tolist() == [False, False, True]
+    # the same world light lights an eye-space normal (0, 0, 1) fully
+    np.testing.assert_allclose(shade([0, 0, -3], [0, 0, 1], [world], view=view), 0.84)
+    np.testing.assert_allclose(shade([0, 0, -3], [0, 0, 1], [eye], view=view), 0.04)
+
+
+def test_float32_in_float32_out():
+    rng = np.random.default_rng(2)
+    p = (rng.normal(size=(200, 3)) - (0, 0, 4)).astype(np.float32)
+    n = unit(rng.normal(size=(200, 3))).astype(np.float32)
+    lights = eye_space_lights(
+        [Light(position=(1, 2, 3, 1), attenuation=(1, 0.1, 0.01)), Light(position=(0, 1, 1, 0))],
+        I4,
+    )
+    m = Material(specular=(1, 1, 1), shininess=20)
+    lm = LightModel(local_viewer=True)
+    c32 = light(p, n, lights, m, lm)
+    c64 = light(p.astype(np.float64), n.astype(np.float64), lights, m, lm)
+    assert c32.dtype == np.float32 and c64.dtype == np.float64
+    np.testing.assert_allclose(c32, c64, atol=2e-5)
+
+
+def oracle(p, n, lights, m, lm, reflection):
+    """The equation, one point and one light at a time, straight from gl-lighting.md."""
+    a_m, d_m, s_m, e_m = (np.array(c[:3]) for c in (m.ambient, m.diffuse, m.specular, m.emission))
+    c = e_m + a_m * np.array(lm.ambient[:3])
+    v = unit(-p) if lm.local_viewer else np.array([0.0, 0.0, 1.0])
+    for li in lights:
+        pos = np.array(li.position)
+        if pos[3] == 0:
+            ldir, att = unit(pos[:3]), 1.0
+        else:
+            d = np.linalg.norm(pos[:3] - p)
+            ldir = (pos[:3] - p) / d
+            k0, k1, k2 = li.attenuation
+            att = 1.0 / (k0 + k1 * d + k2 * d * d)
+        spot = 1.0
+        if li.spot_cutoff != 180:
+            cs = -ldir @ unit(li.spot_direction)
+            spot = cs**li.spot_exponent if cs >= math.cos(math.radians(li.spot_cutoff)) else 0.0
+        ndl = n @ ldir
+        if reflection == "phong":
+            base = (2 * ndl * n - ldir) @ v
+        else:
+            base = n @ unit(ldir + v)
+        f = 1.0 if ndl > 0 else 0.0
+        spec = f * (max(base, 0.0) ** m.shininess if m.shininess else 1.0)
+        c = c + att * spot * (
+            a_m * np.array(li.ambient[:3])
+            + max(ndl, 0.0) * d_m * np.array(li.diffuse[:3])
+            + spec * s_m * np.array(li.specular[:3])
+        )
+    return np.clip(c, 0.0, 1.0)
+
+
+@pytest.mark.parametrize("reflection", ["blinn-phong", "phong"])
+@pytest.mark.parametrize("local_viewer", [False, True])
+@pytest.mark.parametrize("shininess", [0.0, 1.0, 37.5])
+def test_matches_the_scalar_oracle(reflection, local_viewer, shininess):
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-1, 1, size=(40, 3)) - (0, 0, 3)
+    n = unit(rng.normal(size=(40, 3)))
+    lights = [
+        Light(position=(-1, 1, 1, 0), ambient=(0.1, 0.0, 0.05), diffuse=(0.4, 0.5, 0.6)),
+        Light(
+            position=(0.5, 0.5, 0.0, 1.0),
+            spot_direction=(0, -0.2, -1),
+            spot_cutoff=60,
+            spot_exponent=3,
+            attenuation=(0.5, 0.3, 0.1),
+            diffuse=(0.9, 0.2, 0.2),
+            specular=(0.3, 0.3, 0.9),
+        ),
+        Light(position=(0, -2, -1, 1), diffuse=(0.2, 0.7, 0.2), specular=(0.5, 0.5, 0.5)),
+    ]
+    m = Material(specular=(0.7, 0.6, 0.5), emission=(0.01, 0.02, 0.0), shininess=shininess)
+    lm = LightModel(ambient=(0.1, 0.2, 0.3), local_viewer=local_viewer)
+    got = light(p, n, eye_space_lights(lights, I4), m, lm, reflection=reflection)
+    want = np.array([oracle(p[i], n[i], lights, m, lm, reflection) for i in range(len(p))])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert 0.0 < got.min() and got.max() <= 1.0
+
+
+def test_bad_inputs_are_errors():
+    lights = eye_space_lights([GL_DEFAULT_LIGHT], I4)
+    with pytest.raises(MeshlightError, match="reflection"):
+        light(np.zeros((1, 3)), np.ones((1, 3)), lights, Material(), LightModel(), "gouraud")
+    with pytest.raises(MeshlightError, match=r"\(k, 3\)"):
+        light(np.zeros((2, 3)), np.ones((1, 3)), lights, Material(), LightModel())
+    with pytest.raises(MeshlightError, match="NaN"):
+        light(np.full((1, 3), np.nan), np.ones((1, 3)), lights, Material(), LightModel())
+    with pytest.raises(MeshlightError, match="view"):
+        eye_space_lights([GL_DEFAULT_LIGHT], np.eye(3))
+
+
+# -- the peer: Mesa's fixed-function lighting ---------------------------------------------------
+
+
+def _vertex_pixel_grid(cam, depth, step=4):
+    """World vertices projecting exactly onto pixel centres (every step-th pixel).
+
+    depth: (n,) |z_eye| of the vertices, row by row."""
+    rows, cols = np.meshgrid(np.arange(0, cam.height, step), np.arange(0, cam.width, step))
+    rows, cols = rows.T.ravel(), cols.T.ravel()
+    x_ndc = (cols + 0.5) / cam.width * 2 - 1
+    y_ndc = 1 - (rows + 0.5) / cam.height * 2
+    p_eye = np.stack(
+        [
+            x_ndc / cam.projection[0, 0] * depth,
+            y_ndc / cam.projection[1, 1] * depth,
+            -depth + 0 * x_ndc,
+        ],
+        axis=1,
+    )
+    R, t = cam.view[:3, :3], cam.view[:3, 3]
+    world = (p_eye - t) @ R  # the inverse of the rigid view
+    n_side = cam.width // step
+    i = np.arange(n_side - 1)
+    a = (i[:, None] * n_side + i[None, :]).ravel()
+    faces = np.concatenate(
+        [np.stack([a, a + n_side, a + 1], 1), np.stack([a + 1, a + n_side, a + n_side + 1], 1)]
+    )
+    interior = (rows > 0) & (cols > 0) & (rows < rows.max()) & (cols < cols.max())
+    return world, p_eye, faces, rows, cols, interior
+
+
+@pytest.mark.parametrize(
+    ("local_viewer", "fog"),
+    [(False, None), (True, None), (False, "linear"), (True, "exp"), (False, "exp2")],
+)
+def test_vertex_colours_agree_with_mesa_fixed_function(local_viewer, fog):
+    gl_replay = pytest.importorskip("meshlight.render.gl_replay")
+    ok, why = gl_replay.opengl_available()
+    if not ok:
+        pytest.skip(why)
+    from meshlight.mesh import Mesh
+    from meshlight.render.camera import CameraMatrices
+    from meshlight.scene import Scene
+
+    fog_table = {"fog": {"mode": fog, "start": 3.5, "end": 6.0, "density": 0.2}} if fog else {}
+    scene = Scene.from_dict(
+        {
+            **fog_table,
+            "camera": {"eye": [1.0, 0.5, 4.0], "target": [0.2, 0.0, 0.0]},
+            "image": {"width": 64, "height": 64},
+            "render": {"shading": "gouraud", "cull_backfaces": False},
+            "light_model": {"ambient": [0.1, 0.15, 0.2], "local_viewer": local_viewer},
+            "material": {"specular": [0.8, 0.7, 0.6], "shininess": 12.0, "emission": [0.02, 0, 0]},
+            "lights": [
+                {"position": [-1, 1, 2, 0], "diffuse": [0.6, 0.5, 0.4]},
+                {
+                    "position": [0.5, 1.0, 2.0, 1.0],
+                    "spot_direction": [-0.3, -0.5, -1.0],
+                    "spot_cutoff": 22.0,  # about a third of the grid is outside
+                    "spot_exponent": 6.0,
+                    "attenuation": [0.6, 0.2, 0.05],
+                    "ambient": [0.1, 0.1, 0.1],
+                    "diffuse": [0.3, 0.6, 0.9],
+                    "specular": [0.5, 0.5, 0.5],
+                },
+                {"space": "eye", "position": [0, 0, 0, 1], "diffuse": [0.3, 0.1, 0.1]},
+            ],
+        }
+    )
+    cam = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
+    rng = np.random.default_rng(7)
+    depth = rng.uniform(3.0, 6.0, size=(cam.width // 4) ** 2)
+    world, p_eye, faces, rows, cols, interior = _vertex_pixel_grid(cam, depth)
+    n_world = unit(rng.normal(size=world.shape) + (0, 0, 1.2))  # mostly towards the eye
+    with gl_replay.OpenGLRenderer(scene, Mesh(world, faces, n_world)) as r:
+        assert r.path == "fixed-function"
+        rgba = r.draw()[rows, cols]
+    ours = light(
+        p_eye,
+        n_world @ cam.view[:3, :3].T,
+        eye_space_lights(scene.lights, cam.view),
+        scene.material,
+        scene.light_model,
+    )
+    ours = apply_fog(ours, depth, scene.fog)  # Mesa fogs per fragment: at a vertex, by its z
+    assert (rgba[interior, 3] == 255).all()
+    diff = np.abs(rgba[interior, :3] / 255.0 - ours[interior])
+    assert diff.max() <= 1.0 / 255, diff.max() * 255  # 8-bit rounding is half a level
+    assert ours[interior].std() > 0.05  # the colours really vary over the grid

@@ -1,0 +1,300 @@
+"""Scene files: OpenGL's defaults, validation messages (key + file), paths, round trips."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from meshlight.errors import MeshlightError
+from meshlight.scene import (
+    GL_DEFAULT_LIGHT,
+    Camera,
+    Fog,
+    Light,
+    LightModel,
+    Material,
+    MeshSpec,
+    RenderSpec,
+    Scene,
+    SimplifySpec,
+    SphereSpec,
+)
+
+SCENES = Path(__file__).resolve().parents[1] / "data" / "scenes"
+
+
+def test_defaults_are_opengl_and_the_format_card():
+    s = Scene()
+    assert s.version == 1
+    assert s.mesh.sphere == SphereSpec("icosahedron", 3, None, 16, 32, 1.0)
+    assert s.mesh.path is None and s.mesh.normals == "uniform" and s.mesh.crease_angle == 180.0
+    assert s.mesh.simplify is None and s.mesh.refine_silhouette is None
+    assert s.camera == Camera((0.0, 0.0, 4.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), 30.0, 0.1, 100.0)
+    assert (s.image.width, s.image.height, s.image.samples) == (512, 512, 1)
+    assert s.image.background == (0.0, 0.0, 0.0, 1.0)
+    assert s.render == RenderSpec("gouraud", "blinn-phong", "perspective", True)
+    assert s.light_model == LightModel((0.2, 0.2, 0.2, 1.0), False, False)
+    assert s.material == Material(
+        (0.2, 0.2, 0.2, 1.0), (0.8, 0.8, 0.8, 1.0), (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 1.0), 0.0
+    )
+    assert s.fog is None
+    # no [[lights]]: GL_LIGHT0, a white headlight
+    (light,) = s.lights
+    assert light == GL_DEFAULT_LIGHT
+    assert light.space == "eye" and light.position == (0.0, 0.0, 1.0, 0.0)
+    assert light.ambient == (0.0, 0.0, 0.0, 1.0)
+    assert light.diffuse == light.specular == (1.0, 1.0, 1.0, 1.0)
+    assert light.spot_direction == (0.0, 0.0, -1.0)
+    assert (light.spot_exponent, light.spot_cutoff) == (0.0, 180.0)
+    assert light.attenuation == (1.0, 0.0, 0.0)
+    assert Scene.from_dict({}) == s
+
+
+def test_listed_lights_default_like_gl_light0_and_gl_light1():
+    s = Scene.from_dict({"lights": [{}, {}, {"diffuse": [1, 0, 0]}]})
+    first, second, third = s.lights
+    assert first.space == "world"  # a listed light defaults to world space (the format card)
+    assert first.diffuse == first.specular == (1.0, 1.0, 1.0, 1.0)
+    assert second.diffuse == second.specular == (0.0, 0.0, 0.0, 1.0)
+    assert third.diffuse == (1.0, 0.0, 0.0, 1.0) and third.specular == (0.0, 0.0, 0.0, 1.0)
+    assert Scene.from_dict({"lights": []}).lights == ()
+
+
+def test_colours_become_4_tuples_and_ints_become_floats():
+    s = Scene.from_dict({"material": {"diffuse": [1, 0, 0], "shininess": 10}})
+    assert s.material.diffuse == (1.0, 0.0, 0.0, 1.0)
+    assert type(s.material.diffuse[0]) is float and type(s.material.shininess) is float
+    assert Scene.from_dict({"material": {"diffuse": [1, 0, 0, 0.5]}}).material.diffuse[3] == 0.5
+
+
+def test_sphere_level_frequency_and_uv():
+    assert Scene.from_dict({"mesh": {"sphere": {"frequency": 5}}}).mesh.sphere.level is None
+    uv = Scene.from_dict({"mesh": {"sphere": {"base": "uv", "stacks": 8}}}).mesh.sphere
+    assert (uv.level, uv.frequency, uv.stacks, uv.slices) == (None, None, 8, 32)
+
+
+BAD = [
+    # (dict, key path in the message, words in the message)
+    ({"lights": [{"spot_cutof": 10}]}, "lights[0].spot_cutof", "did you mean 'spot_cutoff'"),
+    (
+        {"lights": [{}, {"position": [0, 0, 1, 1], "spot_cutoff": 95}]},
+        "lights[1].spot_cutoff",
+        "180",
+    ),
+    ({"colour": 1}, "colour", "unknown key"),
+    ({"mesh": {"sphere": {"levle": 2}}}, "mesh.sphere.levle", "'level'"),
+    ({"image": {"width": 512.0}}, "image.width", "integer"),
+    ({"image": {"width": True}}, "image.width", "integer"),
+    ({"render": {"cull_backfaces": 1}}, "render.cull_backfaces", "true or false"),
+    ({"material": {"shininess": True}}, "material.shininess", "number"),
+    ({"material": {"shininess": "32"}}, "material.shininess", "number"),
+    ({"material": {"diffuse": [1, 1]}}, "material.diffuse", "3 or 4"),
+    ({"camera": {"eye": [0, 0, 4, 1]}}, "camera.eye", "3 numbers"),
+    ({"material": {"shininess": 129}}, "material.shininess", "[0, 128]"),
+    ({"material": {"ambient": [0, -1, 0]}}, "material.ambient", ">= 0"),
+    ({"material": {"emission": [0, math.nan, 0]}}, "material.emission", "finite"),
+    ({"camera": {"fovy": math.inf}}, "camera.fovy", "finite"),
+    ({"lights": [{"position": [0, 0, 0, 0]}]}, "lights[0].position", "light with a zero direction"),
+    ({"lights": [{"position": [1, 0, 0, 2]}]}, "lights[0].position", "w must be 0"),
+    ({"lights": [{"position": [0, 0, 1]}]}, "lights[0].position", "4 numbers"),
+    ({"lights": [{"spot_exponent": 200}]}, "lights[0].spot_exponent", "[0, 128]"),
+    ({"lights": [{"spot_cutoff": 30}]}, "lights[0].spot_cutoff", "positional"),
+    (
+        {"lights": [{"position": [0, 0, 0, 1], "spot_direction": [0, 0, 0]}]},
+        "spot_direction",
+        "zero",
+    ),
+    ({"lights": [{"attenuation": [0, 0, 0]}]}, "lights[0].attenuation", "not all zero"),
+    ({"lights": [{"attenuation": [1, -1, 0]}]}, "lights[0].attenuation", ">= 0"),
+    ({"lights": [{"space": "model"}]}, "lights[0].space", '"world" | "eye"'),
+    ({"lights": [{}] * 9}, "lights", "at most 8"),
+    ({"lights": {"position": [0, 0, 1, 0]}}, "lights", "list"),
+    ({"version": 2}, "version", "version 1"),
+    ({"image": {"width": 0}}, "image.width", "[1, 16384]"),
+    ({"image": {"height": 100000}}, "image.height", "[1, 16384]"),
+    ({"image": {"samples": 17}}, "image.samples", "[1, 16]"),
+    ({"image": {"background": [2, 0, 0]}}, "image.background", "[0, 1]"),
+    ({"camera": {"fovy": 180}}, "camera.fovy", "(0, 180)"),
+    ({"camera": {"near": 0}}, "camera.near", "(0, inf)"),
+    ({"camera": {"near": 5, "far": 1}}, "camera.far", "near < far"),
+    ({"camera": {"eye": [1, 2, 3], "target": [1, 2, 3]}}, "camera.target", "differ"),
+    ({"camera": {"up": [0, 0, -2]}}, "camera.up", "parallel"),
+    ({"render": {"shading": "smooth"}}, "render.shading", '"flat" | "gouraud" | "phong"'),
+    ({"mesh": {"sphere": {"base": "cube"}}}, "mesh.sphere.base", "icosahedron"),
+    ({"mesh": {"sphere": {"level": 13}}}, "mesh.sphere.level", "[0, 12]"),
+    ({"mesh": {"sphere": {"level": 1, "frequency": 2}}}, "mesh.sphere.frequency", "not both"),
+    ({"mesh": {"sphere": {"frequency": 0}}}, "mesh.sphere.frequency", "[1, 4096]"),
+    ({"mesh": {"sphere": {"base": "uv", "level": 2}}}, "mesh.sphere.level", "uv"),
+    ({"mesh": {"sphere": {"base": "uv", "stacks": 1}}}, "mesh.sphere.stacks", "[2, 4096]"),
+    ({"mesh": {"sphere": {"radius": 0}}}, "mesh.sphere.radius", "(0, inf)"),
+    ({"mesh": {"sphere": {}, "path": "a.ply"}}, "mesh.path", "not both"),
+    ({"mesh": {"path": 3}}, "mesh.path", "file name"),
+    ({"mesh": {"normals": "smooth"}}, "mesh.normals", '"angle"'),
+    ({"mesh": {"path": "a.ply", "normals": "exact"}}, "mesh.normals", "sphere"),
+    ({"mesh": {"normals": "file"}}, "mesh.normals", "mesh.path"),
+    ({"mesh": {"crease_angle": 190}}, "mesh.crease_angle", "[0, 180]"),
+    ({"mesh": {"simplify": {"faces": 10, "ratio": 0.5}}}, "mesh.simplify.faces", "exactly one"),
+    ({"mesh": {"simplify": {}}}, "mesh.simplify.faces", "exactly one"),
+    ({"mesh": {"simplify": {"ratio": 1.5}}}, "mesh.simplify.ratio", "(0, 1]"),
+    ({"mesh": {"simplify": {"faces": 10, "method": "qem"}}}, "mesh.simplify.method", "meshlab"),
+    ({"mesh": {"simplify": 5}}, "mesh.simplify", "table"),
+    ({"mesh": {"refine_silhouette": {"max_error_px": 0}}}, "refine_silhouette.max_error_px", "("),
+    ({"fog": {"start": 2, "end": 2}}, "fog.end", "start != end"),
+    ({"fog": {"mode": "exp", "density": -1}}, "fog.density", "[0, inf)"),
+    ({"fog": {"mode": "fast"}}, "fog.mode", "exp2"),
+]
+
+
+@pytest.mark.parametrize(("d", "key", "words"), BAD, ids=[b[1] for b in BAD])
+def test_every_error_names_its_key_and_the_source(d, key, words):
+    with pytest.raises(MeshlightError) as err:
+        Scene.from_dict(d, source="my-scene.toml")
+    msg = str(err.value)
+    assert msg.startswith("my-scene.toml: ")
+    assert key in msg and words in msg
+    with pytest.raises(MeshlightError, match=r"^<dict>: "):
+        Scene.from_dict(d)
+
+
+def test_unknown_key_lists_the_valid_ones():
+    with pytest.raises(MeshlightError) as err:
+        Scene.from_dict({"material": {"shine": 3}})
+    assert "shininess" in str(err.value) and "emission" in str(err.value)
+
+
+def test_from_toml_names_the_file_in_errors(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("[[lights]]\n[[lights]]\nposition = [0.0, 0.0, 1.0, 1.0]\nspot_cutoff = 91\n")
+    with pytest.raises(MeshlightError, match=r"bad\.toml: lights\[1\]\.spot_cutoff: must lie"):
+        Scene.from_toml(p)
+    p.write_text("[image\nwidth = 3\n")
+    with pytest.raises(MeshlightError, match=r"bad\.toml: not valid TOML"):
+        Scene.from_toml(p)
+    with pytest.raises(MeshlightError, match=r"missing\.toml: scene file not found"):
+        Scene.from_toml(tmp_path / "missing.toml")
+
+
+def test_direct_construction_validates_too():
+    with pytest.raises(MeshlightError, match=r"^<python>: light\.position: light with a zero"):
+        Light(position=(0.0, 0.0, 0.0, 0.0))
+    assert Material(diffuse=[1, 0, 0]).diffuse == (1.0, 0.0, 0.0, 1.0)
+    assert MeshSpec(sphere={"level": 1}).sphere.level == 1
+
+
+def test_relative_mesh_path_resolves_against_the_toml_folder(tmp_path, monkeypatch):
+    (tmp_path / "sub").mkdir()
+    p = tmp_path / "sub" / "scene.toml"
+    p.write_text('[mesh]\npath = "../model.ply"\nnormals = "file"\n')
+    monkeypatch.chdir("/")
+    s = Scene.from_toml(p)
+    assert s.mesh.path == tmp_path / "model.ply"
+    assert s.mesh.sphere is None and s.mesh.path.is_absolute()
+    assert s.source == str(p)
+
+
+def test_from_dict_path_resolves_against_base_dir_or_cwd(tmp_path, monkeypatch):
+    d = {"mesh": {"path": "m/bunny.obj"}}
+    assert Scene.from_dict(d, base_dir=tmp_path).mesh.path == tmp_path / "m" / "bunny.obj"
+    monkeypatch.chdir(tmp_path)
+    assert Scene.from_dict(d).mesh.path == tmp_path / "m" / "bunny.obj"
+    absolute = {"mesh": {"path": str(tmp_path / "x.ply")}}
+    assert Scene.from_dict(absolute, base_dir="/elsewhere").mesh.path == tmp_path / "x.ply"
+
+
+RICH = {
+    "mesh": {
+        "path": "/data/model.ply",
+        "normals": "angle",
+        "crease_angle": 60,
+        "simplify": {"ratio": 0.25, "method": "igl", "preserve_border": True},
+        "refine_silhouette": {"max_error_px": 0.25},
+    },
+    "camera": {"eye": [1, 2, 3], "up": [0, 0, 1], "fovy": 45},
+    "image": {"width": 320, "height": 200, "samples": 4, "background": [0.1, 0.2, 0.3]},
+    "render": {"shading": "phong", "reflection": "phong", "interpolation": "screen"},
+    "light_model": {"local_viewer": True, "two_side": True},
+    "lights": [
+        {"space": "eye", "position": [1, 1, 1, 0]},
+        {"position": [0, 2, 2, 1], "spot_cutoff": 20, "spot_exponent": 5.5, "diffuse": [1, 0, 0]},
+    ],
+    "material": {"specular": [1, 1, 1], "shininess": 0.1 + 0.2, "emission": [0, 0, 0.05]},
+    "fog": {"mode": "exp2", "density": 0.3, "color": [0.5, 0.5, 0.5]},
+}
+
+
+@pytest.mark.parametrize(
+    "scene",
+    [
+        Scene(),
+        Scene.from_dict(RICH),
+        Scene.from_dict({"lights": [], "mesh": {"sphere": {"base": "uv", "slices": 7}}}),
+        Scene.from_dict({"mesh": {"sphere": {"base": "octahedron", "frequency": 7, "radius": 2}}}),
+        Scene.from_dict({"mesh": {"sphere": {}, "simplify": {"faces": 500}}}),
+    ],
+    ids=["default", "rich", "no-lights-uv", "frequency", "simplify-faces"],
+)
+def test_to_dict_and_to_toml_round_trip(scene, tmp_path):
+    assert Scene.from_dict(scene.to_dict()) == scene
+    text = scene.to_toml()
+    assert Scene.from_dict(tomllib.loads(text)) == scene
+    scene.save(tmp_path / "out.toml")
+    back = Scene.from_toml(tmp_path / "out.toml")
+    assert back == scene and back.source == str(tmp_path / "out.toml")
+    assert [p.name for p in tmp_path.iterdir()] == ["out.toml"]  # no temp file left behind
+
+
+def test_toml_strings_are_escaped(tmp_path):
+    s = Scene.from_dict({"mesh": {"path": str(tmp_path / 'we"ird\\näme\x7f\t.ply')}})
+    assert Scene.from_dict(tomllib.loads(s.to_toml())) == s
+
+
+def test_replace_and_overrides_revalidate():
+    s = Scene()
+    assert s.replace(render=RenderSpec(shading="flat")).render.shading == "flat"
+    assert s.replace(fog={"mode": "exp"}).fog == Fog(mode="exp")
+    with pytest.raises(MeshlightError, match=r"image\.width"):
+        s.replace(image={"width": 0})
+    with pytest.raises(MeshlightError, match="unknown"):
+        s.replace(colour=1)
+
+    o = s.with_overrides({"render.shading": "phong", "image.width": 800, "fog.mode": "exp"})
+    assert (o.render.shading, o.image.width, o.image.height, o.fog.mode) == (
+        "phong",
+        800,
+        512,
+        "exp",
+    )
+    assert s.render.shading == "gouraud"  # the original is untouched
+    assert o.with_overrides({"fog": None}).fog is None
+    f = s.with_overrides({"mesh.sphere.frequency": 4})
+    assert (f.mesh.sphere.level, f.mesh.sphere.frequency) == (None, 4)
+    p = s.with_overrides({"mesh.path": "/m.obj"})
+    assert p.mesh.sphere is None and p.mesh.path == Path("/m.obj")
+    assert s.with_overrides({"lights[0].diffuse": [1, 0, 0]}).lights[0].diffuse == (1, 0, 0, 1)
+    r = s.with_overrides({"mesh.simplify.ratio": 0.5}).with_overrides({"mesh.simplify.faces": 9})
+    assert (r.mesh.simplify.faces, r.mesh.simplify.ratio) == (9, None)
+
+    with pytest.raises(MeshlightError, match=r"^command line: image\.width: must be an integer"):
+        s.with_overrides({"image.width": "wide"}, origin="command line")
+    with pytest.raises(MeshlightError, match=r"render\.shadng: unknown key \(did you mean"):
+        s.with_overrides({"render.shadng": "flat"})
+    with pytest.raises(MeshlightError, match=r"lights\[3\]"):
+        s.with_overrides({"lights[3].diffuse": [1, 0, 0]})
+
+
+@pytest.mark.parametrize("path", sorted(SCENES.glob("*.toml")), ids=lambda p: p.name)
+def test_every_example_scene_loads(path):
+    s = Scene.from_toml(path)
+    assert Scene.from_dict(s.to_dict()) == s
+
+
+def test_example_scenes_are_there():
+    names = {p.name for p in SCENES.glob("*.toml")}
+    assert {"default.toml", "spot.toml", "three-lights.toml", "fog.toml", "two-sided.toml"} <= names
+    d = Scene.from_toml(SCENES / "default.toml")
+    assert d.mesh.sphere == SphereSpec("icosahedron", 3) and d.render.shading == "gouraud"
+    assert d.material.shininess == 32.0 and d.lights[0].space == "world"
+    assert SimplifySpec(faces=10).method == "fast"
