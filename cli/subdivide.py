@@ -1,0 +1,101 @@
+"""``meshlight subdivide``: build a sphere, or subdivide a mesh file, and save the result.
+
+    meshlight subdivide BASE [--level K | --frequency N | --stacks S --slices L]
+                        [--radius R] [--max-faces N] -o OUT
+    meshlight subdivide --mesh PATH [--levels K] [--scheme midpoint|loop] [--max-faces N] -o OUT
+
+Prints the mesh name, V, E, F, the Euler characteristic and the output path on stdout, one
+``key: value`` per line. The output format follows OUT's extension.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from meshlight.errors import MeshlightError
+
+COMMAND = "subdivide"
+HELP = "build a subdivided sphere (or subdivide a mesh file) and save it"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "base",
+        nargs="?",
+        metavar="BASE",
+        help="sphere base: tetrahedron | octahedron | icosahedron | uv",
+    )
+    refine = p.add_mutually_exclusive_group()
+    refine.add_argument("--level", type=int, help="recursive 1 -> 4 subdivisions (default 0)")
+    refine.add_argument("--frequency", type=int, help="segments per base edge")
+    p.add_argument("--stacks", type=int, help="uv sphere: bands of latitude (default 16)")
+    p.add_argument("--slices", type=int, help="uv sphere: bands of longitude (default 32)")
+    p.add_argument("--radius", type=float, help="sphere radius in scene units (default 1)")
+    p.add_argument("--mesh", type=Path, metavar="PATH", help="subdivide this mesh file instead")
+    p.add_argument("--levels", type=int, help="with --mesh: subdivision levels (default 1)")
+    p.add_argument(
+        "--scheme",
+        choices=("midpoint", "loop"),
+        help="with --mesh: midpoint (keeps the shape) or loop (smooths); default midpoint",
+    )
+    p.add_argument(
+        "--max-faces",
+        type=int,
+        default=2**25,
+        metavar="N",
+        help="refuse to build more faces than this (default 2**25)",
+    )
+    p.add_argument("-o", "--output", type=Path, required=True, help="output mesh file")
+
+
+def _reject(args, names: tuple[str, ...], why: str) -> None:
+    given = [f"--{n.replace('_', '-')}" for n in names if getattr(args, n) is not None]
+    if given:
+        raise MeshlightError(f"subdivide: {', '.join(given)} {why}")
+
+
+def _build(args):
+    if (args.base is None) == (args.mesh is None):
+        raise MeshlightError("subdivide: give either a sphere BASE or --mesh PATH (exactly one)")
+    if args.mesh is not None:
+        from meshlight.geometry.subdivide import subdivide_loop, subdivide_midpoint
+        from meshlight.io import load_mesh
+
+        _reject(args, ("level", "frequency", "stacks", "slices", "radius"), "only apply to BASE")
+        mesh = load_mesh(args.mesh)
+        levels = 1 if args.levels is None else args.levels
+        if args.scheme == "loop":
+            return subdivide_loop(mesh, levels=levels, max_faces=args.max_faces)
+        return subdivide_midpoint(mesh, levels=levels, max_faces=args.max_faces)
+
+    from meshlight.geometry.sphere import sphere
+
+    _reject(args, ("levels", "scheme"), "only apply to --mesh (use --level for a sphere)")
+    if args.base != "uv":
+        _reject(args, ("stacks", "slices"), f"only apply to the uv base, not {args.base!r}")
+    return sphere(
+        args.base,
+        level=args.level,
+        frequency=args.frequency,
+        stacks=16 if args.stacks is None else args.stacks,
+        slices=32 if args.slices is None else args.slices,
+        radius=1.0 if args.radius is None else args.radius,
+        max_faces=args.max_faces,
+    )
+
+
+def run(args) -> int:
+    from meshlight.geometry.topology import edges
+    from meshlight.io import save_mesh
+
+    mesh = _build(args)
+    save_mesh(mesh, args.output)
+    n_edges = len(edges(mesh.faces))
+    print(f"mesh: {mesh.name}")
+    print(f"V: {mesh.n_vertices}")
+    print(f"E: {n_edges}")
+    print(f"F: {mesh.n_faces}")
+    print(f"euler_characteristic: {mesh.n_vertices - n_edges + mesh.n_faces}")
+    print(f"output: {args.output.resolve()}")
+    return 0

@@ -1,0 +1,97 @@
+import numpy as np
+import pytest
+
+from meshlight import io
+from meshlight.geometry.sphere import sphere
+from meshlight.geometry.subdivide import subdivide_loop, subdivide_midpoint
+from meshlight_cli.main import main
+
+
+def run(capsys, *argv):
+    code = main(["subdivide", *argv])
+    out, err = capsys.readouterr()
+    return code, dict(line.split(": ", 1) for line in out.splitlines()), err
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["icosahedron", "--level", "2"], sphere("icosahedron", level=2, radius=2.0)),
+        (["octahedron", "--frequency", "3"], sphere("octahedron", frequency=3, radius=2.0)),
+        (["uv", "--stacks", "5", "--slices", "7"], sphere("uv", stacks=5, slices=7, radius=2.0)),
+    ],
+)
+def test_sphere_round_trip(tmp_path, capsys, args, expected):
+    path = tmp_path / "sphere.obj"  # OBJ keeps 17 significant digits: exact round trip
+    code, out, err = run(capsys, *args, "--radius", "2", "-o", str(path))
+    assert code == 0, err
+    n_edges = 3 * expected.n_faces // 2
+    assert out == {
+        "mesh": expected.name,
+        "V": str(expected.n_vertices),
+        "E": str(n_edges),
+        "F": str(expected.n_faces),
+        "euler_characteristic": "2",
+        "output": str(path.resolve()),
+    }
+    loaded = io.load_mesh(path)
+    np.testing.assert_array_equal(loaded.faces, expected.faces)
+    np.testing.assert_allclose(loaded.vertices, expected.vertices, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("scheme", ["midpoint", "loop"])
+def test_mesh_file_round_trip(tmp_path, capsys, scheme):
+    src, dst = tmp_path / "in.obj", tmp_path / "out.obj"
+    base = sphere("icosahedron", level=1)
+    io.save_mesh(base, src)
+    code, out, err = run(
+        capsys, "--mesh", str(src), "--levels", "2", "--scheme", scheme, "-o", str(dst)
+    )
+    assert code == 0, err
+    loaded = io.load_mesh(src)
+    fn = subdivide_loop if scheme == "loop" else subdivide_midpoint
+    V, F = fn(loaded.vertices, loaded.faces, levels=2)
+    assert (out["V"], out["F"], out["euler_characteristic"]) == (str(len(V)), str(len(F)), "2")
+    result = io.load_mesh(dst)
+    np.testing.assert_array_equal(result.faces, F)
+    np.testing.assert_allclose(result.vertices, V, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["icosahedron", "--level", "11"], "--max-faces"),
+        (["icosahedron", "--level", "3", "--max-faces", "100"], "1,280 faces"),
+        (["dodecahedron"], "unknown base 'dodecahedron'"),
+        (["icosahedron", "--stacks", "4"], "--stacks only apply to the uv base"),
+        (["icosahedron", "--levels", "2"], "--levels only apply to --mesh"),
+        (["uv", "--level", "2"], "not level or frequency"),
+        ([], "exactly one"),
+        (["icosahedron", "--mesh", "x.ply"], "exactly one"),
+    ],
+)
+def test_user_errors_exit_2_without_output(tmp_path, capsys, args, message):
+    path = tmp_path / "never.ply"
+    code, out, err = run(capsys, *args, "-o", str(path))
+    assert code == 2
+    assert err.startswith("error: ") and message in err and "Traceback" not in err
+    assert out == {}
+    assert not path.exists()
+
+
+def test_output_format_from_extension(tmp_path, capsys):
+    path = tmp_path / "ico.ply"
+    code, out, err = run(capsys, "icosahedron", "--level", "1", "-o", str(path))
+    assert code == 0, err
+    assert path.read_bytes().startswith(b"ply\n")
+    expected = sphere("icosahedron", level=1)
+    loaded = io.load_mesh(path)
+    np.testing.assert_array_equal(loaded.faces, expected.faces)
+    np.testing.assert_allclose(loaded.vertices, expected.vertices, rtol=0, atol=1e-6)
+
+
+def test_mesh_options_reject_sphere_arguments(tmp_path, capsys):
+    src = tmp_path / "in.ply"
+    io.save_mesh(sphere("tetrahedron"), src)
+    code, _, err = run(capsys, "--mesh", str(src), "--radius", "2", "-o", str(tmp_path / "o.ply"))
+    assert code == 2 and "--radius only apply to BASE" in err
