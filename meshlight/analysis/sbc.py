@@ -1,0 +1,196 @@
+"""Spurious band contrast (SBC): the Mach bands a tessellation adds (design/metrics.md).
+
+Lateral inhibition turns a kink or step in the brightness profile into a visible bright or
+dark band. SBC filters the luminance difference between the mesh image and the exact image
+with a centre-surround (difference of Gaussians) filter sized in visual angle:
+
+1. Y = clamp(v, 0, 1)^2.2 per channel, luminance 0.2126 R + 0.7152 G + 0.0722 B of the
+   linearised channels (:func:`luminance`).
+2. D = Y_mesh - Y_exact on pixels covered in both images, 0 elsewhere.
+3. K = c (G(s_c) - G(s_s)), s_s = 3 s_c, G unit-integral 2-D Gaussians, so K sums to zero.
+4. SBC = max over the interior mask M of |K * D| / mean(Y_exact over M), per centre size and
+   the max over sizes; also the 99.9th percentile (linear interpolation) over M.
+
+The normalisation c, worked out analytically: a unit-integral 2-D Gaussian of standard
+deviation s has the radial frequency response exp(-2 pi^2 s^2 f^2) (f in cycles per pixel).
+With u = 2 pi^2 s_c^2 f^2 the DoG's response is H(u) = exp(-u) - exp(-9 u); dH/du = 0 at
+exp(8 u) = 9, i.e. u* = ln(9) / 8 = ln(3) / 4, so the peak is at
+
+    f* = sqrt(ln 3 / (8 pi^2)) / s_c = 0.11796 / s_c   (4.0 cycles/degree for s_c = 1.77')
+
+with height H* = 9^(-1/8) - 9^(-9/8) = (8/9) 3^(-1/4) = 0.67544, and c = 1 / H*.
+
+Filtering uses ``scipy.ndimage.gaussian_filter`` with ``mode="constant"`` (cval 0: D is 0
+outside the image, as it is on the background) and ``truncate=4.0`` (kernel radius
+ceil(4 sigma); scipy renormalises the truncated kernel, so K still sums to zero).
+Sizes: sigma_px = sigma_arcmin / 60 * ppd, ppd = pixels per degree of visual angle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import MeshlightError
+
+SCALES_ARCMIN = (0.886, 1.77, 3.54, 7.08)  # centre sigma of each DoG, arc minutes
+PRIMARY_ARCMIN = 1.77  # peak response at 4 cycles/degree
+SURROUND_RATIO = 3.0  # s_s / s_c
+DEFAULT_PPD = 60.0  # a 24-inch 1080p screen seen from 95 cm: one pixel per arc minute
+GAMMA = 2.2
+LUMA = (0.2126, 0.7152, 0.0722)  # Rec. 709 weights of the linearised channels
+TRUNCATE = 4.0  # gaussian_filter kernel radius in sigmas
+
+# analytic peak of exp(-u) - exp(-9 u) (see the module docstring)
+_U_PEAK = math.log(3.0) / 4.0
+DOG_PEAK_RESPONSE = (8.0 / 9.0) * 3.0**-0.25
+DOG_GAIN = 1.0 / DOG_PEAK_RESPONSE
+
+
+def sigma_px(sigma_arcmin: float, ppd: float = DEFAULT_PPD) -> float:
+    """A visual angle in arc minutes -> pixels at ``ppd`` pixels per degree."""
+    ppd = as_positive(ppd, "ppd")
+    return as_positive(sigma_arcmin, "sigma_arcmin") / 60.0 * ppd
+
+
+def dog_peak_frequency(sigma_c_px: float) -> float:
+    """Radial frequency (cycles per pixel) where the DoG of centre ``sigma_c_px`` peaks."""
+    return math.sqrt(_U_PEAK / (2.0 * math.pi**2)) / as_positive(sigma_c_px, "sigma_c_px")
+
+
+def dog_response(f: np.ndarray, sigma_c_px: float) -> np.ndarray:
+    """The normalised DoG's radial frequency response at ``f`` (cycles per pixel); peak 1."""
+    u = 2.0 * math.pi**2 * sigma_c_px**2 * np.asarray(f, dtype=np.float64) ** 2
+    return DOG_GAIN * (np.exp(-u) - np.exp(-(SURROUND_RATIO**2) * u))
+
+
+def dog_filter(d: np.ndarray, sigma_c_px: float) -> np.ndarray:
+    """K * d for the normalised DoG of centre ``sigma_c_px`` pixels; d (H, W) float64."""
+    from scipy.ndimage import gaussian_filter
+
+    s = as_positive(sigma_c_px, "sigma_c_px")
+    d = np.asarray(d, dtype=np.float64)
+    centre = gaussian_filter(d, s, mode="constant", cval=0.0, truncate=TRUNCATE)
+    surround = gaussian_filter(d, SURROUND_RATIO * s, mode="constant", cval=0.0, truncate=TRUNCATE)
+    centre -= surround
+    centre *= DOG_GAIN
+    return centre
+
+
+def luminance(rgb: np.ndarray) -> np.ndarray:
+    """Relative luminance (H, W) of display values rgb (H, W, 3): sum_k w_k clamp(v_k)^2.2."""
+    lin = np.clip(rgb, 0.0, 1.0) ** GAMMA
+    return lin @ np.asarray(LUMA)
+
+
+def band_map(
+    rgb: np.ndarray,
+    rgb_ref: np.ndarray,
+    covered: np.ndarray | None = None,
+    ppd: float = DEFAULT_PPD,
+    sigma_arcmin: float = PRIMARY_ARCMIN,
+) -> np.ndarray:
+    """|K * D| (H, W) in luminance units: the bands the mesh adds, at one centre size.
+
+    rgb, rgb_ref: (H, W, 3) float images (mesh, exact); covered: (H, W) bool, pixels covered
+    in both (None: all). Divide by the mean exact luminance to read it as contrast.
+    """
+    rgb, rgb_ref = as_image_pair(rgb, rgb_ref)
+    covered = as_bool_mask(covered, rgb.shape[:2], "covered")
+    d = luminance(rgb) - luminance(rgb_ref)
+    if covered is not None:
+        d[~covered] = 0.0
+    return np.abs(dog_filter(d, sigma_px(sigma_arcmin, ppd)))
+
+
+def spurious_band_contrast(
+    rgb: np.ndarray,
+    rgb_ref: np.ndarray,
+    interior: np.ndarray,
+    covered: np.ndarray | None = None,
+    ppd: float = DEFAULT_PPD,
+    scales_arcmin: tuple[float, ...] = SCALES_ARCMIN,
+) -> dict[str, float]:
+    """SBC of a mesh image against the exact image (fractions, 0.01 = 1 %).
+
+    rgb, rgb_ref: (H, W, 3) float images (mesh, exact); interior: (H, W) bool mask M;
+    covered: (H, W) bool, pixels covered in both images (None: all); ppd: pixels per degree.
+    Returns ``sbc_max`` and ``sbc_p999`` (max over scales of max / 99.9th percentile of
+    |K * D| over M, divided by mean(Y_exact over M)), ``sbc_scale_arcmin`` (the scale giving
+    ``sbc_max``) and per scale ``sbc_max_<arcmin>`` and ``sbc_p999_<arcmin>``
+    (e.g. ``sbc_max_1.77``).
+    """
+    rgb, rgb_ref = as_image_pair(rgb, rgb_ref)
+    shape = rgb.shape[:2]
+    interior = as_bool_mask(interior, shape, "interior")
+    if not interior.any():
+        raise MeshlightError("spurious_band_contrast: the interior mask is empty")
+    covered = as_bool_mask(covered, shape, "covered")
+    y_ref = luminance(rgb_ref)
+    mean_ref = float(y_ref[interior].mean())
+    if mean_ref <= 0.0:
+        raise MeshlightError(
+            "spurious_band_contrast: the exact image is black on the interior mask; "
+            "SBC (contrast relative to the mean luminance) is undefined there"
+        )
+    d = luminance(rgb) - y_ref
+    if covered is not None:
+        d[~covered] = 0.0
+    if not scales_arcmin:
+        raise MeshlightError("spurious_band_contrast: scales_arcmin is empty")
+    out: dict[str, float] = {}
+    peaks, p999s = [], []
+    for arcmin in scales_arcmin:
+        band = np.abs(dog_filter(d, sigma_px(arcmin, ppd)))[interior]
+        peaks.append(float(band.max()) / mean_ref)
+        p999s.append(float(np.percentile(band, 99.9)) / mean_ref)
+        out[f"sbc_max_{arcmin:g}"] = peaks[-1]
+        out[f"sbc_p999_{arcmin:g}"] = p999s[-1]
+    i = int(np.argmax(peaks))
+    out["sbc_max"] = peaks[i]
+    out["sbc_p999"] = max(p999s)
+    out["sbc_scale_arcmin"] = float(scales_arcmin[i])
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# validation (shared with metrics.py): checked float64 arrays or a MeshlightError naming them
+
+
+def as_positive(x: float, name: str) -> float:
+    x = float(x)
+    if not (math.isfinite(x) and x > 0.0):
+        raise MeshlightError(f"{name} must be a positive finite number, got {x!r}")
+    return x
+
+
+def as_image(x: np.ndarray, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim != 3 or a.shape[2] != 3:
+        raise MeshlightError(f"{name} must be an (H, W, 3) RGB image, got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise MeshlightError(f"{name} contains NaN or infinite values")
+    return a
+
+
+def as_image_pair(rgb: np.ndarray, rgb_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a = as_image(rgb, "image")
+    b = as_image(rgb_ref, "reference")
+    if a.shape != b.shape:
+        raise MeshlightError(
+            f"image and reference differ in size: {a.shape[:2]} vs {b.shape[:2]} (H, W); "
+            "render both with the same [image] width and height"
+        )
+    return a, b
+
+
+def as_bool_mask(m: np.ndarray | None, shape: tuple[int, int], name: str) -> np.ndarray | None:
+    if m is None:
+        return None
+    a = np.asarray(m)
+    if a.shape != shape:
+        raise MeshlightError(f"{name} mask has shape {a.shape}, the images are {shape}")
+    if a.dtype != bool:
+        raise MeshlightError(f"{name} mask must be boolean, got dtype {a.dtype}")
+    return a

@@ -1,0 +1,238 @@
+"""The exact reference renderer against hand-computed geometry and lighting."""
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from meshlight.errors import MeshlightError
+from meshlight.render.reference import render_reference
+from meshlight.scene import Scene
+
+N = 65  # odd: the centre pixel's ray is the view axis
+
+
+def small(**tables):
+    return Scene().replace(image={"width": N, "height": N, **tables.pop("image", {})}, **tables)
+
+
+def hand_geometry(width, height, fovy_deg=30.0, eye_z=4.0, radius=1.0, samples=1):
+    """For the on-axis default camera: per sample, does the ray hit, and the unit normal there.
+
+    A ray through image point (x, y) has eye direction (X, Y, -1) with
+    X = (2x/W - 1) tan(fovy/2) W/H and Y = (1 - 2y/H) tan(fovy/2); the sphere sits at
+    (0, 0, -eye_z) in eye space.
+    """
+    t = math.tan(math.radians(fovy_deg) / 2.0)
+    xs = (np.arange(width * samples) + 0.5) / samples
+    ys = (np.arange(height * samples) + 0.5) / samples
+    X = (2.0 * xs / width - 1.0) * t * width / height
+    Y = (1.0 - 2.0 * ys / height) * t
+    d = np.stack(np.broadcast_arrays(X[None, :], Y[:, None], -np.ones((1, 1))), axis=-1)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    c = np.array([0.0, 0.0, -eye_z])
+    b = d @ c
+    disc = b * b - (eye_z**2 - radius**2)
+    hit = disc >= 0.0
+    tt = b - np.sqrt(np.maximum(disc, 0.0))
+    n = (tt[..., None] * d - c) / radius
+    return hit, n, d
+
+
+def test_centre_pixel_is_the_lighting_kernel_at_the_view_normal():
+    ref = render_reference(small())
+    # GL defaults: 0.2 * 0.2 ambient + 0.8 * (n . l) with the headlight l = n = (0, 0, 1)
+    np.testing.assert_allclose(ref.rgb[N // 2, N // 2], [0.84, 0.84, 0.84], atol=1e-12)
+    assert ref.n_dot_v[N // 2, N // 2] == pytest.approx(1.0, abs=1e-12)
+    assert ref.depth[N // 2, N // 2] == pytest.approx(3.0, abs=1e-12)  # |z_eye| of (0, 0, 1)
+
+
+def test_coverage_colour_and_n_dot_v_are_the_exact_sphere():
+    w, h = 48, 40
+    ref = render_reference(Scene().replace(image={"width": w, "height": h}))
+    hit, n, d = hand_geometry(w, h)
+    np.testing.assert_array_equal(ref.mask, hit.astype(float))
+    lit = 0.04 + 0.8 * np.maximum(n[..., 2], 0.0)  # headlight: n . l = n_z (eye = world here)
+    np.testing.assert_allclose(ref.rgb[..., 0][hit], lit[hit], atol=1e-12)
+    np.testing.assert_array_equal(ref.rgb[~hit], 0.0)  # black background
+    np.testing.assert_allclose(ref.n_dot_v[hit], -np.sum(n * d, axis=-1)[hit], atol=1e-12)
+    assert (ref.n_dot_v[~hit] == 0.0).all()
+
+
+def test_coverage_is_the_analytic_disc():
+    scene = Scene().replace(image={"width": 200, "height": 200}, mesh={"sphere": {"radius": 0.8}})
+    ref = render_reference(scene)
+    f_px = 100.0 / math.tan(math.radians(15.0))
+    r_px = f_px * math.tan(math.asin(0.8 / 4.0))  # the outline circle of the on-axis sphere
+    y, x = np.mgrid[0:200, 0:200] + 0.5
+    np.testing.assert_array_equal(ref.mask > 0, np.hypot(x - 100, y - 100) <= r_px)
+    assert ref.outline.radius_px == pytest.approx(r_px, rel=1e-12)
+    assert ref.mask.sum() == pytest.approx(math.pi * r_px**2, abs=2 * r_px**0.5)
+
+
+def test_supersampled_mask_is_the_fraction_of_hitting_samples():
+    s, w = 3, 40
+    ref = render_reference(Scene().replace(image={"width": w, "height": w, "samples": s}))
+    hit, n, d = hand_geometry(w, w, samples=s)
+    np.testing.assert_allclose(ref.mask, hit.reshape(w, s, w, s).mean(axis=(1, 3)), atol=1e-12)
+    colour = np.where(hit, 0.04 + 0.8 * np.maximum(n[..., 2], 0.0), 0.0)
+    box = colour.reshape(w, s, w, s).mean(axis=(1, 3))
+    np.testing.assert_allclose(ref.rgb[..., 1], box, atol=1e-12)
+    # n . v is that of the pixel centre (the middle sample for odd s)
+    centre = -np.sum(n * d, axis=-1)[1::3, 1::3]
+    centre_hit = hit[1::3, 1::3]
+    np.testing.assert_allclose(ref.n_dot_v[centre_hit], centre[centre_hit], atol=1e-12)
+
+
+def test_linear_fog_by_eye_plane_distance():
+    fog = {"mode": "linear", "start": 2.0, "end": 5.0, "color": [0.0, 0.0, 1.0]}
+    ref = render_reference(small(fog=fog))
+    f = (5.0 - 3.0) / (5.0 - 2.0)  # the centre point is 3 from the eye plane
+    np.testing.assert_allclose(
+        ref.rgb[N // 2, N // 2], [f * 0.84, f * 0.84, f * 0.84 + (1 - f)], atol=1e-12
+    )
+    np.testing.assert_array_equal(ref.rgb[0, 0], 0.0)  # the background is not fogged
+
+
+def test_background_colour_and_one_sided_back_faces():
+    # the near plane cuts the front cap away: the inside of the back is seen, back facing
+    cut = {"near": 3.5, "far": 10.0}
+    culled = render_reference(small(camera=cut, image={"background": [0.1, 0.2, 0.3]}))
+    np.testing.assert_array_equal(culled.rgb[N // 2, N // 2], [0.1, 0.2, 0.3])
+    assert culled.mask[N // 2, N // 2] == 0.0
+    shown = render_reference(small(camera=cut, render={"cull_backfaces": False}))
+    # one-sided: lit with +n = (0, 0, -1) at (0, 0, -1): only the ambient 0.04
+    np.testing.assert_allclose(shown.rgb[N // 2, N // 2], 0.04, atol=1e-12)
+    assert shown.n_dot_v[N // 2, N // 2] == pytest.approx(-1.0)
+    assert shown.depth[N // 2, N // 2] == pytest.approx(5.0)
+
+
+def test_eye_inside_the_sphere_two_sided():
+    inside = {"eye": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0]}
+    culled = render_reference(small(camera=inside))
+    assert culled.mask.max() == 0.0 and culled.outline is None
+    two = render_reference(
+        small(camera=inside, render={"cull_backfaces": False}, light_model={"two_side": True})
+    )
+    # the inside at (0, 0, -1) lit with the flipped normal (0, 0, 1): the full 0.84
+    np.testing.assert_allclose(two.rgb[N // 2, N // 2], 0.84, atol=1e-12)
+    assert two.mask.min() == 1.0
+
+
+def test_mesh_scenes_have_no_exact_reference(tmp_path):
+    scene = Scene.from_dict({"mesh": {"path": "bunny.ply"}}, base_dir=tmp_path)
+    with pytest.raises(MeshlightError, match=r"mesh\.sphere.*bunny\.ply"):
+        render_reference(scene)
+
+
+def test_outline_distance_matches_a_brute_force_conic():
+    # an off-axis view: the outline is an ellipse, not a circle
+    scene = Scene().replace(
+        image={"width": 160, "height": 120},
+        camera={"eye": [0.3, 0.2, 3.0], "target": [1.0, 0.6, 0.0], "fovy": 50.0},
+    )
+    ref = render_reference(scene)
+    outline, cam = ref.outline, ref.outline.camera
+    # the tangent cone from the eye, sampled densely and projected by hand
+    c = cam.to_eye(np.zeros((1, 3)))[0]
+    axis = c / np.linalg.norm(c)
+    alpha = math.asin(1.0 / np.linalg.norm(c))
+    e1 = np.cross(axis, [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    phi = np.linspace(0.0, 2.0 * math.pi, 100_000, endpoint=False)[:, None]
+    rays = math.cos(alpha) * axis + math.sin(alpha) * (np.cos(phi) * e1 + np.sin(phi) * e2)
+    p = cam.projection
+    x = (-rays[:, 0] / rays[:, 2] * p[0, 0] + 1.0) * 80.0
+    y = (1.0 + rays[:, 1] / rays[:, 2] * p[1, 1]) * 60.0
+    rng = np.random.default_rng(7)
+    q = rng.uniform([0.0, 0.0], [160.0, 120.0], (100, 2))
+    brute = np.min(np.hypot(q[:, :1] - x[None, :], q[:, 1:] - y[None, :]), axis=1)
+    np.testing.assert_allclose(outline.distance(q[:, 0], q[:, 1]), brute, atol=1e-3)
+    # inside the outline exactly where the pixel centre's ray hits the sphere
+    yy, xx = np.mgrid[0:120, 0:160] + 0.5
+    np.testing.assert_array_equal(outline.contains(xx, yy), ref.mask > 0)
+    # the silhouette circle is tangent: its points are at distance r from the centre and
+    # their direction from the eye is perpendicular to the normal there
+    a = np.cross(outline.circle_normal, [0.0, 0.0, 1.0])
+    point = outline.circle_center + outline.circle_radius * a / np.linalg.norm(a)
+    assert np.linalg.norm(point) == pytest.approx(1.0)
+    assert (cam.eye_position - point) @ point == pytest.approx(0.0, abs=1e-12)
+
+
+def lit_sphere(level, normals="max"):
+    return Scene.from_dict(
+        {
+            "mesh": {"sphere": {"base": "icosahedron", "level": level}, "normals": normals},
+            "image": {"width": 200, "height": 200},
+            "render": {"shading": "phong"},
+            "lights": [{"position": [1.0, 1.0, 2.0, 0.0]}],
+            "material": {"specular": [0.5, 0.5, 0.5], "shininess": 32.0},
+        }
+    )
+
+
+def test_level7_phong_icosphere_agrees_with_the_reference():
+    from meshlight.analysis.metrics import compare
+    from meshlight.render.pipeline import render
+
+    scene = lit_sphere(7, normals="exact")
+    out = compare(render(scene), render_reference(scene), scene)
+    assert out["interior_px"] > 0.8 * math.pi * out["radius_px"] ** 2
+    assert out["shading_rms"] < 1.0  # 1/255; measured about 0.003
+    assert out["shading_max"] < 1.0
+
+
+def test_phong_with_max_normals_converges_at_order_two():
+    from meshlight.analysis.metrics import compare
+    from meshlight.render.pipeline import render
+
+    rms = []
+    for level in (4, 5):
+        scene = lit_sphere(level)
+        rms.append(compare(render(scene), render_reference(scene), scene)["shading_rms"])
+    # edges halve per level: an O(h^2) error falls by 4 (measured 4.0)
+    assert 3.5 < rms[0] / rms[1] < 4.5
+
+
+def test_reference_agrees_with_mesa_to_8_bit_rounding():
+    from meshlight.analysis.metrics import compare
+    from meshlight.render.gl_replay import opengl_available, render_opengl
+    from meshlight.render.pipeline import prepare_mesh
+
+    ok, why = opengl_available()
+    if not ok:
+        if os.environ.get("MESHLIGHT_REQUIRE_OSMESA"):
+            pytest.fail(f"MESHLIGHT_REQUIRE_OSMESA is set but OSMesa is not usable: {why}")
+        pytest.skip(f"Mesa's OSMesa is not available: {why}")
+    # an independent implementation of the GL equation (Mesa's GLSL Phong on a fine mesh):
+    # camera, lights in both spaces, local viewer, spot-free point light and fog conventions
+    scene = Scene.from_dict(
+        {
+            "mesh": {"sphere": {"level": 6}, "normals": "exact"},
+            "image": {"width": 160, "height": 160},
+            "render": {"shading": "phong"},
+            "lights": [
+                {"position": [1.0, 1.0, 2.0, 0.0]},
+                {"position": [-2.0, 0.5, 3.0, 1.0], "diffuse": [0.3, 0.2, 0.1]},
+            ],
+            "material": {"diffuse": [0.7, 0.5, 0.3], "specular": [0.5] * 3, "shininess": 32.0},
+            "light_model": {"local_viewer": True},
+            "fog": {"mode": "linear", "start": 2.0, "end": 6.0, "color": [0.1, 0.1, 0.3]},
+        }
+    )
+    out = compare(render_opengl(scene, prepare_mesh(scene)), render_reference(scene), scene)
+    assert out["shading_rms"] < 0.35  # 8-bit rounding alone: 1 / sqrt(12) = 0.29
+    assert out["shading_max"] < 0.6  # half a level, and the mesh's own error (~0.01)
+    assert out["silhouette_mean_px"] < 0.1  # measured 0.03: the fine mesh's inscribed outline
+
+
+def test_saves_as_an_image(tmp_path):
+    from meshlight.render.image import Image
+
+    ref = render_reference(small())
+    loaded = Image.load(ref.save(tmp_path / "ref.npy"))
+    np.testing.assert_array_equal(loaded.rgb, ref.rgb)
+    np.testing.assert_array_equal(loaded.mask, ref.mask)
+    np.testing.assert_array_equal(ref.to_image().extras["n_dot_v"], ref.n_dot_v)
