@@ -1,0 +1,65 @@
+"""``meshlight demo``: the README's main job (``make demo``).
+
+Runs the default study (data/studies/default.toml: the default scene's sphere over bases,
+levels, normals, shading modes and reflection models) and leaves the tables, charts and the
+report in one folder (default out/demo). A previous demo in that folder is replaced, unless
+``--resume`` continues it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+COMMAND = "demo"
+HELP = "run the default study on the default scene and write its report (make demo)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from .study import add_run_arguments
+
+    p.add_argument("--out", default="out/demo", metavar="DIR", help="folder (default out/demo)")
+    p.add_argument(
+        "--study", metavar="FILE", help="study file (default: data/studies/default.toml)"
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="continue the demo in --out instead of restarting"
+    )
+    add_run_arguments(p)
+    # the demo always prints the recommendation, with the study's own thresholds
+    p.set_defaults(jobs=os.cpu_count() or 1, recommend=True, sbc=None, silhouette_px=None, rms=None)
+
+
+def default_study_path():
+    """data/studies/default.toml of the source tree meshlight runs from."""
+    from pathlib import Path
+
+    return Path(__file__).resolve().parent.parent / "data" / "studies" / "default.toml"
+
+
+def run(args) -> int:
+    import time
+    from pathlib import Path
+
+    from meshlight.analysis.study import clear_study
+    from meshlight.analysis.study_spec import StudySpec
+    from meshlight.errors import MeshlightError
+
+    from .study import print_summary, run_study
+
+    path = Path(args.study) if args.study else default_study_path()
+    if not path.exists():
+        raise MeshlightError(
+            f"the default study {path} is not there (it ships with the source tree); "
+            "run from a meshlight checkout or pass --study FILE"
+        )
+    spec = StudySpec.from_toml(path)
+    out = Path(args.out)
+    resume = args.resume and (out / "study.json").exists()
+    if (out / "study.json").exists() and not resume:
+        clear_study(out)
+    t0 = time.monotonic()
+    result = run_study(None if resume else spec, out, resume, args, label="demo")
+    print_summary(result, args)
+    print(f"demo finished in {time.monotonic() - t0:.1f} s; open {result.report_path}")
+    return 0

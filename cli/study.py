@@ -1,0 +1,241 @@
+"""``meshlight study``: run a tessellation-quality study (a study file, flags, or both).
+
+    meshlight study data/studies/default.toml --out out/study --jobs 2
+    meshlight study --scene scene.toml --base icosahedron,uv --level 0,1,2,3 \\
+        --shading flat,gouraud,phong --out out/s
+    meshlight study --resume out/s --recommend          # finish an interrupted study
+    meshlight study spec.toml --out out/s --dask local:4      # or --dask tcp://HOST:8786
+
+Every finished row is on disk as soon as it completes; Ctrl-C (or SIGTERM) stops cleanly
+and ``--resume DIR`` computes only the missing rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+COMMAND = "study"
+HELP = "sweep tessellations and shading modes against the exact reference; CSV, charts, report"
+
+_LIST_AXES = ("base", "normals", "shading", "reflection")
+_INT_AXES = ("level", "frequency", "size")
+_SHOW_FAILURES = 10
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", nargs="?", help="study file (TOML); flags below override it")
+    p.add_argument("--out", metavar="DIR", help="study folder to create")
+    p.add_argument(
+        "--resume", metavar="DIR", help="continue the study in DIR: compute only missing rows"
+    )
+    add_run_arguments(p)
+    g = p.add_argument_group("axes (comma-separated lists; override the study file)")
+    g.add_argument("--scene", metavar="FILE", help="base scene file (scene_file)")
+    g.add_argument("--base", help="tetrahedron,octahedron,icosahedron,uv")
+    g.add_argument("--level", help="subdivision levels, e.g. 0,1,2,3")
+    g.add_argument("--frequency", help="edge frequencies instead of levels, e.g. 1,2,4,8")
+    g.add_argument("--uv", help="UV sphere stacks x slices, e.g. 8x16,16x32")
+    g.add_argument("--normals", help="uniform,area,angle,max,exact")
+    g.add_argument("--shading", help="flat,gouraud,phong")
+    g.add_argument("--reflection", help="blinn-phong,phong")
+    g.add_argument("--size", help="square image sizes in pixels, e.g. 256,512")
+    g.add_argument("--ppd", help="pixels per degree of visual angle, e.g. 60")
+    g.add_argument("--repeats", type=int, help="renders per row (timings are the median)")
+    g.add_argument("--timeout", type=float, help="seconds a row may take")
+    g.add_argument("--no-images", action="store_true", help="keep no per-row images")
+    add_recommend_arguments(p)
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """--jobs and --dask (shared with ``meshlight demo``)."""
+    p.add_argument(
+        "--jobs", type=int, default=1, metavar="N", help="rows in parallel local processes"
+    )
+    p.add_argument(
+        "--dask",
+        metavar="ADDR",
+        help="run rows on Dask: tcp://HOST:8786 joins a scheduler, local:N starts N workers "
+        '(needs pip install "meshlight[dask]")',
+    )
+
+
+def add_recommend_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("recommendation")
+    g.add_argument(
+        "--recommend",
+        action="store_true",
+        help="print the cheapest configuration meeting the thresholds, and the runner-up",
+    )
+    g.add_argument("--sbc", type=float, help="max spurious band contrast, %% (default 0.5)")
+    g.add_argument(
+        "--silhouette-px", type=float, help="max mean silhouette error, px (default 0.5)"
+    )
+    g.add_argument("--rms", type=float, help="max RMS error in 1/255 (default 1)")
+
+
+def _split(text: str, flag: str, cast=str) -> list:
+    from meshlight.errors import MeshlightError
+
+    try:
+        values = [cast(v.strip()) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise MeshlightError(f"--{flag} {text!r}: expected a comma-separated list") from None
+    if not values:
+        raise MeshlightError(f"--{flag}: give at least one value")
+    return values
+
+
+def _uv(text: str) -> list[list[int]]:
+    from meshlight.errors import MeshlightError
+
+    out = []
+    for item in _split(text, "uv"):
+        a, sep, b = item.lower().partition("x")
+        if not (sep and a.isdigit() and b.isdigit()):
+            raise MeshlightError(f"--uv {item!r}: write stacks x slices as e.g. 16x32")
+        out.append([int(a), int(b)])
+    return out
+
+
+def flag_changes(args) -> dict:
+    """The study-file keys and axes given by flags."""
+    axes: dict = {}
+    for name in _LIST_AXES:
+        if getattr(args, name):
+            axes[name] = _split(getattr(args, name), name)
+    for name in _INT_AXES:
+        if getattr(args, name):
+            axes[name] = _split(getattr(args, name), name, int)
+    if args.ppd:
+        axes["ppd"] = _split(args.ppd, "ppd", float)
+    if args.uv:
+        axes["uv"] = _uv(args.uv)
+    changes: dict = {}
+    if axes:
+        changes["axes"] = axes
+    if args.repeats is not None:
+        changes["repeats"] = args.repeats
+    if args.timeout is not None:
+        changes["timeout"] = args.timeout
+    if args.no_images:
+        changes["images"] = False
+    thresholds = thresholds_from(args)
+    if thresholds:
+        changes["thresholds"] = thresholds
+    return changes
+
+
+def thresholds_from(args) -> dict:
+    out = {}
+    if args.sbc is not None:
+        out["sbc"] = args.sbc / 100.0
+    if args.silhouette_px is not None:
+        out["silhouette_px"] = args.silhouette_px
+    if args.rms is not None:
+        out["rms"] = args.rms
+    return out
+
+
+def build_spec(args):
+    """The StudySpec from the study file and/or flags (None with --resume and no file)."""
+    import tomllib
+    from pathlib import Path
+
+    from meshlight.analysis.study_spec import StudySpec
+    from meshlight.errors import MeshlightError
+
+    changes = flag_changes(args)
+    if args.resume:
+        if changes or args.scene:
+            raise MeshlightError(
+                "--resume takes the study from its folder; drop the axis / repeats / "
+                "threshold flags (start a new --out folder to change them)"
+            )
+        return StudySpec.from_toml(args.spec) if args.spec else None
+    data: dict = {}
+    base_dir, source = Path.cwd(), "the command line"
+    if args.spec:
+        path = Path(args.spec)
+        try:
+            data = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise MeshlightError(f"study file {path} does not exist") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise MeshlightError(f"study file {path} is not valid TOML: {exc}") from None
+        base_dir, source = path.resolve().parent, str(path)
+    if args.scene:
+        data["scene_file"] = str(Path(args.scene).resolve())
+    for key in ("axes", "thresholds"):
+        if key in changes:
+            table = data.get(key, {})
+            if not isinstance(table, dict):
+                raise MeshlightError(f"{source}: {key} must be a table")
+            data[key] = {**table, **changes.pop(key)}
+    data.update(changes)
+    return StudySpec.from_dict(data, base_dir=base_dir, source=source)
+
+
+def run_study(spec, out, resume: bool, args, label: str = "study"):
+    """Run with a progress bar; Ctrl-C / SIGTERM stop cleanly (exit 130) with a resume hint."""
+    from meshlight.analysis.study import study
+
+    from ._progress import ProgressBar
+
+    previous = signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        with ProgressBar(label) as bar:
+            return study(
+                spec, out, jobs=args.jobs, dask=args.dask, resume=resume, progress=bar.update
+            )
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: finished rows are kept in {out}; continue with "
+            f"meshlight study --resume {out}",
+            file=sys.stderr,
+        )
+        raise SystemExit(130) from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def print_summary(result, args) -> None:
+    """Where everything is (stdout), failures, and the recommendation if asked."""
+    from meshlight.analysis.recommend import recommend
+
+    failures = result.failures
+    print(f"rows: {len(result.rows) - len(failures)} ok, {len(failures)} failed")
+    for r in failures[:_SHOW_FAILURES]:
+        params = ", ".join(f"{k} {v}" for k, v in r["params"].items() if v is not None)
+        print(f"  failed {r['id']} ({params}): {r['status']}: {r['error']}")
+    if len(failures) > _SHOW_FAILURES:
+        print(f"  ... and {len(failures) - _SHOW_FAILURES} more (all in the report)")
+    print(f"table:  {result.csv_path}")
+    print(f"json:   {result.json_path}")
+    for path in result.charts.values():
+        print(f"chart:  {path}")
+    print(f"report: {result.report_path}")
+    if getattr(args, "recommend", False):
+        from meshlight.analysis.study import flat_row
+
+        thresholds = {**result.spec.thresholds, **thresholds_from(args)}
+        for rec in recommend([flat_row(r) for r in result.rows], thresholds):
+            print(rec.describe())
+
+
+def run(args) -> int:
+    from meshlight.errors import MeshlightError
+
+    if bool(args.out) == bool(args.resume):
+        raise MeshlightError("give exactly one of --out DIR (a new study) or --resume DIR")
+    spec = build_spec(args)
+    out = args.resume or args.out
+    result = run_study(spec, out, bool(args.resume), args)
+    print_summary(result, args)
+    return 0

@@ -1,0 +1,291 @@
+"""Where study rows run: local worker processes or a Dask cluster.
+
+Both executors take a row function by its dotted name (``"package.module:function"``, so any
+process can import it), a list of ``(key, task)`` pairs, and yield ``(key, outcome)`` as rows
+finish, in completion order: ``outcome`` is what the function returned, or a ``RowFailure``
+when the row never returned (its process died, it passed its time limit, the cluster lost it).
+Rows are independent, so a row's numbers do not depend on where or in which order it ran.
+
+- ``LocalExecutor(jobs)``: ``jobs`` worker processes (fresh interpreters, so no state leaks
+  from the driver and a driver script needs no ``if __name__ == "__main__"`` guard). A row
+  past its time limit is stopped by killing its worker, which is replaced; a worker that
+  dies takes only its current row with it. Workers run in their own session and ignore
+  SIGINT (Ctrl-C is the driver's to handle: it stops them), and exit on their own when the
+  driver disappears (killed, even with SIGKILL).
+- ``DaskExecutor(address)``: ``"tcp://HOST:8786"`` joins a running scheduler, ``"local:N"``
+  starts a LocalCluster of N single-threaded worker processes on 127.0.0.1. Dask reschedules
+  the rows of a lost worker; a row lost too often comes back as a ``RowFailure``. Dask cannot
+  stop a running task, so there the time limit is the row function's own (checked between
+  stages).
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import warnings
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+from ..errors import MeshlightError
+
+#: a row's worker is killed this long after the row's time limit (at most the limit itself),
+#: so a row function that checks its own deadline can report first
+GRACE_S = 5.0
+
+
+@dataclass(frozen=True)
+class RowFailure:
+    """A row that did not return: ``status`` "error" | "timeout", and why."""
+
+    status: str
+    message: str
+
+
+def resolve(name: str):
+    """The function named ``"package.module:function"``."""
+    module, _, attr = name.partition(":")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise MeshlightError(
+            f"row function {name!r} cannot be imported ({exc}); it must be "
+            "'package.module:function' importable by every worker"
+        ) from None
+
+
+# ---- local processes ---------------------------------------------------------------------------
+def _watch_parent(parent: int) -> None:
+    while True:
+        time.sleep(0.5)
+        if os.getppid() != parent:
+            os._exit(3)
+
+
+def worker_main(fd: int, fn_name: str, parent: int) -> None:
+    """A worker process's loop (started by LocalExecutor): receive ``(key, task)`` on the
+    connection ``fd``, send back ``(key, ("ok", result) | ("error", message))``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    conn = Connection(fd)
+    fn = resolve(fn_name)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        key, task = msg
+        try:
+            out: Any = ("ok", fn(task))
+        except Exception as exc:  # the row function should catch its own; this is the net
+            out = ("error", f"{type(exc).__name__}: {exc}")
+        try:
+            conn.send((key, out))
+        except (BrokenPipeError, OSError):
+            return
+
+
+class _Worker:
+    """One worker: a fresh ``python -c`` process (it never re-runs the driver's __main__, as
+    multiprocessing's spawn would) talking over a socket pair; it sees the driver's sys.path,
+    so row functions the driver can import, the worker can too."""
+
+    def __init__(self, fn_name: str):
+        ours, theirs = socket.socketpair()
+        code = (
+            "import sys; from meshlight.analysis.executors import worker_main; "
+            "worker_main(int(sys.argv[1]), sys.argv[2], int(sys.argv[3]))"
+        )
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        self.process = subprocess.Popen(
+            [sys.executable, "-c", code, str(theirs.fileno()), fn_name, str(os.getpid())],
+            pass_fds=(theirs.fileno(),),
+            env=env,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,  # a terminal's Ctrl-C reaches the driver only
+        )
+        theirs.close()
+        self.conn = Connection(ours.detach())
+        self.key: str | None = None
+        self.started = 0.0
+
+    def stop(self, kill: bool = False) -> None:
+        if self.process.poll() is None and not kill:
+            try:
+                self.conn.send(None)
+                self.process.wait(1.0)
+            except (BrokenPipeError, OSError, subprocess.TimeoutExpired):
+                pass
+        if self.process.poll() is None:
+            self.process.kill()
+        self.process.wait()
+        self.conn.close()
+
+
+class LocalExecutor:
+    """Rows on ``jobs`` local worker processes (see the module docstring)."""
+
+    def __init__(self, jobs: int = 1):
+        if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
+            raise MeshlightError(f"--jobs must be a positive integer, got {jobs!r}")
+        self.jobs = jobs
+        self.description = f"{jobs} local process{'es' if jobs > 1 else ''}"
+
+    def run(
+        self, fn_name: str, tasks: Sequence[tuple[str, Any]], timeout_s: float
+    ) -> Iterator[tuple[str, Any]]:
+        """Yield ``(key, result | RowFailure)`` as rows finish; the workers live only as long
+        as this generator (closing it, or an exception in the consumer, stops them)."""
+        pending = deque(tasks)
+        workers = [_Worker(fn_name) for _ in range(min(self.jobs, len(pending)))]
+        limit = timeout_s + min(GRACE_S, timeout_s)
+        try:
+            while pending or any(w.key is not None for w in workers):
+                for w in workers:
+                    if w.key is None and pending:
+                        key, task = pending.popleft()
+                        w.conn.send((key, task))
+                        w.key, w.started = key, time.monotonic()
+                busy = [w for w in workers if w.key is not None]
+                now = time.monotonic()
+                wait_s = max(0.0, min(w.started + limit - now for w in busy))
+                ready = set(wait([w.conn for w in busy], timeout=min(wait_s, 1.0) + 0.01))
+                for i, w in enumerate(workers):
+                    if w is None or w.key is None:
+                        continue
+                    key = w.key
+                    if w.conn in ready:
+                        try:
+                            got_key, (kind, value) = w.conn.recv()
+                        except (EOFError, OSError):
+                            code = w.process.wait()
+                            yield (
+                                key,
+                                RowFailure("error", f"worker process died (exit code {code})"),
+                            )
+                            workers[i] = self._replace(fn_name, w, bool(pending))
+                            continue
+                        w.key = None
+                        if kind == "ok":
+                            yield got_key, value
+                        else:
+                            yield got_key, RowFailure("error", value)
+                    elif time.monotonic() > w.started + limit:
+                        yield (
+                            key,
+                            RowFailure(
+                                "timeout", f"passed its time limit of {timeout_s:g} s; stopped"
+                            ),
+                        )
+                        workers[i] = self._replace(fn_name, w, bool(pending))
+                workers = [w for w in workers if w is not None]
+        finally:
+            for w in workers:
+                if w is not None:
+                    w.stop(kill=w.key is not None)
+
+    @staticmethod
+    def _replace(fn_name: str, worker: _Worker, needed: bool) -> _Worker | None:
+        """Kill a lost worker; start a new one only if rows are still waiting."""
+        worker.stop(kill=True)
+        return _Worker(fn_name) if needed else None
+
+    def close(self) -> None:
+        """Nothing outlives ``run``; here for symmetry with DaskExecutor."""
+
+
+# ---- Dask ----------------------------------------------------------------------------------------
+_DASK_MISSING = (
+    "--dask needs the optional packages dask and distributed: "
+    'pip install "meshlight[dask]" (or pip install dask distributed)'
+)
+
+
+class DaskExecutor:
+    """Rows as Dask tasks (see the module docstring). ``address``: ``"tcp://HOST:PORT"`` or
+    ``"local:N"``."""
+
+    def __init__(self, address: str):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise MeshlightError(_DASK_MISSING) from None
+        self.cluster = None
+        if address.startswith("local:"):
+            n = address.partition(":")[2]
+            if not n.isdigit() or int(n) < 1:
+                raise MeshlightError(
+                    f"--dask {address!r}: local:N needs a positive number of workers N"
+                )
+            with warnings.catch_warnings():  # "port 8787 in use": it takes another, quietly
+                warnings.filterwarnings("ignore", message="Port .* is already in use")
+                self.cluster = LocalCluster(
+                    n_workers=int(n),
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                )
+            self.client = Client(self.cluster)
+            self.description = f"a local Dask cluster of {n} worker processes"
+        elif "://" in address:
+            try:
+                self.client = Client(address, timeout=30)
+            except (OSError, TimeoutError) as exc:
+                raise MeshlightError(
+                    f"--dask {address}: cannot reach the Dask scheduler ({exc}); is "
+                    "`dask scheduler` running there and the port open?"
+                ) from None
+            self.description = f"the Dask scheduler at {address}"
+        else:
+            raise MeshlightError(
+                f"--dask {address!r}: give a scheduler address tcp://HOST:PORT or local:N"
+            )
+
+    def run(
+        self, fn_name: str, tasks: Sequence[tuple[str, Any]], timeout_s: float
+    ) -> Iterator[tuple[str, Any]]:
+        """Yield ``(key, result | RowFailure)`` as the cluster finishes rows."""
+        from distributed import as_completed
+
+        fn = resolve(fn_name)
+        futures = {
+            self.client.submit(fn, task, key=f"meshlight-row-{key}", pure=False): key
+            for key, task in tasks
+        }
+        try:
+            for fut in as_completed(list(futures)):
+                key = futures[fut]
+                if fut.status == "finished":
+                    yield key, fut.result()
+                else:
+                    exc = fut.exception()
+                    yield (
+                        key,
+                        RowFailure("error", f"lost on the cluster: {type(exc).__name__}: {exc}"),
+                    )
+                fut.release()
+        finally:
+            self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def make_executor(jobs: int = 1, dask: str | None = None):
+    """``DaskExecutor(dask)`` when ``dask`` is given, else ``LocalExecutor(jobs)``."""
+    return DaskExecutor(dask) if dask else LocalExecutor(jobs)

@@ -1,0 +1,106 @@
+"""Studies on a real Dask cluster (loopback only): same rows as locally, lost workers, errors."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+import pytest
+
+from meshlight.analysis.study import comparable, flat_row, study
+from meshlight.analysis.study_spec import StudySpec
+from meshlight.errors import MeshlightError
+
+distributed = pytest.importorskip("distributed")
+
+SPEC = {
+    "version": 1,
+    "name": "dask",
+    "kind": "synthetic",
+    "repeats": 1,
+    "timeout": 60,
+    "axes": {
+        "base": ["icosahedron", "tetrahedron"],
+        "level": [0, 1, 2],
+        "shading": ["flat", "phong"],
+    },
+    "synthetic": {"sleep": 0.15, "fail_level": 1},
+}
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as c:
+        yield c
+
+
+def _rows(result):
+    return comparable([flat_row(r) for r in result.rows])
+
+
+def test_dask_study_gives_the_same_rows_as_the_local_run(tmp_path, cluster):
+    spec = StudySpec.from_dict(SPEC, source="dask-test")
+    local = study(spec, tmp_path / "local", jobs=2)
+    seen = []
+    remote = study(
+        spec,
+        tmp_path / "dask",
+        dask=cluster.scheduler_address,
+        progress=lambda d, t: seen.append(d),
+    )
+    assert _rows(remote) == _rows(local)
+    assert seen == list(range(13))  # the bar counts finished rows
+    # the raising rows are recorded with their message; the others completed
+    failed = remote.failures
+    assert len(failed) == 4 and all("synthetic failure at level 1" in r["error"] for r in failed)
+    assert sum(r["status"] == "ok" for r in remote.rows) == 8
+    pids = {r["pid"] for r in remote.rows if r["status"] == "ok"}
+    assert pids <= set(_worker_pids(cluster).values())  # the rows ran on the cluster
+
+
+def _worker_pids(cluster) -> dict[str, int]:
+    with distributed.Client(cluster) as client:
+        return client.run(os.getpid)
+
+
+def test_a_worker_killed_mid_study_loses_no_row(tmp_path, cluster):
+    spec = StudySpec.from_dict(
+        {**SPEC, "synthetic": {"sleep": 0.3}, "axes": {**SPEC["axes"], "level": [0, 1, 2, 3]}},
+        source="dask-kill",
+    )
+    victim = next(iter(_worker_pids(cluster).values()))
+    killed = []
+
+    def progress(done, total):
+        if done == 3 and not killed:
+            os.kill(victim, signal.SIGKILL)
+            killed.append(victim)
+
+    result = study(spec, tmp_path / "out", dask=cluster.scheduler_address, progress=progress)
+    assert killed
+    assert result.missing == [] and len(result.rows) == 16
+    for r in result.rows:  # rescheduled and finished, or recorded as lost: never dropped
+        assert r["status"] == "ok" or "lost on the cluster" in r["error"]
+    assert sum(r["status"] == "ok" for r in result.rows) >= 14
+
+
+def test_local_n_starts_and_stops_its_own_cluster(tmp_path):
+    spec = StudySpec.from_dict(
+        {**SPEC, "synthetic": {"sleep": 0.0, "fail_level": 1}}, source="dask-local"
+    )
+    result = study(spec, tmp_path / "out", dask="local:2")
+    assert len(result.rows) == 12 and len(result.failures) == 4
+
+
+def test_without_dask_the_flag_says_what_to_install(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    spec = StudySpec.from_dict(SPEC, source="no-dask")
+    with pytest.raises(MeshlightError, match=r'pip install "meshlight\[dask\]"'):
+        study(spec, tmp_path / "out", dask="local:2")

@@ -1,0 +1,66 @@
+"""The local process executor: results, errors, dead workers, time limits, clean shutdown.
+
+Row functions here are standard-library functions named by dotted path (importable by any
+worker): math:sqrt returns, math:sqrt(-1) raises, os:_exit kills its worker, time:sleep hangs.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from meshlight.analysis.executors import LocalExecutor, RowFailure, make_executor, resolve
+from meshlight.errors import MeshlightError
+
+
+def _children() -> set[int]:
+    pids: set[int] = set()
+    for task in Path(f"/proc/{os.getpid()}/task").iterdir():
+        text = (task / "children").read_text().split()
+        pids.update(int(p) for p in text)
+    return pids
+
+
+def test_results_are_the_same_whatever_the_number_of_jobs():
+    tasks = [(str(i), float(i * i)) for i in range(7)]
+    one = dict(LocalExecutor(1).run("math:sqrt", tasks, timeout_s=30))
+    three = dict(LocalExecutor(3).run("math:sqrt", tasks, timeout_s=30))
+    assert one == three == {str(i): float(i) for i in range(7)}
+
+
+def test_a_raising_row_a_dying_worker_and_a_hanging_row_are_failures_and_the_rest_finish():
+    before = _children()
+    ex = LocalExecutor(2)
+    sqrt = list(ex.run("math:sqrt", [("a", 4.0), ("b", -1.0), ("c", 9.0)], timeout_s=30))
+    got = dict(sqrt)
+    assert got["a"] == 2.0 and got["c"] == 3.0
+    assert got["b"] == RowFailure("error", "ValueError: math domain error")
+    died = dict(ex.run("os:_exit", [("x", 7)], timeout_s=30))
+    assert died["x"] == RowFailure("error", "worker process died (exit code 7)")
+    hung = dict(ex.run("time:sleep", [("slow", 60.0), ("fast", 0.0)], timeout_s=0.3))
+    assert hung["fast"] is None
+    assert hung["slow"].status == "timeout" and "0.3 s" in hung["slow"].message
+    assert _children() == before  # every worker is gone
+
+
+def test_closing_the_run_early_stops_the_workers():
+    before = _children()
+    run = LocalExecutor(2).run("time:sleep", [(str(i), 0.2) for i in range(6)], timeout_s=30)
+    key, value = next(run)
+    assert value is None
+    assert len(_children() - before) == 2
+    run.close()
+    assert _children() == before
+
+
+def test_bad_arguments_are_user_errors():
+    with pytest.raises(MeshlightError, match="--jobs must be a positive integer"):
+        LocalExecutor(0)
+    with pytest.raises(MeshlightError, match="cannot be imported"):
+        resolve("meshlight.nowhere:f")
+    with pytest.raises(MeshlightError, match="tcp://HOST:PORT or local:N"):
+        make_executor(dask="127.0.0.1:8786")
+    with pytest.raises(MeshlightError, match="positive number of workers"):
+        make_executor(dask="local:zero")

@@ -1,0 +1,257 @@
+"""The study spec, the runner (resume, failures, tables) and the report, on synthetic rows."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+
+from meshlight.analysis.recommend import meets, recommend
+from meshlight.analysis.study import (
+    METRICS,
+    clear_study,
+    comparable,
+    flat_row,
+    load_rows,
+    sphere_counts,
+    study,
+)
+from meshlight.analysis.study_spec import StudySpec, row_hash
+from meshlight.errors import MeshlightError
+
+SYNTHETIC = """
+version = 1
+name = "synthetic"
+kind = "synthetic"
+repeats = 1
+timeout = 20
+[axes]
+base = ["icosahedron", "uv"]
+level = [0, 1, 2]
+uv = [[4, 8], [8, 16]]
+normals = ["uniform", "max"]
+shading = ["flat", "gouraud", "phong"]
+[synthetic]
+sleep = 0.0
+fail_level = 1
+"""
+
+
+def _spec(tmp_path, text=SYNTHETIC, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return StudySpec.from_toml(path)
+
+
+# ---- the spec ------------------------------------------------------------------------------------
+def test_rows_are_the_product_of_the_axes(tmp_path):
+    spec = _spec(tmp_path)
+    rows = spec.rows()
+    # (3 levels + 2 uv) x 2 normals x 3 shadings
+    assert len(rows) == 5 * 2 * 3
+    assert [r.index for r in rows] == list(range(30))
+    first = rows[0]
+    assert first.params["base"] == "icosahedron" and first.params["level"] == 0
+    assert first.scene["mesh"]["sphere"] == {"base": "icosahedron", "level": 0}
+    assert first.scene["render"]["shading"] == "flat"
+    uv = [r for r in rows if r.params["base"] == "uv"]
+    assert {(r.params["stacks"], r.params["slices"]) for r in uv} == {(4, 8), (8, 16)}
+    assert all(r.params["level"] is None for r in uv)
+    assert uv[0].scene["mesh"]["sphere"] == {"base": "uv", "stacks": 4, "slices": 8}
+
+
+def test_row_ids_are_stable_and_depend_only_on_the_configuration(tmp_path):
+    a = _spec(tmp_path).rows()
+    b = _spec(tmp_path, SYNTHETIC.replace("repeats = 1", "repeats = 5"), "b.toml").rows()
+    assert [r.id for r in a] == [r.id for r in b]  # repeats change the measurement only
+    assert len({r.id for r in a}) == len(a)
+    r = a[3]
+    assert r.id == row_hash("synthetic", r.scene, r.params["ppd"], r.synthetic)
+
+
+def test_dotted_free_axis_sets_the_scene_key(tmp_path):
+    text = SYNTHETIC.replace(
+        'shading = ["flat", "gouraud", "phong"]',
+        'shading = ["phong"]\n"material.shininess" = [10.0, 40.0]',
+    )
+    spec = _spec(tmp_path, text, "f.toml")
+    rows = spec.rows()
+    assert len(rows) == 5 * 2 * 2
+    assert {r.scene["material"]["shininess"] for r in rows} == {10.0, 40.0}
+    assert rows[0].params["axis:material.shininess"] == 10.0
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("bogus = 1", "unknown key 'bogus'"),
+        ("[axes]\nlevels = [1]", "axes.levels"),
+        ("[axes]\nlevel = [1]\nfrequency = [2]", "not both"),
+        ("[axes]\nshading = ['toon']", "axes.shading: 'toon'"),
+        ("[axes]\nlevel = [-1]", "axes.level"),
+        ("[axes]\nlevel = [1, 1]", "repeats a value"),
+        ("repeats = 0", "repeats must be >= 1"),
+        ("[thresholds]\nsbc = -1", "thresholds.sbc"),
+        ("[thresholds]\nsbk = 1", "unknown key 'thresholds.sbk'"),
+        ("kind = 'render'\n[synthetic]\nsleep = 1", "only allowed with kind"),
+        ("scene_file = 'nope.toml'", "scene_file 'nope.toml' does not exist"),
+        ("[scene.mesh]\npath = 'bunny.ply'", "mesh.path is not supported"),
+        ("[scene.material]\nshininess = 500.0", "material.shininess"),
+        ("[axes]\n'material.shininess' = [1.0, 200.0]", "row parameters"),
+        ("[axes]\n'camera' = [1]", "unknown key 'axes.camera'"),
+    ],
+)
+def test_bad_study_files_name_the_key_and_file(tmp_path, text, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(MeshlightError) as info:
+        StudySpec.from_toml(path)
+    assert words in str(info.value)
+    assert "bad.toml" in str(info.value)
+
+
+def test_default_study_file_is_valid():
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    spec = StudySpec.from_toml(repo / "data" / "studies" / "default.toml")
+    assert spec.kind == "render"
+    shadings = {r.params["shading"] for r in spec.rows()}
+    assert shadings == {"flat", "gouraud", "phong"}
+
+
+def test_sphere_counts_hand_values():
+    p = dict(base="icosahedron", level=2, frequency=None, stacks=None, slices=None)
+    assert sphere_counts(p) == (162, 480, 320)
+    p = dict(base="tetrahedron", level=None, frequency=3, stacks=None, slices=None)
+    assert sphere_counts(p) == (20, 54, 36)
+    p = dict(base="uv", level=None, frequency=None, stacks=4, slices=8)
+    # 8 slices x (2 pole fans + 2 quad bands of 2 triangles): 48 faces, 2 + 3 * 8 vertices
+    assert sphere_counts(p) == (26, 72, 48)
+
+
+# ---- the runner ----------------------------------------------------------------------------
+def test_study_writes_every_row_tables_and_report(tmp_path):
+    spec = _spec(tmp_path)
+    seen = []
+    result = study(spec, tmp_path / "out", jobs=2, progress=lambda d, t: seen.append((d, t)))
+    out = tmp_path / "out"
+    assert seen[0] == (0, 30) and seen[-1] == (30, 30)
+    assert [d for d, _ in seen] == list(range(31))
+    assert len(list((out / "rows").glob("*.json"))) == 30
+    assert [r["index"] for r in result.rows] == list(range(30))
+    assert result.missing == []
+    # the failing level is recorded with its message; the others completed
+    failed = result.failures
+    assert len(failed) == 2 * 3 and all(r["params"]["level"] == 1 for r in failed)
+    assert all("synthetic failure at level 1" in r["error"] for r in failed)
+    assert all(r["status"] == "ok" for r in result.rows if r["params"]["level"] != 1)
+    # CSV and JSON agree with the row files
+    with open(result.csv_path) as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == 30
+    assert table[0]["id"] == result.rows[0]["id"]
+    assert float(table[0][METRICS["rms"]]) == result.rows[0]["values"][METRICS["rms"]]
+    data = json.loads(result.json_path.read_text())
+    assert len(data["rows"]) == 30 and len(data["failures"]) == 6
+    report = result.report_path.read_text()
+    assert "## Failures" in report and "synthetic failure at level 1" in report
+    for name in ("convergence", "sbc", "pareto", "silhouette"):
+        assert result.charts[name].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"charts/{name}.png" in report
+
+
+def test_resume_computes_only_missing_and_failed_rows(tmp_path):
+    spec = _spec(tmp_path)
+    out = tmp_path / "out"
+    first = study(spec, out, jobs=1)
+    ok_before = {r["id"]: r for r in load_rows(out) if r["status"] == "ok"}
+    # drop two finished rows as if the study had been interrupted
+    gone = list(ok_before)[:2]
+    for i in gone:
+        (out / "rows" / f"{i}.json").unlink()
+    calls = []
+    second = study(None, out, resume=True, progress=lambda d, t: calls.append(d))
+    assert calls[0] == 30 - 2 - 6  # finished rows count as done from the start
+    after = {r["id"]: r for r in load_rows(out)}
+    for i, r in ok_before.items():
+        if i not in gone:
+            assert after[i]["pid"] == r["pid"]  # not recomputed
+    assert comparable([flat_row(r) for r in second.rows]) == comparable(
+        [flat_row(r) for r in first.rows]
+    )
+
+
+def test_resume_refuses_a_different_spec_and_fresh_run_refuses_a_used_folder(tmp_path):
+    spec = _spec(tmp_path)
+    out = tmp_path / "out"
+    study(spec, out)
+    with pytest.raises(MeshlightError, match="already holds a study"):
+        study(spec, out)
+    other = _spec(tmp_path, SYNTHETIC.replace("level = [0, 1, 2]", "level = [0]"), "o.toml")
+    with pytest.raises(MeshlightError, match="different study"):
+        study(other, out, resume=True)
+    with pytest.raises(MeshlightError, match="no study.json"):
+        study(None, tmp_path / "empty", resume=True)
+    clear_study(out)
+    assert not (out / "rows").exists() and not (out / "study.json").exists()
+    study(other, out)  # the cleared folder takes a new study
+
+
+def test_timeout_row_is_recorded_and_the_study_goes_on(tmp_path):
+    text = SYNTHETIC.replace("timeout = 20", "timeout = 0.5").replace(
+        "fail_level = 1", "hang_level = 2"
+    )
+    spec = _spec(
+        tmp_path,
+        text.replace('normals = ["uniform", "max"]', 'normals = ["max"]').replace(
+            'shading = ["flat", "gouraud", "phong"]', 'shading = ["flat"]'
+        ),
+    )
+    result = study(spec, tmp_path / "out", jobs=2)
+    [hung] = result.failures
+    assert hung["params"]["level"] == 2 and hung["status"] == "timeout"
+    assert "time limit" in hung["error"]
+    assert sum(r["status"] == "ok" for r in result.rows) == 4
+
+
+def test_recommendation_is_the_cheapest_row_meeting_every_threshold():
+    def row(i, t, rms, sbc, sil, shading="gouraud"):
+        return {
+            "id": str(i),
+            "status": "ok",
+            "shading": shading,
+            "base": "icosahedron",
+            "level": i,
+            "frequency": None,
+            "stacks": None,
+            "slices": None,
+            "normals": "max",
+            "reflection": "blinn-phong",
+            "size": 256,
+            "ppd": 60.0,
+            "n_faces": 20 * 4**i,
+            "time_total": t,
+            METRICS["rms"]: rms,
+            METRICS["sbc"]: sbc,
+            METRICS["silhouette"]: sil,
+        }
+
+    thr = {"sbc": 0.005, "silhouette_px": 0.5, "rms": 1.0}
+    rows = [
+        row(0, 0.001, 0.5, 0.001, 0.4),
+        row(1, 0.004, 0.9, 0.004, 0.3),  # meets, cheapest meeting... no: row 0 meets too
+        row(2, 0.002, 0.8, 0.006, 0.1),  # SBC too high
+        row(3, 0.003, 0.2, 0.001, 0.2),
+        row(4, 0.0005, 1.0, 0.001, 0.1),  # RMS not below 1/255
+    ]
+    assert [meets(r, thr) for r in rows] == [True, True, False, True, False]
+    [rec] = recommend(rows, thr)
+    assert rec.best["id"] == "0" and rec.runner_up["id"] == "3"
+    assert rec.n_measured == 5 and rec.n_meeting == 3
+    assert "0.5 %" in rec.describe() and "Runner-up" in rec.describe()
+    rows[0][METRICS["sbc"]] = math.nan  # unmeasured never meets
+    [rec] = recommend(rows, thr)
+    assert rec.best["id"] == "3"

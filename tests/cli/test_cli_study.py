@@ -1,0 +1,199 @@
+"""``meshlight study`` and ``meshlight demo``: flags, errors, interruption and --resume."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from meshlight.analysis.study import comparable, flat_row, load_rows, study
+from meshlight.analysis.study_spec import StudySpec
+from meshlight_cli.main import main
+
+SYNTHETIC = """
+version = 1
+name = "cli"
+kind = "synthetic"
+repeats = 1
+timeout = 60
+[axes]
+base = ["icosahedron", "octahedron"]
+level = [0, 1, 2, 3]
+shading = ["flat", "phong"]
+[synthetic]
+sleep = {sleep}
+"""
+
+
+def _write(tmp_path, sleep=0.0):
+    path = tmp_path / "study.toml"
+    path.write_text(SYNTHETIC.format(sleep=sleep))
+    return path
+
+
+def test_flags_override_the_study_file_and_recommend_prints(tmp_path, capsys):
+    spec = _write(tmp_path)
+    out = tmp_path / "out"
+    code = main(
+        [
+            "study",
+            str(spec),
+            "--out",
+            str(out),
+            "--level",
+            "0,2",
+            "--shading",
+            "flat",
+            "--jobs",
+            "2",
+            "--recommend",
+            "--sbc",
+            "100",
+            "--rms",
+            "1000",
+            "--silhouette-px",
+            "1000",
+        ]
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert f"report: {out / 'report.md'}" in text
+    assert "the cheapest configuration meeting SBC < 100 %" in text
+    rows = load_rows(out)
+    assert sorted((r["params"]["base"], r["params"]["level"]) for r in rows) == [
+        ("icosahedron", 0),
+        ("icosahedron", 2),
+        ("octahedron", 0),
+        ("octahedron", 2),
+    ]
+    stored = json.loads((out / "study.json").read_text())
+    assert stored["axes"]["shading"] == ["flat"]
+
+
+def test_a_study_from_flags_alone_renders_real_rows(tmp_path, capsys):
+    scene = Path(__file__).resolve().parents[2] / "data" / "scenes" / "default.toml"
+    out = tmp_path / "flags"
+    argv = [
+        "study",
+        "--scene",
+        str(scene),
+        "--base",
+        "octahedron,uv",
+        "--level",
+        "0,1",
+        "--uv",
+        "4x8",
+        "--shading",
+        "gouraud",
+        "--size",
+        "48",
+        "--repeats",
+        "1",
+        "--no-images",
+        "--out",
+        str(out),
+    ]
+    assert main(argv) == 0
+    rows = {(r["params"]["base"], r["params"]["level"]): r for r in load_rows(out)}
+    assert set(rows) == {("octahedron", 0), ("octahedron", 1), ("uv", None)}
+    assert all(r["status"] == "ok" for r in rows.values()), [r["error"] for r in rows.values()]
+    octa = rows[("octahedron", 1)]["values"]
+    assert (octa["n_vertices"], octa["n_edges"], octa["n_faces"]) == (18, 48, 32)
+    assert octa["q_euler_characteristic"] == 2 and octa["q_watertight"] is True
+    for stage in ("build", "normals", "rasterize", "shade"):
+        assert octa[f"time_{stage}"] > 0
+    assert octa["width"] == 48 and octa["shading_rms"] > 0
+    assert not (out / "images").exists()
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["study", "--out", "A", "--resume", "B"], "exactly one of --out DIR"),
+        (["study", "{spec}", "--out", "{tmp}/o", "--shading", "toon"], "axes.shading: 'toon'"),
+        (["study", "{spec}", "--out", "{tmp}/o", "--uv", "16by32"], "--uv '16by32'"),
+        (["study", "--resume", "{tmp}", "--level", "1"], "--resume takes the study"),
+        (["study", "--resume", "{tmp}"], "no study.json"),
+        (["study", "{tmp}/missing.toml", "--out", "{tmp}/o"], "missing.toml does not exist"),
+    ],
+)
+def test_user_errors_are_one_line_and_exit_2(tmp_path, capsys, argv, words):
+    spec = _write(tmp_path)
+    argv = [a.format(spec=spec, tmp=tmp_path) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and words in err and "Traceback" not in err
+
+
+def _alive(pid: int) -> bool:
+    """Running (a zombie waiting for its reaper counts as gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_driver_killed_then_resume_equals_an_uninterrupted_run(tmp_path, sig):
+    spec_path = _write(tmp_path, sleep=0.25)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "meshlight",
+            "study",
+            str(spec_path),
+            "--out",
+            str(out),
+            "--jobs",
+            "2",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    while len(list((out / "rows").glob("*.json"))) < 4:
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=30)
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 130 and "meshlight study --resume" in err
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    before = {r["id"]: r for r in load_rows(out)}
+    assert 4 <= len(before) < 16
+    # the killed driver's workers do not outlive it
+    workers = {r["pid"] for r in before.values()}
+    t_end = time.monotonic() + 10
+    while any(_alive(p) for p in workers) and time.monotonic() < t_end:
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in workers)
+
+    assert main(["study", "--resume", str(out), "--jobs", "2"]) == 0
+    after = {r["id"]: r for r in load_rows(out)}
+    assert len(after) == 16
+    for i, r in before.items():  # finished rows were not recomputed
+        assert after[i] == r
+    fresh = study(StudySpec.from_toml(spec_path), tmp_path / "ref", jobs=2)
+    resumed = json.loads((out / "results.json").read_text())["rows"]
+    assert comparable(resumed) == comparable([flat_row(r) for r in fresh.rows])
+
+
+def test_demo_runs_a_study_file_into_one_folder_and_replaces_a_previous_demo(tmp_path, capsys):
+    spec = _write(tmp_path)
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--study", str(spec), "--jobs", "2"]) == 0
+    first = capsys.readouterr().out
+    assert f"open {out / 'report.md'}" in first and "For reflection" in first
+    assert (out / "report.md").exists() and (out / "results.csv").exists()
+    assert main(["demo", "--out", str(out), "--study", str(spec), "--jobs", "1"]) == 0
+    assert len(load_rows(out)) == 16
