@@ -1,0 +1,118 @@
+"""``meshlight refine``: view-dependent silhouette refinement through a scene's camera.
+
+    meshlight refine SCENE.toml [--max-error-px E] -o OUT
+    meshlight refine MESH [--original FINE] [--max-error-px E] -o OUT
+
+With a scene, its mesh is built (sphere, or the file simplified if ``mesh.simplify`` asks)
+and refined through the scene's camera and image size; new vertices go onto the sphere, or
+onto the file's original mesh when it was simplified, else onto PN triangles. A bare mesh
+file uses the default scene's camera and image, and PN triangles unless ``--original`` names
+the fine mesh it was simplified from. ``--max-error-px`` defaults to the scene's
+``mesh.refine_silhouette.max_error_px``, else 0.5.
+
+Prints ``key: value`` lines on stdout: faces and vertices before and after, the bound, the
+surface used and the output path. The output format follows OUT's extension.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from meshlight.errors import MeshlightError
+
+COMMAND = "refine"
+HELP = "refine a mesh near its silhouette until the outline is within a pixel bound"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", type=Path, metavar="SCENE_OR_MESH", help="a scene .toml or a mesh")
+    p.add_argument("--max-error-px", type=float, metavar="E", help="outline bound in pixels (0.5)")
+    p.add_argument(
+        "--original", type=Path, metavar="FINE", help="mesh input: the fine mesh to refine onto"
+    )
+    p.add_argument("-o", "--output", type=Path, required=True, help="output mesh file")
+
+
+def _scene_mesh(scene):
+    """(mesh to refine, surface) for a scene: the sphere, or the (simplified) file."""
+    if scene.mesh.sphere is not None:
+        from meshlight.geometry.sphere import sphere
+
+        s = scene.mesh.sphere
+        mesh = sphere(
+            s.base,
+            level=s.level,
+            frequency=s.frequency,
+            stacks=s.stacks,
+            slices=s.slices,
+            radius=s.radius,
+        )
+        original = None
+    else:
+        from meshlight.io import load_mesh
+
+        mesh = original = load_mesh(scene.mesh.path)
+    spec = scene.mesh.simplify
+    if spec is not None:
+        from meshlight.geometry.simplify import simplify
+
+        mesh = simplify(
+            mesh,
+            faces=spec.faces,
+            ratio=spec.ratio,
+            method=spec.method,
+            preserve_border=spec.preserve_border,
+        ).mesh
+    else:
+        original = None
+    return mesh, original
+
+
+def run(args) -> int:
+    from meshlight.geometry.silhouette import refine_silhouette
+    from meshlight.io import save_mesh
+    from meshlight.render.camera import CameraMatrices
+    from meshlight.scene import Scene
+
+    if args.input.suffix.lower() == ".toml":
+        if args.original is not None:
+            raise MeshlightError("refine: --original only applies to a mesh input, not a scene")
+        scene = Scene.from_toml(args.input)
+        mesh, original = _scene_mesh(scene)
+        spec = scene.mesh.refine_silhouette
+        bound = spec.max_error_px if spec is not None else 0.5
+    else:
+        from meshlight.io import load_mesh
+
+        scene = Scene()
+        mesh = load_mesh(args.input)
+        original = load_mesh(args.original) if args.original is not None else None
+        bound = 0.5
+    if args.max_error_px is not None:
+        bound = args.max_error_px
+    if mesh.normal_faces is not None:  # file normals with creases: refine the smooth shape
+        mesh = mesh.with_normals(None)
+    camera = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
+    refined = refine_silhouette(mesh, camera, max_error_px=bound, surface=original)
+    save_mesh(refined, args.output)
+    if original is not None:
+        surface = f"original mesh ({original.n_faces} faces)"
+    elif mesh.surface is not None:
+        surface = "sphere"
+    else:
+        surface = "pn"
+    rows = {
+        "mesh": mesh.name,
+        "faces_before": mesh.n_faces,
+        "faces_after": refined.n_faces,
+        "vertices_before": mesh.n_vertices,
+        "vertices_after": refined.n_vertices,
+        "max_error_px": bound,
+        "surface": surface,
+        "image": f"{camera.width}x{camera.height}",
+        "output": args.output.resolve(),
+    }
+    for key, value in rows.items():
+        print(f"{key}: {value}")
+    return 0

@@ -1,0 +1,233 @@
+"""Mesh simplification to a face budget, one call for three quadric-collapse backends.
+
+- ``"fast"``: fast-simplification (Fast Quadric Mesh Simplification); takes any triangle soup.
+- ``"meshlab"``: pymeshlab's quadric edge collapse (topology and normals preserved, optimal
+  placement).
+- ``"igl"``: libigl's ``qslim`` (Garland-Heckbert quadrics); needs an edge-manifold mesh and
+  cannot pin borders.
+
+Before simplifying, duplicate vertices are welded (within 1e-9 of the bounding-box diagonal)
+and zero-area faces (including faces that repeat a vertex) and unreferenced vertices are
+dropped: quadric collapse otherwise treats a closed mesh stored with split vertices as a set
+of open patches and rips it apart. Afterwards the result gets area-weighted vertex normals,
+and the achieved face count, boundary loops and Euler characteristic before and after are
+reported. Targets are met within these tolerances (closed meshes have an even face count):
+fast within max(2, 1 %) of the target, meshlab within 2 faces, igl at most the target and
+within 2 faces of it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import MeshlightError
+from ..mesh import Mesh
+from .normals import vertex_normals
+from .topology import boundary_half_edges, edge_face_counts, euler_characteristic, weld
+
+METHODS = ("fast", "meshlab", "igl")
+WELD_TOLERANCE = 1e-9  # of the bounding-box diagonal
+ZERO_AREA = 1e-14  # of the squared bounding-box diagonal (twice the area, cross-product norm)
+_INT32_MAX = 2**31 - 1
+
+
+@dataclass(frozen=True)
+class SimplifyResult:
+    """A simplified mesh and what happened to it.
+
+    ``*_before`` describe the cleaned input (after welding and dropping zero-area faces, as
+    the backend saw it); ``welded_vertices`` and ``dropped_faces`` count that clean-up.
+    ``seconds`` is the backend's wall time alone.
+    """
+
+    mesh: Mesh
+    requested_faces: int
+    achieved_faces: int
+    boundary_loops_before: int
+    boundary_loops_after: int
+    euler_before: int
+    euler_after: int
+    seconds: float
+    method: str
+    input_faces: int
+    welded_vertices: int
+    dropped_faces: int
+
+
+def clean(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Weld duplicates, drop zero-area faces and unreferenced vertices.
+
+    Returns (V (k, 3), F (m', 3), welded vertex count, dropped face count).
+    """
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) if len(V) else 0.0
+    Vw, Fw, _ = weld(V, F, WELD_TOLERANCE * diag)
+    welded = len(V) - len(Vw)
+    a, b, c = Vw[Fw[:, 0]], Vw[Fw[:, 1]], Vw[Fw[:, 2]]
+    u, w = b - a, c - a
+    cx = u[:, 1] * w[:, 2] - u[:, 2] * w[:, 1]
+    cy = u[:, 2] * w[:, 0] - u[:, 0] * w[:, 2]
+    cz = u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+    twice_area = np.sqrt(cx * cx + cy * cy + cz * cz)
+    distinct = (Fw[:, 0] != Fw[:, 1]) & (Fw[:, 1] != Fw[:, 2]) & (Fw[:, 2] != Fw[:, 0])
+    keep = distinct & (twice_area > ZERO_AREA * diag * diag)
+    Fk = Fw[keep]
+    Vc, Fc = compact(Vw, Fk)
+    return Vc, Fc, welded, int((~keep).sum())
+
+
+def compact(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop vertices no face uses; returns (V (k, 3), F renumbered (m, 3) int64)."""
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    remap = np.cumsum(used) - 1
+    return V[used], remap[F].astype(np.int64)
+
+
+def count_boundary_loops(F: np.ndarray) -> int:
+    """Connected components of the boundary edges (the boundary loops of a manifold mesh;
+    also defined where non-manifold vertices join loops)."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    a, b = boundary_half_edges(F)
+    if len(a) == 0:
+        return 0
+    verts, inv = np.unique(np.concatenate([a, b]), return_inverse=True)
+    k = len(verts)
+    graph = sp.csr_matrix((np.ones(len(a)), (inv[: len(a)], inv[len(a) :])), shape=(k, k))
+    return int(connected_components(graph, directed=False)[0])
+
+
+def _target(m: int, faces, ratio) -> int:
+    if (faces is None) == (ratio is None):
+        raise MeshlightError("simplify: give exactly one of faces (a count) or ratio (0 < r <= 1)")
+    if faces is not None:
+        if isinstance(faces, bool) or not float(faces).is_integer() or faces < 1:
+            raise MeshlightError(f"simplify: faces must be a positive integer, got {faces!r}")
+        target = int(faces)
+    else:
+        r = float(ratio)
+        if not (np.isfinite(r) and 0.0 < r <= 1.0):
+            raise MeshlightError(f"simplify: ratio must lie in (0, 1], got {ratio!r}")
+        target = max(1, int(round(r * m)))
+    if target > m:
+        raise MeshlightError(
+            f"simplify: faces={target} is more than the mesh's {m} faces (after clean-up); "
+            "ask for fewer"
+        )
+    return target
+
+
+def _edge_manifold(F: np.ndarray, method: str, name: str) -> None:
+    _, count = edge_face_counts(F)
+    bad = int((count > 2).sum())
+    if bad:
+        raise MeshlightError(
+            f"simplify: method {method!r} needs an edge-manifold mesh, but {name} has {bad} "
+            "edges shared by more than two faces; repair it or use method='fast' or 'meshlab'"
+        )
+
+
+def _fast(V, F, target, preserve_border):
+    import fast_simplification
+
+    if target == len(F):
+        return V, F
+    return fast_simplification.simplify(V, F, target_count=target, preserve_border=preserve_border)
+
+
+def _meshlab(V, F, target, preserve_border):
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(V, F.astype(np.int32)))
+    ms.meshing_decimation_quadric_edge_collapse(
+        targetfacenum=int(target),
+        preserveboundary=bool(preserve_border),
+        preservenormal=True,
+        preservetopology=True,
+        optimalplacement=True,
+        autoclean=True,
+    )
+    out = ms.current_mesh()
+    return out.vertex_matrix(), out.face_matrix()
+
+
+def _igl(V, F, target, preserve_border):
+    import igl
+
+    U, G, _, _ = igl.qslim(V, F.astype(np.int32), int(target))
+    return U, G
+
+
+_BACKENDS = {"fast": _fast, "meshlab": _meshlab, "igl": _igl}
+
+
+def simplify(
+    mesh: Mesh,
+    faces: int | None = None,
+    ratio: float | None = None,
+    method: str = "fast",
+    preserve_border: bool = False,
+) -> SimplifyResult:
+    """Simplify ``mesh`` to ``faces`` faces, or to ``ratio`` of its (cleaned) face count.
+
+    method: "fast" | "meshlab" | "igl". preserve_border: keep open borders in place (fast and
+    meshlab; igl cannot, and refuses a mesh with borders when asked). Raises MeshlightError
+    for a bad target or a mesh the backend cannot take (non-manifold for igl, more than
+    2**31 vertices for meshlab and igl).
+    """
+    if method not in METHODS:
+        raise MeshlightError(f"simplify: method must be one of {METHODS}, got {method!r}")
+    if mesh.n_faces == 0:
+        raise MeshlightError(f"simplify: {mesh.name} has no faces")
+    V, F, welded, dropped = clean(mesh.vertices, mesh.faces)
+    if len(F) == 0:
+        raise MeshlightError(f"simplify: {mesh.name} has only zero-area faces")
+    target = _target(len(F), faces, ratio)
+    loops_before = count_boundary_loops(F)
+    euler_before = euler_characteristic(V, F)
+    if method in ("meshlab", "igl") and len(V) > _INT32_MAX:
+        raise MeshlightError(
+            f"simplify: {mesh.name} has {len(V)} vertices, too many for method {method!r} "
+            "(32-bit indices); use method='fast'"
+        )
+    if method == "igl":
+        _edge_manifold(F, method, mesh.name)
+        if preserve_border and loops_before:
+            raise MeshlightError(
+                f"simplify: method 'igl' cannot preserve borders and {mesh.name} has "
+                f"{loops_before} boundary loops; use method='fast' or 'meshlab'"
+            )
+    start = time.perf_counter()
+    U, G = _BACKENDS[method](V, F, target, preserve_border)
+    seconds = time.perf_counter() - start
+    U, G = compact(np.asarray(U, dtype=np.float64), np.asarray(G, dtype=np.int64).reshape(-1, 3))
+    if len(G) == 0:
+        raise MeshlightError(
+            f"simplify: method {method!r} collapsed {mesh.name} to nothing; ask for more faces"
+        )
+    out = Mesh(
+        U,
+        G,
+        normals=vertex_normals(U, G, "area"),
+        surface=mesh.surface,
+        name=f"{mesh.name}-{method}-{len(G)}",
+    )
+    return SimplifyResult(
+        mesh=out,
+        requested_faces=target,
+        achieved_faces=len(G),
+        boundary_loops_before=loops_before,
+        boundary_loops_after=count_boundary_loops(G),
+        euler_before=euler_before,
+        euler_after=euler_characteristic(U, G),
+        seconds=seconds,
+        method=method,
+        input_faces=mesh.n_faces,
+        welded_vertices=welded,
+        dropped_faces=dropped,
+    )
