@@ -1,0 +1,95 @@
+"""``meshlight info``: the quality report of a mesh file or a sphere spec.
+
+    meshlight info MESH [--json]
+
+MESH is a mesh file (OBJ, PLY, STL, OFF, GLB) or a sphere spec: ``BASE`` (level 0),
+``BASE:K`` (K recursive subdivisions), ``BASE:fN`` (frequency N), ``uv:SxL`` (S stacks, L
+slices), BASE one of tetrahedron, octahedron, icosahedron (and ``uv`` alone: 16 x 32).
+Prints the report as an aligned ``key  value`` table on stdout, or as one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+
+from meshlight.errors import MeshlightError
+
+COMMAND = "info"
+HELP = "print the quality report of a mesh file or sphere spec (table or JSON)"
+
+_BASES = ("tetrahedron", "octahedron", "icosahedron", "uv")
+SPEC_HELP = (
+    "mesh file (.obj .ply .stl .off .glb) or sphere spec: icosahedron:3 (level), "
+    "octahedron:f5 (frequency), uv:16x32 (stacks x slices)"
+)
+
+
+def parse_sphere_spec(text: str) -> dict | None:
+    """Keyword arguments of meshlight.sphere for a spec like ``icosahedron:3``, ``octahedron:f5``
+    or ``uv:16x32``; None when ``text`` does not start with a sphere base name."""
+    base, _, detail = text.partition(":")
+    if base not in _BASES:
+        return None
+    if base == "uv":
+        if not detail:
+            return {"base": "uv"}
+        match = re.fullmatch(r"(\d+)x(\d+)", detail)
+        if match:
+            return {"base": "uv", "stacks": int(match[1]), "slices": int(match[2])}
+    elif not detail:
+        return {"base": base, "level": 0}
+    elif re.fullmatch(r"\d+", detail):
+        return {"base": base, "level": int(detail)}
+    elif re.fullmatch(r"[fF]\d+", detail):
+        return {"base": base, "frequency": int(detail[1:])}
+    example = "uv:16x32" if base == "uv" else f"{base}:3 or {base}:f5"
+    raise MeshlightError(f"sphere spec {text!r}: cannot read {detail!r}; write e.g. {example}")
+
+
+def load_mesh_or_sphere(text: str):
+    """The Mesh a MESH argument names: a sphere spec (see :func:`parse_sphere_spec`) or a file."""
+    spec = parse_sphere_spec(text)
+    if spec is not None:
+        from meshlight.geometry.sphere import sphere
+
+        return sphere(**spec)
+    from meshlight.io import load_mesh
+
+    return load_mesh(text)
+
+
+def format_table(report: dict) -> str:
+    """``key  value`` lines, keys padded to one column; floats to 6 significant digits."""
+    width = max(len(k) for k in report)
+    lines = []
+    for key, value in report.items():
+        if value is None:
+            shown = "-"
+        elif isinstance(value, bool):
+            shown = "yes" if value else "no"
+        elif isinstance(value, float):
+            shown = f"{value:.6g}"
+        else:
+            shown = str(value)
+        lines.append(f"{key:<{width}}  {shown}")
+    return "\n".join(lines)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mesh", metavar="MESH", help=SPEC_HELP)
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+
+
+def run(args) -> int:
+    from meshlight.geometry.quality import quality
+
+    report = quality(load_mesh_or_sphere(args.mesh))
+    if args.json:
+        json.dump(report, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(format_table(report))
+    return 0

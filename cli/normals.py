@@ -1,0 +1,63 @@
+"""``meshlight normals``: compute vertex normals and write the mesh with them.
+
+    meshlight normals MESH --weighting W [--crease-angle DEG] -o OUT
+
+MESH is a mesh file or a sphere spec (see ``meshlight info``). W is uniform (the lecture's
+plain average), area, angle, max (Nelson Max, exact on spheres), exact (spheres only) or
+file (keep the file's normals). Faces meeting at a dihedral angle sharper than DEG degrees
+(default 180: none) get separate normals. Prints one summary line on stdout, with the
+number of normals that needed a fallback; the fallback warning itself goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+COMMAND = "normals"
+HELP = "compute vertex normals (uniform, area, angle, max, exact, file) and save the mesh"
+
+_WEIGHTINGS = ("uniform", "area", "angle", "max", "exact", "file")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from meshlight_cli.info import SPEC_HELP
+
+    p.add_argument("mesh", metavar="MESH", help=SPEC_HELP)
+    p.add_argument(
+        "--weighting", "-w", choices=_WEIGHTINGS, default="uniform", help="default uniform"
+    )
+    p.add_argument(
+        "--crease-angle",
+        type=float,
+        default=180.0,
+        metavar="DEG",
+        help="split normals where faces meet sharper than this, degrees (default 180: never)",
+    )
+    p.add_argument("-o", "--output", type=Path, required=True, help="output mesh file")
+
+
+def run(args) -> int:
+    from meshlight.geometry.normals import NormalFallbackWarning, compute_normals
+    from meshlight.io import save_mesh
+    from meshlight_cli.info import load_mesh_or_sphere
+
+    mesh = load_mesh_or_sphere(args.mesh)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NormalFallbackWarning)
+        result = compute_normals(mesh, args.weighting, args.crease_angle)
+    fallbacks = 0
+    for w in caught:
+        if isinstance(w.message, NormalFallbackWarning):
+            fallbacks += w.message.count
+        print(f"warning: {w.message}", file=sys.stderr)
+    save_mesh(result, args.output)
+    per = "per vertex" if result.normal_faces is None else "split at creases"
+    print(
+        f"{result.name}: {len(result.normals)} normals ({args.weighting}, {per}) for "
+        f"{result.n_vertices} vertices, {result.n_faces} faces; fallback normals: {fallbacks} "
+        f"-> {args.output}"
+    )
+    return 0

@@ -1,0 +1,136 @@
+"""The mesh quality report: counts, topology, shape of the triangles, and for spheres how far
+the flat mesh is from the true surface (metrics.md, "Mesh quality").
+
+``quality(mesh)`` returns one flat dict (JSON-ready: ints, floats, bools, None), keys in
+report order. Lengths and areas are in scene units, angles in degrees.
+
+- Counts and topology: ``vertices``, ``edges``, ``faces``, ``euler_characteristic``
+  (V - E + F), ``watertight`` (closed manifold), ``oriented`` (consistently),
+  ``boundary_edges``, ``boundary_loops`` (None when the boundary is not simple loops).
+- Triangle shape: ``face_area_min``/``max``/``ratio`` (max / min; None if a face has zero
+  area, counted in ``zero_area_faces``), ``angle_min_deg``/``angle_max_deg`` over all corners,
+  ``edge_length_min``/``mean``/``max``/``ratio`` (``edge_length_mean`` and ``_max`` are the
+  h of convergence fits), ``valence_min``/``max`` (edges per vertex) and
+  ``irregular_vertices`` (interior valence other than 6, boundary valence other than 4).
+- With ``mesh.surface`` (a sphere of radius r): ``sphere_radius``,
+  ``sphere_deviation_vertices`` (max | |v - c| - r |), ``sphere_deviation_edges`` (the
+  sagitta: max r - |midpoint - c| over edges, r (1 - cos(t/2)) for central angle t),
+  ``sphere_deviation_faces`` (the same at face centroids, larger), ``area_deficit``
+  ((4 pi r^2 - sum of areas) / (4 pi r^2)), and for each weighting of
+  :data:`~meshlight.geometry.normals.WEIGHTINGS` the angle between its vertex normals and
+  the exact ones, ``normal_error_<w>_mean_deg`` and ``normal_error_<w>_max_deg``.
+
+The latitude/longitude sphere's trouble (the lecture's question) shows here: its pole
+fans have valence ``slices``, thin triangles (small ``angle_min_deg``) and a large
+``face_area_ratio``, where a subdivided icosahedron has valence 5 and 6 and near-equal faces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import MeshlightError
+from ..mesh import Mesh
+from . import topology
+from .normals import WEIGHTINGS, corner_angles, face_areas, vertex_normals
+
+
+def angle_between_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) angles in degrees between rows of a (k, 3) and b (k, 3), by atan2 (exact near 0,
+    where arccos of a dot product loses half the digits)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    cx = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    cy = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    cz = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    sine = np.sqrt(cx * cx + cy * cy + cz * cz)
+    return np.degrees(np.arctan2(sine, np.einsum("ij,ij->i", a, b)))
+
+
+def _topology(F: np.ndarray, n: int) -> dict:
+    E, counts = topology.edge_face_counts(F)
+    try:
+        loops = len(topology.boundary_loops(F))
+    except MeshlightError:  # a boundary that is not a set of simple loops
+        loops = None
+    return (
+        {
+            "vertices": n,
+            "edges": len(E),
+            "faces": len(F),
+            "euler_characteristic": n - len(E) + len(F),
+            "watertight": bool(topology.is_closed_manifold(F)),
+            "oriented": bool(topology.is_consistently_oriented(F)),
+            "boundary_edges": int((counts == 1).sum()),
+            "boundary_loops": loops,
+        },
+        E,
+        counts,
+    )
+
+
+def _shape(V: np.ndarray, F: np.ndarray, E: np.ndarray, counts: np.ndarray) -> dict:
+    area = face_areas(V, F)
+    angles = corner_angles(V, F)
+    lengths = np.linalg.norm(V[E[:, 1]] - V[E[:, 0]], axis=1)
+    n = len(V)
+    valence = np.bincount(E.ravel(), minlength=n)
+    on_boundary = np.zeros(n, dtype=bool)
+    on_boundary[E[counts == 1].ravel()] = True
+    used = valence > 0
+    regular = np.where(on_boundary, 4, 6)
+    amin, amax = float(area.min()), float(area.max())
+    lmin = float(lengths.min())
+    return {
+        "face_area_min": amin,
+        "face_area_max": amax,
+        "face_area_ratio": amax / amin if amin > 0 else None,
+        "zero_area_faces": int((area == 0).sum()),
+        "angle_min_deg": float(np.degrees(angles.min())),
+        "angle_max_deg": float(np.degrees(angles.max())),
+        "edge_length_min": lmin,
+        "edge_length_mean": float(lengths.mean()),
+        "edge_length_max": float(lengths.max()),
+        "edge_length_ratio": float(lengths.max()) / lmin if lmin > 0 else None,
+        "valence_min": int(valence[used].min()),
+        "valence_max": int(valence[used].max()),
+        "irregular_vertices": int((used & (valence != regular)).sum()),
+    }, area
+
+
+def _sphere(mesh: Mesh, E: np.ndarray, area: np.ndarray) -> dict:
+    V, F, surface = mesh.vertices, mesh.faces, mesh.surface
+    c, r = np.asarray(surface.center, dtype=np.float64), float(surface.radius)
+
+    def depth(points):  # how far inside the sphere
+        return r - np.linalg.norm(points - c, axis=1)
+
+    full = 4.0 * np.pi * r * r
+    report = {
+        "sphere_radius": r,
+        "sphere_deviation_vertices": float(np.abs(depth(V)).max()),
+        "sphere_deviation_edges": float(depth(0.5 * (V[E[:, 0]] + V[E[:, 1]])).max()),
+        "sphere_deviation_faces": float(depth(V[F].mean(axis=1)).max()),
+        "area_deficit": float((full - area.sum()) / full),
+    }
+    exact = surface.normals_at(V)
+    used = np.zeros(len(V), dtype=bool)
+    used[F.ravel()] = True
+    for weighting in WEIGHTINGS:
+        err = angle_between_deg(vertex_normals(V, F, weighting)[used], exact[used])
+        report[f"normal_error_{weighting}_mean_deg"] = float(err.mean())
+        report[f"normal_error_{weighting}_max_deg"] = float(err.max())
+    return report
+
+
+def quality(mesh: Mesh) -> dict:
+    """The quality report of ``mesh`` (see the module docstring for every key)."""
+    report = {"name": mesh.name}
+    counts, E, edge_counts = _topology(mesh.faces, mesh.n_vertices)
+    report.update(counts)
+    if mesh.n_faces == 0:
+        return report
+    shape, area = _shape(mesh.vertices, mesh.faces, E, edge_counts)
+    report.update(shape)
+    if mesh.surface is not None:
+        report.update(_sphere(mesh, E, area))
+    return report

@@ -1,0 +1,289 @@
+"""Meshes in and out of files, and atomic writes for every file meshlight makes.
+
+Mesh formats, chosen by the file extension: OBJ, PLY, STL, OFF, GLB (read through trimesh,
+with ``process=False`` so nothing is merged or reordered behind your back).
+
+What each format keeps:
+
+- OBJ: positions and normals (``vn``, per corner through ``f v//vn``, so crease normals
+  survive), written with 17 significant digits. On reading, trimesh gives every distinct
+  ``v//vn`` pair its own vertex, so a creased OBJ reads back with split positions.
+- PLY: positions and per-vertex normals (``nx ny nz``), both float64, binary.
+- GLB: positions and ``NORMAL`` (float32, as glTF stores them); the scene's transforms are
+  applied and all its triangle meshes joined.
+- STL: positions (float32) and no vertex normals (only facet normals, recomputed by
+  readers). STL is a triangle soup, so exact duplicate positions are welded on reading:
+  the only sharing the format can mean.
+- OFF: positions only.
+
+PLY and GLB hold one normal per vertex: a mesh with crease normals (``normal_faces``) is
+written with one vertex per distinct (position, normal) pair there.
+
+Every write goes to a temporary file in the target's folder and is renamed over the target
+only when complete (``os.replace``), so a failed write never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import warnings
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MeshlightError
+from .mesh import Mesh
+
+MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
+"""File extensions (lower case, no dot) that load_mesh and save_mesh understand."""
+
+
+# -------------------------------------------------------------------------- atomic writes
+
+# The process umask, read once at import (setting it is the only way to read it, and doing
+# that later could race with threads creating files).
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+def _check_parent(path: Path) -> None:
+    parent = path.parent
+    if not parent.is_dir():
+        raise MeshlightError(f"{path}: the folder {parent} does not exist; create it first")
+
+
+@contextlib.contextmanager
+def atomic_path(path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success it is renamed onto ``path``.
+
+    If the block raises, the temporary file is removed and ``path`` is left as it was.
+    The temporary name keeps the extension, for writers that look at it.
+    """
+    path = Path(path)
+    _check_parent(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def atomic_write(path, writer: Callable[[Path], object]) -> Path:
+    """Call ``writer(tmp_path)`` to write the file, then move it onto ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        writer(tmp)
+    return Path(path)
+
+
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically."""
+    return atomic_write(path, lambda tmp: tmp.write_bytes(data))
+
+
+def atomic_write_text(path, text: str, encoding: str = "utf-8") -> Path:
+    """Write ``text`` to ``path`` atomically (UTF-8 unless told)."""
+    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding=encoding))
+
+
+# ------------------------------------------------------------------------------- reading
+
+
+def _format(path: Path) -> str:
+    ext = path.suffix.lower().lstrip(".")
+    if ext not in MESH_FORMATS:
+        shown = path.suffix or "(no extension)"
+        raise MeshlightError(
+            f"{path}: unknown mesh format {shown}; use one of "
+            + ", ".join(f".{e}" for e in MESH_FORMATS)
+        )
+    return ext
+
+
+def _file_normals(geometry) -> np.ndarray | None:
+    """The vertex normals a trimesh geometry was loaded with (None if the file had none)."""
+    if "vertex_normals" not in geometry._cache:  # reading the property would compute them
+        return None
+    return np.array(geometry.vertex_normals, dtype=np.float64)
+
+
+def _triangle_parts(loaded, path: Path) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
+    """(V, F, N or None) of every triangle mesh in what trimesh loaded, scene transforms
+    applied (normals by the inverse transpose, renormalised)."""
+    import trimesh
+
+    if isinstance(loaded, trimesh.Scene):
+        placed = []
+        for node in loaded.graph.nodes_geometry:
+            transform, geometry_name = loaded.graph[node]
+            placed.append((np.asarray(transform, dtype=np.float64), loaded.geometry[geometry_name]))
+    else:
+        placed = [(np.eye(4), loaded)]
+    parts = []
+    for T, g in placed:
+        if not isinstance(g, trimesh.Trimesh) or len(g.faces) == 0:
+            continue
+        V = np.asarray(g.vertices, dtype=np.float64)
+        N = _file_normals(g)
+        if not np.array_equal(T, np.eye(4)):
+            V = V @ T[:3, :3].T + T[:3, 3]
+            if N is not None:
+                N = N @ np.linalg.inv(T[:3, :3])
+        parts.append((V, np.asarray(g.faces, dtype=np.int64), N))
+    if not parts:
+        raise MeshlightError(
+            f"{path}: the file contains no triangles (empty, or only points or lines)"
+        )
+    return parts
+
+
+def load_mesh(path, name: str | None = None) -> Mesh:
+    """Read a triangle mesh (OBJ, PLY, STL, OFF, GLB; polygons are triangulated).
+
+    Returns a Mesh named ``name`` (default: the file's stem) with the file's vertex normals
+    (rescaled to unit length) when it has them, else ``normals`` None; zero or non-finite
+    file normals are dropped with a warning. See the module docstring for
+    what each format keeps.
+    """
+    import trimesh
+
+    path = Path(path)
+    ext = _format(path)
+    if not path.exists():
+        raise MeshlightError(f"{path}: no such mesh file")
+    if not path.is_file():
+        raise MeshlightError(f"{path}: is not a file")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            loaded = trimesh.load(str(path), file_type=ext, process=False)
+    except Exception as exc:  # trimesh raises anything from its parsers
+        raise MeshlightError(f"{path}: cannot read it as {ext.upper()} ({exc})") from exc
+    parts_V, parts_F, parts_N = zip(*_triangle_parts(loaded, path), strict=True)
+    offsets = np.cumsum([0] + [len(v) for v in parts_V[:-1]])
+    V = np.concatenate(parts_V)
+    F = np.concatenate([f + o for f, o in zip(parts_F, offsets, strict=True)])
+    N = None if any(n is None for n in parts_N) else np.concatenate(parts_N)
+    if ext == "stl":
+        V, index = _weld_exact(V)
+        F = index[F]
+        N = None
+    name = name or path.stem
+    if N is not None:
+        N = _unit_file_normals(N, path)
+    if not np.isfinite(V).all():
+        raise MeshlightError(
+            f"{path}: some vertex coordinates are NaN or infinite; repair the file"
+        )
+    return Mesh(V, F, normals=N, name=name)
+
+
+def _weld_exact(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Merge bit-identical positions, numbered by first appearance: (V_new, old -> new)."""
+    _, first, inverse = np.unique(V, axis=0, return_index=True, return_inverse=True)
+    by_first = np.argsort(first)
+    rank = np.empty_like(by_first)
+    rank[by_first] = np.arange(len(by_first))
+    return V[first[by_first]], rank[inverse.ravel()]
+
+
+def _unit_file_normals(N: np.ndarray, path: Path) -> np.ndarray | None:
+    from .geometry.normals import MeshlightWarning
+
+    length = np.linalg.norm(N, axis=1)
+    bad = ~(np.isfinite(length) & (length > 0))
+    if bad.any():
+        warnings.warn(
+            MeshlightWarning(
+                f"{path}: {int(bad.sum())} of {len(N)} vertex normals in the file are zero or "
+                "not finite; the file's normals are ignored (normals = 'file' will fail)"
+            ),
+            stacklevel=3,
+        )
+        return None
+    off = np.abs(length - 1.0) > 1e-12  # rescale only what is not unit already: exact round trips
+    N[off] /= length[off, None]
+    return N
+
+
+# ------------------------------------------------------------------------------- writing
+
+
+def _per_vertex(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(V, F, N per vertex or None): crease normals split vertices per (position, normal)."""
+    if mesh.normals is None or mesh.normal_faces is None:
+        return mesh.vertices, mesh.faces, mesh.normals
+    pairs = np.stack([mesh.faces.ravel(), mesh.normal_faces.ravel()], axis=1)
+    unique, inverse = np.unique(pairs, axis=0, return_inverse=True)
+    F = inverse.reshape(-1, 3).astype(np.int64)
+    return mesh.vertices[unique[:, 0]], F, mesh.normals[unique[:, 1]]
+
+
+def _obj_text(mesh: Mesh) -> str:
+    V, F = mesh.vertices, mesh.faces + 1
+    parts = [f"# meshlight\no {mesh.name}\n", ("v %.17g %.17g %.17g\n" * len(V)) % tuple(V.ravel())]
+    if mesh.normals is None:
+        parts.append(("f %d %d %d\n" * len(F)) % tuple(F.ravel()))
+    else:
+        N = mesh.normals
+        NF = mesh.corner_normal_index() + 1
+        parts.append(("vn %.17g %.17g %.17g\n" * len(N)) % tuple(N.ravel()))
+        corners = np.stack([F, NF], axis=2).ravel()
+        parts.append(("f %d//%d %d//%d %d//%d\n" * len(F)) % tuple(corners))
+    return "".join(parts)
+
+
+def _ply_bytes(mesh: Mesh) -> bytes:
+    """Binary little-endian PLY with float64 positions (and normals) and int32 faces."""
+    V, F, N = _per_vertex(mesh)
+    fields = [("x", "<f8"), ("y", "<f8"), ("z", "<f8")]
+    if N is not None:
+        fields += [("nx", "<f8"), ("ny", "<f8"), ("nz", "<f8")]
+    vertex = np.empty(len(V), dtype=fields)
+    vertex["x"], vertex["y"], vertex["z"] = V.T
+    if N is not None:
+        vertex["nx"], vertex["ny"], vertex["nz"] = N.T
+    face = np.empty(len(F), dtype=[("n", "u1"), ("v", "<i4", (3,))])
+    face["n"], face["v"] = 3, F
+    props = "".join(f"property double {name}\n" for name, _ in fields)
+    header = (
+        f"ply\nformat binary_little_endian 1.0\ncomment meshlight {mesh.name}\n"
+        f"element vertex {len(V)}\n{props}element face {len(F)}\n"
+        "property list uchar int vertex_indices\nend_header\n"
+    )
+    return header.encode("ascii") + vertex.tobytes() + face.tobytes()
+
+
+def _trimesh_bytes(mesh: Mesh, ext: str) -> bytes:
+    import trimesh
+
+    V, F, N = _per_vertex(mesh)
+    tm = trimesh.Trimesh(V, F, vertex_normals=N, process=False)
+    if ext == "glb":
+        return trimesh.exchange.gltf.export_glb(tm, include_normals=N is not None)
+    if ext == "stl":
+        return trimesh.exchange.stl.export_stl(tm)
+    return trimesh.exchange.off.export_off(tm, digits=17).encode()
+
+
+def save_mesh(mesh: Mesh, path) -> Path:
+    """Write ``mesh`` to ``path`` in the format of its extension, atomically.
+
+    Normals are written where the format can hold them (OBJ, PLY, GLB; see the module
+    docstring). Returns the path.
+    """
+    path = Path(path)
+    ext = _format(path)
+    _check_parent(path)
+    if ext == "obj":
+        return atomic_write_text(path, _obj_text(mesh))
+    if ext == "ply":
+        return atomic_write_bytes(path, _ply_bytes(mesh))
+    return atomic_write_bytes(path, _trimesh_bytes(mesh, ext))

@@ -1,0 +1,98 @@
+"""``meshlight info`` and ``meshlight normals`` end to end through main()."""
+
+import json
+
+import numpy as np
+import pytest
+
+from meshlight.geometry.quality import quality
+from meshlight.geometry.sphere import sphere
+from meshlight.io import load_mesh
+from meshlight_cli.info import parse_sphere_spec
+from meshlight_cli.main import main
+
+
+def test_info_table_is_aligned(capsys):
+    assert main(["info", "octahedron:0"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = dict(line.split(None, 1) for line in lines)
+    assert rows["name"] == "octahedron-L0"
+    assert rows["euler_characteristic"] == "2" and rows["watertight"] == "yes"
+    assert rows["angle_min_deg"] == "60" and rows["face_area_ratio"] == "1"
+    starts = {len(line) - len(line.split(None, 1)[1]) for line in lines}
+    assert len(starts) == 1  # every value starts in the same column
+
+
+def test_info_json_equals_the_report(capsys):
+    assert main(["info", "icosahedron:2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    expected = quality(sphere("icosahedron", level=2))
+    assert report.keys() == expected.keys()
+    assert report["faces"] == 320
+    for key, value in expected.items():
+        if isinstance(value, float):
+            assert report[key] == pytest.approx(value, rel=1e-15), key
+        else:
+            assert report[key] == value, key
+
+
+@pytest.mark.parametrize(
+    "spec, kwargs",
+    [
+        ("icosahedron:3", {"base": "icosahedron", "level": 3}),
+        ("octahedron:f5", {"base": "octahedron", "frequency": 5}),
+        ("tetrahedron", {"base": "tetrahedron", "level": 0}),
+        ("uv:16x32", {"base": "uv", "stacks": 16, "slices": 32}),
+        ("uv", {"base": "uv"}),
+        ("bunny.ply", None),
+    ],
+)
+def test_sphere_specs(spec, kwargs):
+    assert parse_sphere_spec(spec) == kwargs
+
+
+def test_info_on_a_file_and_bad_inputs(tmp_path, capsys):
+    out = tmp_path / "s.off"
+    assert main(["normals", "octahedron:f5", "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["info", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["faces"] == 200 and "sphere_radius" not in report  # a file has no surface
+    assert main(["info", "uv:16by32"]) == 2
+    assert "sphere spec 'uv:16by32'" in capsys.readouterr().err
+    assert main(["info", str(tmp_path / "missing.obj")]) == 2
+    assert "no such mesh file" in capsys.readouterr().err
+
+
+def test_normals_writes_the_mesh_and_a_summary(tmp_path, capsys):
+    out = tmp_path / "ico.ply"
+    assert main(["normals", "icosahedron:2", "--weighting", "max", "-o", str(out)]) == 0
+    summary = capsys.readouterr().out.strip().splitlines()
+    assert len(summary) == 1
+    assert summary[0].startswith("icosahedron-L2: 162 normals (max, per vertex)")
+    assert "fallback normals: 0" in summary[0] and str(out) in summary[0]
+    m = load_mesh(out)
+    np.testing.assert_allclose(m.normals, m.vertices, atol=1e-12)  # Max: exact on the sphere
+
+
+def test_normals_with_crease_and_fallback_count(tmp_path, capsys):
+    src = tmp_path / "fold.obj"  # vertex 1 shared by two opposite faces: the normals cancel
+    src.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 3 2 1\nf 2 4 3\n")
+    out = tmp_path / "fold_out.obj"
+    assert main(["normals", str(src), "-w", "uniform", "--crease-angle", "30", "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "split at creases" in captured.out
+    assert "fallback normals: 0" in captured.out  # split at the fold, nothing cancels
+    assert main(["normals", str(src), "-w", "uniform", "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "fallback normals: 1" in captured.out  # vertex 0: its only two faces cancel
+    assert "warning:" in captured.err and "1 of 4" in captured.err
+
+
+def test_normals_file_weighting_needs_file_normals(tmp_path, capsys):
+    src = tmp_path / "plain.off"
+    assert main(["normals", "tetrahedron:1", "-o", str(src)]) == 0
+    capsys.readouterr()
+    assert main(["normals", str(src), "-w", "file", "-o", str(tmp_path / "x.obj")]) == 2
+    assert "file has no normals" in capsys.readouterr().err
+    assert not (tmp_path / "x.obj").exists()

@@ -1,0 +1,99 @@
+"""The quality report: hand-computed values on regular solids, and the UV sphere's flaws."""
+
+import math
+
+import numpy as np
+import pytest
+
+from meshlight.geometry.normals import WEIGHTINGS
+from meshlight.geometry.quality import angle_between_deg, quality
+from meshlight.geometry.sphere import sphere
+from meshlight.mesh import Mesh
+
+
+def test_octahedron_by_hand():
+    q = quality(sphere("octahedron", level=0, radius=2.0))
+    assert (q["vertices"], q["edges"], q["faces"], q["euler_characteristic"]) == (6, 12, 8, 2)
+    assert q["watertight"] and q["oriented"]
+    assert q["boundary_edges"] == 0 and q["boundary_loops"] == 0
+    edge = 2.0 * math.sqrt(2.0)
+    area = math.sqrt(3.0) / 4.0 * edge**2
+    assert q["face_area_min"] == pytest.approx(area, rel=1e-14)
+    assert q["face_area_ratio"] == pytest.approx(1.0, rel=1e-14)
+    assert q["angle_min_deg"] == pytest.approx(60.0, rel=1e-13)
+    assert q["angle_max_deg"] == pytest.approx(60.0, rel=1e-13)
+    assert q["edge_length_mean"] == pytest.approx(edge, rel=1e-14)
+    assert q["edge_length_ratio"] == pytest.approx(1.0, rel=1e-14)
+    assert (q["valence_min"], q["valence_max"], q["irregular_vertices"]) == (4, 4, 6)
+    # edge midpoint (1, 1, 0) r / sqrt 2 lies at r / sqrt 2; face centroid at r / sqrt 3
+    assert q["sphere_deviation_edges"] == pytest.approx(2.0 * (1 - 1 / math.sqrt(2)), rel=1e-14)
+    assert q["sphere_deviation_faces"] == pytest.approx(2.0 * (1 - 1 / math.sqrt(3)), rel=1e-14)
+    assert q["sphere_deviation_vertices"] < 1e-15
+    full = 4 * math.pi * 4.0
+    assert q["area_deficit"] == pytest.approx((full - 8 * area) / full, rel=1e-14)
+    for w in WEIGHTINGS:  # by symmetry every weighting gives the exact normal
+        assert q[f"normal_error_{w}_max_deg"] < 1e-12
+
+
+def test_tetrahedron_without_surface():
+    V = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=float)
+    F = np.array([[0, 1, 2], [0, 3, 1], [0, 2, 3], [1, 3, 2]])
+    q = quality(Mesh(V, F, name="tet"))
+    assert q["name"] == "tet"
+    assert (q["vertices"], q["edges"], q["faces"], q["euler_characteristic"]) == (4, 6, 4, 2)
+    assert q["watertight"] and q["oriented"]
+    assert q["angle_min_deg"] == pytest.approx(60.0) and q["angle_max_deg"] == pytest.approx(60.0)
+    assert q["valence_max"] == 3
+    assert not any(k.startswith(("sphere", "normal_error", "area_deficit")) for k in q)
+
+
+def test_open_and_misoriented_meshes():
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+    square = quality(Mesh(V, [[0, 1, 2], [0, 2, 3]]))
+    assert square["euler_characteristic"] == 1
+    assert not square["watertight"] and square["oriented"]
+    assert square["boundary_edges"] == 4 and square["boundary_loops"] == 1
+    assert square["angle_max_deg"] == pytest.approx(90.0)
+    assert square["angle_min_deg"] == pytest.approx(45.0)
+    assert square["irregular_vertices"] == 4  # boundary valences 3, 2, 3, 2 (regular: 4)
+    flipped = quality(Mesh(V, [[0, 1, 2], [0, 3, 2]]))
+    assert not flipped["oriented"]
+
+
+def test_zero_area_face_gives_no_area_ratio():
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]], dtype=float)
+    q = quality(Mesh(V, [[0, 1, 2], [0, 1, 3]]))
+    assert q["zero_area_faces"] == 1 and q["face_area_ratio"] is None
+    assert q["angle_max_deg"] == pytest.approx(180.0)
+
+
+def test_sagitta_is_r_one_minus_cos_half_the_central_angle():
+    m = sphere("icosahedron", level=2, radius=1.5)
+    q = quality(m)
+    from meshlight.geometry.topology import edges
+
+    E = edges(m.faces)
+    a, b = m.vertices[E[:, 0]] / 1.5, m.vertices[E[:, 1]] / 1.5
+    t = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+    assert q["sphere_deviation_edges"] == pytest.approx(1.5 * (1 - np.cos(t / 2)).max(), rel=1e-12)
+    assert q["sphere_deviation_faces"] > q["sphere_deviation_edges"]
+    assert q["normal_error_max_max_deg"] < 1e-9
+    assert q["normal_error_uniform_max_deg"] > 0.1
+
+
+def test_the_uv_sphere_shows_what_is_wrong_with_it():
+    uv = quality(sphere("uv", stacks=16, slices=32))  # 960 faces
+    ico = quality(sphere("icosahedron", level=3))  # 1280 faces
+    assert uv["valence_max"] == 32  # the pole fans
+    assert (ico["valence_min"], ico["valence_max"]) == (5, 6)
+    assert uv["angle_min_deg"] < 12.0 < 50.0 < ico["angle_min_deg"]
+    assert uv["face_area_ratio"] > 5.0 > 1.5 > ico["face_area_ratio"]
+    assert uv["edge_length_ratio"] > 5 * ico["edge_length_ratio"]
+    assert uv["normal_error_uniform_max_deg"] > 2 * ico["normal_error_uniform_max_deg"]
+
+
+def test_angle_between_deg_is_accurate_near_zero():
+    a = np.array([[1.0, 0.0, 0.0]])
+    b = np.array([[1.0, 1e-9, 0.0]])
+    assert angle_between_deg(a, b)[0] == pytest.approx(np.degrees(1e-9), rel=1e-9)
+    assert angle_between_deg(a, -a)[0] == pytest.approx(180.0)

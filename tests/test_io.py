@@ -1,0 +1,183 @@
+"""Mesh files in and out (round trips per format, normals, errors) and atomic writes."""
+
+import os
+
+import numpy as np
+import pytest
+import trimesh
+
+from meshlight import io
+from meshlight.errors import MeshlightError
+from meshlight.geometry.normals import crease_normals, vertex_normals
+from meshlight.geometry.sphere import sphere
+from meshlight.io import (
+    atomic_path,
+    atomic_write,
+    atomic_write_bytes,
+    atomic_write_text,
+    load_mesh,
+    save_mesh,
+)
+from meshlight.mesh import Mesh
+
+# format -> (position tolerance, normals kept: tolerance or None)
+FORMATS = {
+    "obj": (0.0, 0.0),
+    "ply": (0.0, 0.0),
+    "off": (0.0, None),
+    "stl": (1e-6, None),  # float32 positions, facet normals only
+    "glb": (1e-6, 1e-6),  # float32 positions and normals
+}
+
+
+def _mesh():
+    m = sphere("icosahedron", level=2, radius=1.3)
+    V = m.vertices + np.array([0.25, -0.5, 1e-3])  # not centred, digits that need 17 places
+    return Mesh(V, m.faces, normals=vertex_normals(V, m.faces, "angle"), name="ico")
+
+
+def _cube():
+    box = trimesh.creation.box()
+    V, F = np.asarray(box.vertices, dtype=float), np.asarray(box.faces)
+    N, NF = crease_normals(V, F, 30.0)
+    return Mesh(V, F, normals=N, normal_faces=NF, name="cube")
+
+
+@pytest.mark.parametrize("ext", sorted(FORMATS))
+def test_round_trip(tmp_path, ext):
+    mesh = _mesh()
+    path = save_mesh(mesh, tmp_path / f"m.{ext}")
+    assert os.listdir(tmp_path) == [f"m.{ext}"]  # no temporary left behind
+    back = load_mesh(path)
+    assert back.name == "m"
+    pos_tol, normal_tol = FORMATS[ext]
+    assert back.n_vertices == mesh.n_vertices and back.n_faces == mesh.n_faces
+    if ext == "stl":  # a triangle soup welded on reading: compare corner positions
+        np.testing.assert_allclose(
+            back.vertices[back.faces], mesh.vertices[mesh.faces], atol=pos_tol
+        )
+    else:
+        np.testing.assert_array_equal(back.faces, mesh.faces)
+        np.testing.assert_allclose(back.vertices, mesh.vertices, rtol=0, atol=pos_tol)
+    if normal_tol is None:
+        assert back.normals is None
+    else:
+        np.testing.assert_allclose(back.normals, mesh.normals, rtol=0, atol=normal_tol)
+
+
+@pytest.mark.parametrize("ext", ["obj", "ply", "glb"])
+def test_crease_normals_survive(tmp_path, ext):
+    cube = _cube()
+    back = load_mesh(save_mesh(cube, tmp_path / f"cube.{ext}"))
+    # per-corner normals are kept; positions are split per (position, normal) pair
+    np.testing.assert_allclose(
+        back.normals[back.corner_normal_index()], cube.normals[cube.normal_faces], atol=1e-6
+    )
+    np.testing.assert_allclose(back.vertices[back.faces], cube.vertices[cube.faces], atol=1e-6)
+
+
+def test_mesh_without_normals_writes_and_reads_none(tmp_path):
+    m = sphere("tetrahedron", level=1)
+    for ext in ("obj", "ply", "glb"):
+        back = load_mesh(save_mesh(m, tmp_path / f"t.{ext}"))
+        assert back.normals is None
+        np.testing.assert_allclose(back.vertices, m.vertices, atol=1e-6)
+
+
+def test_obj_quads_are_triangulated_and_file_normals_kept(tmp_path):
+    path = tmp_path / "quad.obj"
+    path.write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 2\nvn 0 0 2\nvn 0 0 2\nvn 0 0 2\n"
+        "f 1//1 2//2 3//3 4//4\n"
+    )
+    m = load_mesh(path, name="q")
+    assert m.name == "q" and m.n_faces == 2 and m.n_vertices == 4
+    np.testing.assert_array_equal(m.normals, np.tile([0.0, 0.0, 1.0], (4, 1)))  # made unit
+
+
+def test_glb_scene_transforms_are_applied(tmp_path):
+    m = _mesh()
+    tm = trimesh.Trimesh(m.vertices, m.faces, vertex_normals=m.normals, process=False)
+    T = trimesh.transformations.rotation_matrix(0.7, [0, 0, 1])
+    T[:3, 3] = [1.0, 2.0, 3.0]
+    scene = trimesh.Scene()
+    scene.add_geometry(tm, transform=T)
+    path = tmp_path / "scene.glb"
+    path.write_bytes(trimesh.exchange.gltf.export_glb(scene, include_normals=True))
+    back = load_mesh(path)
+    np.testing.assert_allclose(back.vertices, m.vertices @ T[:3, :3].T + T[:3, 3], atol=1e-5)
+    np.testing.assert_allclose(back.normals, m.normals @ T[:3, :3].T, atol=1e-5)
+
+
+def test_load_errors_name_the_path(tmp_path):
+    with pytest.raises(MeshlightError, match=r"missing\.obj: no such mesh file"):
+        load_mesh(tmp_path / "missing.obj")
+    with pytest.raises(MeshlightError, match=r"unknown mesh format \.xyz"):
+        load_mesh(tmp_path / "points.xyz")
+    (tmp_path / "dir.ply").mkdir()
+    with pytest.raises(MeshlightError, match="is not a file"):
+        load_mesh(tmp_path / "dir.ply")
+    bad = tmp_path / "garbage.ply"
+    bad.write_bytes(b"this is not a ply file\n")
+    with pytest.raises(MeshlightError, match=r"garbage\.ply: cannot read it as PLY"):
+        load_mesh(bad)
+    empty = tmp_path / "empty.obj"
+    empty.write_text("")
+    with pytest.raises(MeshlightError, match=r"empty\.obj.*no triangles"):
+        load_mesh(empty)
+    lines = tmp_path / "lines.obj"
+    lines.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2 3\n")
+    with pytest.raises(MeshlightError, match="no triangles"):
+        load_mesh(lines)
+
+
+def test_save_errors(tmp_path):
+    m = _mesh()
+    with pytest.raises(MeshlightError, match=r"unknown mesh format \.vtk"):
+        save_mesh(m, tmp_path / "m.vtk")
+    with pytest.raises(MeshlightError, match="does not exist"):
+        save_mesh(m, tmp_path / "no" / "such" / "m.obj")
+
+
+def test_failed_save_leaves_nothing_and_keeps_the_old_file(tmp_path, monkeypatch):
+    target = tmp_path / "m.glb"
+    target.write_bytes(b"old")
+
+    def broken(mesh, ext):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(io, "_trimesh_bytes", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        save_mesh(_mesh(), target)
+    assert os.listdir(tmp_path) == ["m.glb"] and target.read_bytes() == b"old"
+
+
+def test_atomic_path_renames_on_success_and_cleans_up_on_failure(tmp_path):
+    target = tmp_path / "out.csv"
+    with atomic_path(target) as tmp:
+        assert tmp.parent == tmp_path and tmp.suffix == ".csv" and tmp != target
+        tmp.write_text("a,b\n")
+        assert not target.exists()
+    assert target.read_text() == "a,b\n"
+    assert os.listdir(tmp_path) == ["out.csv"]
+    with pytest.raises(ZeroDivisionError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        1 / 0  # noqa: B018
+    assert target.read_text() == "a,b\n" and os.listdir(tmp_path) == ["out.csv"]
+    assert target.stat().st_mode & 0o777 == 0o666 & ~_umask()  # not mkstemp's 0600
+
+
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_atomic_write_helpers(tmp_path):
+    assert atomic_write_bytes(tmp_path / "b.bin", b"\x00\x01").read_bytes() == b"\x00\x01"
+    assert atomic_write_text(tmp_path / "t.json", "{}\n").read_text() == "{}\n"
+    atomic_write(tmp_path / "w.txt", lambda p: p.write_text("via writer"))
+    assert (tmp_path / "w.txt").read_text() == "via writer"
+    with pytest.raises(MeshlightError, match="does not exist"):
+        atomic_write_text(tmp_path / "nowhere" / "t.txt", "x")
+    assert sorted(os.listdir(tmp_path)) == ["b.bin", "t.json", "w.txt"]
