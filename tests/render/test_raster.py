@@ -1,0 +1,321 @@
+"""The rasterizer: watertight coverage, the fill rule, GL_LESS, barycentrics, odd triangles."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from meshlight.errors import MeshlightError
+from meshlight.geometry.sphere import sphere
+from meshlight.render.camera import CameraMatrices, look_at, perspective
+from meshlight.render.interpolate import interpolate
+from meshlight.render.raster import SUBPIXEL_BITS, rasterize
+
+
+def window_clip(xy, W, H, z=0.5, w=1.0):
+    """Clip coordinates (n, 4) of image points (n, 2) in pixels, window depth z, clip w."""
+    xy = np.asarray(xy, dtype=np.float64)
+    z = np.broadcast_to(np.asarray(z, dtype=np.float64), (len(xy),))
+    w = np.broadcast_to(np.asarray(w, dtype=np.float64), (len(xy),))
+    x_ndc = xy[:, 0] / W * 2.0 - 1.0
+    y_ndc = 1.0 - xy[:, 1] / H * 2.0
+    return np.stack([x_ndc * w, y_ndc * w, (2.0 * z - 1.0) * w, w], axis=1)
+
+
+def camera(W, H, eye=(0.0, 0.0, 4.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fovy=30.0):
+    return CameraMatrices(
+        view=look_at(eye, target, up),
+        projection=perspective(fovy, W / H, 0.1, 100.0),
+        width=W,
+        height=H,
+    )
+
+
+def clip_of(cam, V):
+    return cam.eye_to_clip(cam.to_eye(np.asarray(V, dtype=np.float64)))
+
+
+def reference_raster(clip, F, W, H, cull=True):
+    """A slow, obviously correct rasterizer (a loop over triangles, every pixel tested):
+    the same fixed-point snap and top-left rule, GL_LESS with ties to the first face."""
+    ndc = clip[:, :3] / clip[:, 3:]
+    one = 1 << SUBPIXEL_BITS
+    X = np.rint((ndc[:, 0] + 1) * 0.5 * W * one).astype(np.int64)
+    Y = np.rint((1 - ndc[:, 1]) * 0.5 * H * one).astype(np.int64)
+    Z = (ndc[:, 2] + 1) * 0.5
+    r, c = np.mgrid[0:H, 0:W]
+    px, py = c * one + one // 2, r * one + one // 2
+    best = np.full((H, W), np.inf)
+    face = np.full((H, W), -1)
+    for f, (i, j, k) in enumerate(F):
+        A = (Y[j] - Y[i]) * (X[k] - X[i]) - (X[j] - X[i]) * (Y[k] - Y[i])
+        if A == 0 or (cull and A < 0):
+            continue
+        if A < 0:
+            j, k = k, j
+            A = -A
+        inside = np.ones((H, W), dtype=bool)
+        e = []
+        for a, b in ((j, k), (k, i), (i, j)):
+            dx, dy = X[b] - X[a], Y[b] - Y[a]
+            E = dy * (px - X[a]) - dx * (py - Y[a])
+            top_left = dy > 0 or (dy == 0 and dx < 0)
+            inside &= E >= 0 if top_left else E > 0
+            e.append(E)
+        z = (e[0] * Z[i] + e[1] * Z[j] + e[2] * Z[k]) / A
+        win = inside & (z < best - 1e-9) & (z <= 1.0)
+        best[win] = z[win]
+        face[win] = f
+    return face
+
+
+def test_random_triangles_match_the_reference_rasterizer():
+    rng = np.random.default_rng(7)
+    W, H = 40, 30
+    n = 60
+    xy = rng.uniform(-5, 45, size=(3 * n, 2))
+    xy[: 3 * 20] = rng.uniform(0, 40, size=(60, 2)).round() + 0.5  # vertices on centres
+    z = rng.uniform(0.1, 0.9, size=3 * n)
+    F = np.arange(3 * n).reshape(n, 3)
+    # small triangles too: shrink a third of them around their centroid
+    small = F[40:]
+    cen = xy[small].mean(axis=1, keepdims=True)
+    xy[small] = cen + (xy[small] - cen) * 0.08
+    clip = window_clip(xy, W, H, z=z)
+    for cull in (True, False):
+        frags = rasterize(clip, F, W, H, cull_backfaces=cull)
+        ref = reference_raster(clip, F, W, H, cull=cull)
+        # depth ties between different random triangles are measure-zero
+        assert (frags.face_id == ref).mean() > 0.999
+        assert ((frags.face_id >= 0) == (ref >= 0)).all()
+
+
+@pytest.mark.parametrize("level", range(8))
+def test_icosphere_coverage_is_watertight_at_every_level(level):
+    mesh = sphere("icosahedron", level=level)
+    for W, H, eye in ((160, 120, (0.3, 0.5, 4.0)), (37, 29, (1.0, -2.0, 3.0))):
+        cam = camera(W, H, eye=eye)
+        frags = rasterize(clip_of(cam, mesh.vertices), mesh.faces, W, H)
+        mask = frags.mask
+        assert mask.sum() > 0
+        # no background pixel enclosed by the silhouette: filling holes changes nothing
+        assert (ndimage.binary_fill_holes(mask) == mask).all()
+        assert frags.front_facing[mask].all()
+        if level >= 4:  # and the silhouette is the sphere's disc, to a pixel
+            origin, d = cam.pixel_rays()
+            b = d @ origin
+            inside = b * b - (origin @ origin - 1.0) > 0
+            assert not (ndimage.binary_erosion(inside, iterations=1) & ~mask).any()
+            assert not (mask & ~ndimage.binary_dilation(inside, iterations=1)).any()
+
+
+def test_sub_pixel_triangles_leave_no_holes():
+    mesh = sphere("icosahedron", level=6)  # 82k faces on a 24-pixel disc
+    cam = camera(64, 64, eye=(0.0, 0.0, 10.0))
+    frags = rasterize(clip_of(cam, mesh.vertices), mesh.faces, 64, 64)
+    mask = frags.mask
+    assert 300 < mask.sum() < 700
+    assert (ndimage.binary_fill_holes(mask) == mask).all()
+
+
+def coverage_counts(xy, tris, W, H):
+    """How many of the triangles (each rasterized alone) cover each pixel."""
+    clip = window_clip(xy, W, H)
+    count = np.zeros((H, W), dtype=int)
+    for t in tris:
+        count += rasterize(clip, np.array([t]), W, H, cull_backfaces=False).mask
+    return count
+
+
+def test_shared_diagonal_through_pixel_centres_is_drawn_once():
+    W = H = 8
+    xy = [(0, 0), (8, 0), (8, 8), (0, 8)]  # the diagonal (0,0)-(8,8) hits every centre c+0.5
+    for tris in (([0, 2, 1], [0, 3, 2]), ([0, 1, 2], [0, 2, 3])):
+        assert (coverage_counts(xy, tris, W, H) == 1).all()
+    # the other diagonal too, and an opposite winding
+    assert (coverage_counts(xy, ([1, 3, 0], [1, 2, 3]), W, H) == 1).all()
+
+
+def test_fan_around_a_pixel_centre_covers_every_pixel_once():
+    W = H = 9
+    c = (4.5, 4.5)  # a pixel centre
+    ring = [(0, 0), (4.5, 0), (9, 0), (9, 4.5), (9, 9), (4.5, 9), (0, 9), (0, 4.5)]
+    xy = [c, *ring]
+    tris = [[0, 1 + i, 1 + (i + 1) % 8] for i in range(8)]
+    assert (coverage_counts(xy, tris, W, H) == 1).all()
+
+
+def test_top_left_fill_rule_on_edges_through_centres():
+    W = H = 6
+    # a rectangle [0.5, 3.5] x [0.5, 2.5]: its edges run through pixel centres
+    xy = [(0.5, 0.5), (3.5, 0.5), (3.5, 2.5), (0.5, 2.5)]
+    mask = coverage_counts(xy, ([0, 2, 1], [0, 3, 2]), W, H)
+    expected = np.zeros((H, W), dtype=int)
+    expected[0:2, 0:3] = 1  # top row and left column in, bottom row and right column out
+    assert (mask == expected).all()
+
+
+def quad(x0, y0, x1, y1, base):
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)], [
+        [base, base + 3, base + 2],
+        [base, base + 2, base + 1],
+    ]
+
+
+def test_gl_less_nearer_wins_and_equal_depth_keeps_the_first():
+    W = H = 10
+    xy1, f1 = quad(0, 0, 7, 7, 0)
+    xy2, f2 = quad(3, 3, 10, 10, 4)
+    xy = xy1 + xy2
+    F = np.array(f1 + f2)
+    for z1, z2, winner in ((0.6, 0.4, "second"), (0.4, 0.6, "first"), (0.5, 0.5, "first")):
+        clip = window_clip(xy, W, H, z=[z1] * 4 + [z2] * 4)
+        frags = rasterize(clip, F, W, H, cull_backfaces=False)
+        overlap = frags.face_id[3:7, 3:7]
+        if winner == "first":
+            assert np.isin(overlap, [0, 1]).all()
+        else:
+            assert np.isin(overlap, [2, 3]).all()
+        assert np.isin(frags.face_id[0:3, 0:3], [0, 1]).all()
+        assert np.isin(frags.face_id[7:, 7:], [2, 3]).all()
+        expect_depth = z2 if winner == "second" else z1
+        assert np.allclose(frags.depth[3:7, 3:7], expect_depth, atol=1e-6)
+
+
+def test_perspective_and_screen_interpolation_on_a_slanted_quad():
+    W = H = 64
+    cam = camera(W, H, eye=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), fovy=60.0)
+    # a floor-like quad receding from z = -1 to z = -5 (eye space = world here)
+    V = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -5], [-1, 1, -5]], dtype=float)
+    F = np.array([[0, 1, 2], [0, 2, 3]])
+    frags = rasterize(clip_of(cam, V), F, W, H, cull_backfaces=False)
+    assert frags.pixels.size > 500
+    # exact eye z at each pixel: intersect the pixel's ray with the quad's plane
+    origin, d = cam.pixel_rays()
+    n = np.cross(V[1] - V[0], V[3] - V[0])
+    t = (V[0] - origin) @ n / (d @ n)
+    z_true = (origin[2] + t * d[..., 2]).ravel()[frags.pixels]
+    z_persp = interpolate(frags, V[:, 2], F, "perspective")
+    z_screen = interpolate(frags, V[:, 2], F, "screen")
+    assert np.allclose(z_persp, z_true, rtol=2e-4)  # vertices snap to 1/256 pixel
+    # 1 / z is what is linear in screen space
+    inv_screen = interpolate(frags, 1.0 / V[:, 2], F, "screen")
+    assert np.allclose(inv_screen, 1.0 / z_true, rtol=2e-4)
+    # and screen-linear z is off, by up to a large fraction of the depth range, towards the far end
+    assert (z_screen <= z_persp + 1e-6).all()
+    assert (z_persp - z_screen).max() > 0.5
+    # barycentrics sum to one in both modes
+    assert np.allclose(frags.pixel_bary.sum(axis=0), 1.0, atol=1e-6)
+    assert np.allclose(frags.pixel_bary_screen.sum(axis=0), 1.0, atol=1e-6)
+
+
+def ray_hits(cam, V, F):
+    """Per pixel: (hit mask (H, W), barycentrics (H, W, 3), eye distance t) of the ray through
+    the pixel centre with triangle F[0] (Moller-Trumbore), in front of the near plane."""
+    origin, d = cam.pixel_rays()
+    a, b, c = V[F[0]]
+    e1, e2 = b - a, c - a
+    p = np.cross(d, e2)
+    det = p @ e1
+    s = origin - a
+    u = (p @ s) / det
+    q = np.cross(s, e1)
+    v = (d @ q) / det
+    t = (q @ e2) / det
+    z_eye = cam.to_eye(origin[None] + t[..., None] * d)[..., 2]
+    hit = (u >= 0) & (v >= 0) & (u + v <= 1) & (-z_eye > 0.1)
+    return hit, np.stack([1 - u - v, u, v], axis=-1)
+
+
+def test_triangle_crossing_the_near_plane_is_cut_not_dropped():
+    W = H = 48
+    cam = camera(W, H, eye=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), fovy=60.0)
+    # a floor one unit below the eye: one corner far ahead, two behind the eye
+    V = np.array([[0.0, -1.0, -6.0], [-3.0, -1.0, 2.0], [3.0, -1.0, 3.0]])
+    F = np.array([[0, 1, 2]])
+    frags = rasterize(clip_of(cam, V), F, W, H, cull_backfaces=False)
+    hit, bary = ray_hits(cam, V, F)
+    inner = ndimage.binary_erosion(hit, iterations=1)
+    assert inner.sum() > 100
+    assert frags.mask[inner].all()
+    assert not (frags.mask & ~ndimage.binary_dilation(hit, iterations=1)).any()
+    both = frags.mask & inner
+    # barycentrics refer to the ORIGINAL triangle's corners
+    assert np.allclose(frags.bary[both], bary[both], atol=2e-3)
+    assert (frags.depth[frags.mask] >= 0).all() and (frags.depth[frags.mask] <= 1).all()
+    # the same triangle wound the other way: a clipped back face, corners still its own
+    flipped = rasterize(clip_of(cam, V), np.array([[0, 2, 1]]), W, H, cull_backfaces=False)
+    assert (flipped.mask == frags.mask).all() and not flipped.front_facing.any()
+    assert np.allclose(flipped.bary[both], bary[both][:, [0, 2, 1]], atol=2e-3)
+    assert rasterize(clip_of(cam, V), np.array([[0, 2, 1]]), W, H).pixels.size == 0
+
+
+def test_triangle_behind_the_eye_draws_nothing():
+    W = H = 32
+    cam = camera(W, H, eye=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0))
+    V = np.array([[-1.0, -1.0, 2.0], [1.0, -1.0, 2.0], [0.0, 1.0, 2.0]])
+    for F in ([[0, 1, 2]], [[0, 2, 1]]):
+        frags = rasterize(clip_of(cam, V), np.array(F), W, H, cull_backfaces=False)
+        assert frags.pixels.size == 0
+
+
+def test_huge_triangle_covers_the_screen_exactly():
+    W, H = 64, 48
+    cam = camera(W, H, eye=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), fovy=60.0)
+    V = np.array([[-1e7, -1e7, -3.0], [1e7, -1e7, -3.0], [0.0, 1e7, -3.0]])
+    F = np.array([[0, 1, 2]])
+    frags = rasterize(clip_of(cam, V), F, W, H)
+    assert frags.mask.all()
+    hit, bary = ray_hits(cam, V, F)
+    assert np.allclose(frags.bary, bary, atol=1e-5)
+    z = interpolate(frags, V[:, 2], F)
+    assert np.allclose(z, -3.0)
+
+
+def test_huge_triangles_far_beyond_the_guard_band_keep_exact_edges():
+    # a vertical edge through the image, the other corners a billion pixels away
+    W = H = 16
+    for x_edge, left_cols in ((8.0, 8), (8.5, 8)):
+        xy = [(x_edge, -1e9), (x_edge, 1e9), (-1e9, 0.0), (1e9, 0.0)]
+        clip = window_clip(xy, W, H)
+        left = rasterize(clip, np.array([[0, 1, 2]]), W, H, cull_backfaces=False).mask
+        right = rasterize(clip, np.array([[0, 1, 3]]), W, H, cull_backfaces=False).mask
+        # at 8.5 the edge runs through column 8's centres: it is the right triangle's left edge
+        assert left[:, :left_cols].all() and not left[:, left_cols:].any()
+        assert (left ^ right).all()
+
+
+def test_degenerate_triangles_draw_nothing_and_make_no_nan():
+    W = H = 16
+    xy = [(1, 1), (8, 8), (15, 15), (4, 4), (4, 4), (4, 4), (2.5, 3.5), (2.5, 3.5), (9.5, 3.5)]
+    clip = window_clip(xy, W, H)
+    F = np.array([[0, 1, 2], [3, 4, 5], [6, 7, 8]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with np.errstate(all="raise"):
+            frags = rasterize(clip, F, W, H, cull_backfaces=False)
+    assert frags.pixels.size == 0
+    assert np.isfinite(frags.bary).all() and np.isfinite(frags.depth).all()
+
+
+def test_nan_positions_are_an_error():
+    clip = window_clip([(1, 1), (5, 1), (1, 5)], 8, 8)
+    clip[1, 0] = np.nan
+    with pytest.raises(MeshlightError, match="NaN"):
+        rasterize(clip, np.array([[0, 1, 2]]), 8, 8)
+
+
+def test_backface_culling_and_facing():
+    W = H = 8
+    xy = [(1, 1), (7, 1), (1, 7)]  # (0, 1, 2) runs clockwise in GL's window (y up)
+    clip = window_clip(xy, W, H)
+    assert rasterize(clip, np.array([[0, 1, 2]]), W, H).pixels.size == 0  # culled
+    back = rasterize(clip, np.array([[0, 1, 2]]), W, H, cull_backfaces=False)
+    front = rasterize(clip, np.array([[0, 2, 1]]), W, H)
+    assert back.pixels.size > 0 and not back.front_facing[back.mask].any()
+    assert (front.mask == back.mask).all() and front.front_facing[front.mask].all()
+    # barycentrics stay attached to the right corners whatever the winding
+    assert np.allclose(back.bary[back.mask][:, [0, 2, 1]], front.bary[front.mask], atol=1e-6)

@@ -1,0 +1,150 @@
+"""Flat, Gouraud and Phong shading through the pipeline, against hand-computed colours."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from meshlight.geometry.normals import vertex_normals
+from meshlight.geometry.sphere import sphere
+from meshlight.mesh import Mesh
+from meshlight.render.camera import CameraMatrices
+from meshlight.render.pipeline import render
+from meshlight.scene import Scene
+
+SHADINGS = ("flat", "gouraud", "phong")
+
+
+def scene(**tables) -> Scene:
+    return Scene.from_dict(tables)
+
+
+def with_vertex_normals(mesh: Mesh) -> Mesh:
+    return mesh.with_normals(vertex_normals(mesh.vertices, mesh.faces))
+
+
+def ray_hit(cam: CameraMatrices, V, F, row, col):
+    """(face, barycentrics) of the nearest triangle hit by the ray through pixel (row, col)."""
+    origin, d = cam.pixel_rays()
+    d = d[row, col]
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    e1, e2 = b - a, c - a
+    p = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", p, e1)
+    s = origin - a
+    u = np.einsum("ij,ij->i", p, s) / det
+    q = np.cross(s, e1)
+    v = q @ d / det
+    t = np.einsum("ij,ij->i", q, e2) / det
+    ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+    f = np.flatnonzero(ok)[np.argmin(t[ok])]
+    return f, np.array([1 - u[f] - v[f], u[f], v[f]])
+
+
+def test_default_scene_centre_pixel_is_the_headlight_equation():
+    """Scene(): GL's default light and material light a unit normal as 0.04 + 0.8 n_z."""
+    s = scene(image={"width": 64, "height": 64})
+    mesh = with_vertex_normals(sphere("icosahedron", level=3))
+    cam = CameraMatrices.from_camera(s.camera, 64, 64)
+    r = c = 32
+    f, b = ray_hit(cam, mesh.vertices, mesh.faces, r, c)
+    n = cam.normals_to_eye(mesh.normals[mesh.faces[f]])  # (3, 3) corner normals, eye space
+    gouraud = b @ (0.04 + 0.8 * np.maximum(n[:, 2], 0.0))
+    m = b @ n
+    phong = 0.04 + 0.8 * m[2] / np.linalg.norm(m)
+    img_g = render(s, mesh)
+    img_p = render(s.with_overrides({"render.shading": "phong"}), mesh)
+    assert np.allclose(img_g.rgb[r, c], gouraud, atol=2e-5)
+    assert np.allclose(img_p.rgb[r, c], phong, atol=2e-5)
+    assert abs(phong - 0.84) < 0.01  # and the sphere's own normal there is (0, 0, 1)
+    assert img_g.mask[r, c] == 1.0 and img_g.mask[0, 0] == 0.0
+
+
+def test_shadings_agree_on_a_flat_triangle_lit_by_a_directional_light():
+    V = np.array([[-1.0, -1.0, 0.2], [1.2, -0.8, -0.3], [0.1, 1.1, 0.0]])
+    F = np.array([[0, 1, 2]])
+    n = np.cross(V[1] - V[0], V[2] - V[0])
+    n /= np.linalg.norm(n)
+    mesh = Mesh(V, F, normals=np.tile(n, (3, 1)))
+    for reflection in ("blinn-phong", "phong"):
+        base = scene(
+            image={"width": 48, "height": 40},
+            lights=[{"position": [0.3, 0.5, 1.0, 0.0], "specular": [1, 1, 1]}],
+            material={"specular": [0.7, 0.7, 0.7], "shininess": 20.0},
+            render={"reflection": reflection},
+        )
+        imgs = [render(base.with_overrides({"render.shading": sh}), mesh) for sh in SHADINGS]
+        assert imgs[0].mask.sum() > 200
+        for img in imgs[1:]:
+            assert (img.mask == imgs[0].mask).all()
+            assert np.allclose(img.rgb, imgs[0].rgb, atol=2e-6)
+
+
+@pytest.mark.parametrize("shading", SHADINGS)
+def test_two_sided_lighting_of_an_open_hemisphere_seen_from_inside(shading):
+    full = sphere("icosahedron", level=4)
+    V, F = full.vertices, full.faces
+    back_half = F[V[F].mean(axis=1)[:, 2] < 0.0]  # the far half: we look into its inside
+    used, F_half = np.unique(back_half, return_inverse=True)
+    mesh = with_vertex_normals(Mesh(V[used], F_half.reshape(-1, 3)))
+    s = scene(image={"width": 64, "height": 64}, render={"shading": shading})
+    culled = render(s, mesh)
+    assert culled.mask.sum() == 0  # every face is a back face here
+    one_sided = render(s.with_overrides({"render.cull_backfaces": False}), mesh)
+    two_sided = render(s.with_overrides({"light_model.two_side": True}), mesh)
+    mid = (slice(28, 36), slice(28, 36))
+    assert (one_sided.mask[mid] == 1).all() and (two_sided.mask[mid] == 1).all()
+    # one-sided: +n points away from the headlight, only ambient is left
+    assert np.allclose(one_sided.rgb[mid], 0.04, atol=1e-6)
+    # two-sided: -n faces the viewer, lit as a front face: 0.04 + 0.8 (-n)_z, and in the
+    # middle 8 x 8 pixels the far wall's (-n)_z is above 0.97
+    assert (two_sided.rgb[mid] > 0.04 + 0.8 * 0.97).all() and (two_sided.rgb[mid] <= 0.84).all()
+
+
+def test_crease_normals_through_normal_faces_shade_like_the_same_per_vertex_normals():
+    mesh = with_vertex_normals(sphere("icosahedron", level=2))
+    split = mesh.with_normals(mesh.normals, normal_faces=mesh.faces.copy())
+    for shading in ("gouraud", "phong"):
+        for two in (False, True):
+            s = scene(
+                image={"width": 48, "height": 48},
+                render={"shading": shading, "cull_backfaces": not two},
+                light_model={"two_side": two},
+            )
+            a, b = render(s, mesh), render(s, split)
+            assert np.allclose(a.rgb, b.rgb, atol=1e-6)
+
+
+def test_linear_fog_uses_the_eye_plane_distance_and_spares_the_background():
+    # a square facing the camera at z_eye = -4: linear fog from 0 to 8 gives f = 1 / 2
+    V = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]])
+    F = np.array([[0, 1, 2], [0, 2, 3]])
+    mesh = Mesh(V, F, normals=np.tile([0.0, 0.0, 1.0], (4, 1)))
+    base = dict(image={"width": 32, "height": 32, "background": [0.2, 0.3, 0.4]})
+    plain = render(scene(**base), mesh)
+    fogged = render(
+        scene(**base, fog={"mode": "linear", "start": 0.0, "end": 8.0, "color": [1.0, 0.0, 0.5]}),
+        mesh,
+    )
+    inside = plain.mask == 1
+    assert np.allclose(plain.rgb[inside], 0.84)
+    assert np.allclose(fogged.rgb[inside], 0.5 * 0.84 + 0.5 * np.array([1.0, 0.0, 0.5]))
+    assert np.allclose(fogged.rgb[~inside], [0.2, 0.3, 0.4])
+    exp2 = render(scene(**base, fog={"mode": "exp2", "density": 0.25, "color": [0, 0, 0]}), mesh)
+    assert np.allclose(exp2.rgb[inside], 0.84 * np.exp(-1.0))
+
+
+def test_screen_linear_gouraud_differs_from_perspective_on_a_receding_strip():
+    # colours vary along a strip receding in depth: screen-linear interpolation shifts them
+    V = np.array([[-1.0, -1.0, 2.0], [1.0, -1.0, 2.0], [1.0, 1.0, -6.0], [-1.0, 1.0, -6.0]])
+    F = np.array([[0, 1, 2], [0, 2, 3]])
+    n = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    mesh = Mesh(V, F, normals=n)
+    s = scene(image={"width": 40, "height": 40}, render={"cull_backfaces": False})
+    persp = render(s, mesh)
+    screen = render(s.with_overrides({"render.interpolation": "screen"}), mesh)
+    both = (persp.mask == 1) & (screen.mask == 1)
+    diff = screen.rgb[both] - persp.rgb[both]
+    # the near (bright) end covers more of the screen than of the surface: at a pixel the
+    # true, perspective-correct point lies nearer to it than screen-linear weights say
+    assert (diff <= 1e-6).all() and diff.min() < -0.05
