@@ -8,9 +8,9 @@ A point v = (x, y, z, w) is inside a plane p (4,) when p . v >= 0. The view volu
 - the near plane (z + w >= 0, which also keeps w > 0 so the divide is safe) and four
   guard-band planes |x|, |y| <= G w, against which triangles are really cut (Sutherland-
   Hodgman), so that what reaches the rasterizer has finite window coordinates small enough
-  for exact int64 edge functions. The side and far planes need no cutting: the rasterizer
-  only visits pixels inside the image and drops fragments with window depth > 1, which is
-  the same as clipping there.
+  for exact fixed-point edge functions (``raster.py``). The side and far planes need no
+  cutting: the rasterizer only visits pixels inside the image and drops fragments with
+  window depth > 1, which is the same as clipping there.
 
 Clipping keeps, for every new vertex, its barycentric coordinates with respect to the
 original triangle's three corners, so fragments can refer to the original face.

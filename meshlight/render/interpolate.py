@@ -35,16 +35,20 @@ def corner_rows(frags: Fragments, attribute_faces: np.ndarray) -> list[np.ndarra
 
 
 def blend(w: np.ndarray, table: np.ndarray, rows: list[np.ndarray]) -> np.ndarray:
-    """sum_k w[k] * table[rows[k]]: (P, c) in the table's float dtype (float32 at least)."""
+    """sum_k w[k] * table[rows[k]]: (P, c) in the table's float dtype (float32 at least).
+
+    Computed channel by channel (1-D gathers are much faster than gathers of short rows);
+    the result is a column-major (P, c) array.
+    """
     dt = np.result_type(table.dtype, np.float32)
     table = table.astype(dt, copy=False)
-    out = np.take(table, rows[0], axis=0)
-    out *= w[0][:, None]
-    for k in (1, 2):
-        v = np.take(table, rows[k], axis=0)
-        v *= w[k][:, None]
-        out += v
-    return out
+    out = np.empty((table.shape[1], len(rows[0])), dtype=dt)
+    for ch in range(table.shape[1]):
+        col, o = table[:, ch], out[ch]
+        np.multiply(np.take(col, rows[0]), w[0], out=o)
+        for k in (1, 2):
+            o += np.take(col, rows[k]) * w[k]
+    return out.T
 
 
 def interpolate(

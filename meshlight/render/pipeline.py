@@ -67,25 +67,33 @@ def prepare_mesh(scene: Scene, timings: dict[str, float] | None = None) -> Mesh:
 
     Builds the sphere or loads ``mesh.path``, simplifies it if ``mesh.simplify`` asks,
     computes normals (``mesh.normals`` weighting, ``mesh.crease_angle`` degrees) and refines
-    the silhouette for the scene's camera if ``mesh.refine_silhouette`` asks (after the
-    normals: the refined mesh carries normals at its new vertices). Records seconds in
-    ``timings`` (module imports excluded): "build" (build, simplify, refine) and "normals".
+    the silhouette for the scene's camera if ``mesh.refine_silhouette`` asks. Refinement
+    comes after the normals, so the old vertices keep theirs and the new ones get the
+    surface's; with creases (crease_angle < 180, per-corner normals, which refinement cannot
+    carry) it comes first and the normals are computed on the refined mesh. Records seconds
+    in ``timings`` (module imports excluded): "build" (build, simplify, refine), "normals".
     """
     timings = {} if timings is None else timings
     spec = scene.mesh
     mesh = _build(scene, timings)
     compute_normals = _lazy("meshlight.geometry.normals", "compute_normals", "mesh.normals")
+    refine_first = spec.refine_silhouette is not None and spec.crease_angle < 180.0
+    if refine_first:
+        mesh = _refine(scene, mesh, timings)
     t0 = time.perf_counter()
     mesh = compute_normals(mesh, spec.normals, crease_angle_deg=spec.crease_angle)
     _add(timings, "normals", time.perf_counter() - t0)
-    if spec.refine_silhouette is not None:
-        refine = _lazy(
-            "meshlight.geometry.silhouette", "refine_silhouette", "mesh.refine_silhouette"
-        )
-        t0 = time.perf_counter()
-        camera = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
-        mesh = refine(mesh, camera, max_error_px=spec.refine_silhouette.max_error_px)
-        _add(timings, "build", time.perf_counter() - t0)
+    if spec.refine_silhouette is not None and not refine_first:
+        mesh = _refine(scene, mesh, timings)
+    return mesh
+
+
+def _refine(scene: Scene, mesh: Mesh, timings: dict[str, float]) -> Mesh:
+    refine = _lazy("meshlight.geometry.silhouette", "refine_silhouette", "mesh.refine_silhouette")
+    t0 = time.perf_counter()
+    camera = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
+    mesh = refine(mesh, camera, max_error_px=scene.mesh.refine_silhouette.max_error_px)
+    _add(timings, "build", time.perf_counter() - t0)
     return mesh
 
 
@@ -119,7 +127,7 @@ def render(
 
     t0 = time.perf_counter()
     cam = CameraMatrices.from_camera(scene.camera, W * s, H * s)
-    xyz = np.ascontiguousarray(mesh.vertices.T)
+    xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
     clip = _transform(cam.projection @ cam.view, xyz, 4)
     frags = rasterize(
         clip.T,

@@ -13,11 +13,11 @@ How (the way GPUs and Mesa's llvmpipe do it):
   every pixel centre is covered exactly once: coverage is watertight by construction,
   sub-pixel triangles included.
 - Front faces are counter-clockwise in GL's window (y up), as glFrontFace(GL_CCW).
-- Triangles are binned by the power-of-two size class of their pixel bounding box's height.
-  A box of one pixel is tested directly; otherwise every row of the box gets its exact span
-  of covered centres from the three edge functions (a centre is covered iff it lies in all
-  three half-rows), for all triangles of a class at once by broadcasting, and only the
-  covered pixels are enumerated. Triangles whose bounding box holds no pixel centre, back
+- Triangles are binned by the size class of their pixel bounding box's height (1, 2, 3, 4,
+  6, 8, 12, ...). A box of one pixel is tested directly; otherwise every row of the box gets
+  its exact span of covered centres from the three edge functions (a centre is covered iff
+  it lies in all three half-rows), for all triangles of a class at once by broadcasting, and
+  only the covered pixels are enumerated. Triangles whose bounding box holds no pixel centre, back
   faces (when culled) and zero-area triangles are dropped before any per-pixel work.
 - Depth: window z is interpolated linearly in window space (as GL) and resolved with GL_LESS
   through one packed int64 key per candidate, (depth quantised to 30 bits) << 32 | triangle
@@ -54,7 +54,9 @@ _CHUNK = 1 << 19  # box pixels (rows x columns) per span pass, to bound temporar
 MAX_SIZE = 1 << 16
 # NumPy releases the GIL in its loops: the span passes of big meshes run in a few threads
 _THREADS = max(1, min(4, len(os.sched_getaffinity(0))))
-_THREADED_FROM = 20000  # triangles
+# below these sizes thread start-up and contention cost more than they save
+_THREADED_TRIANGLES = 100_000
+_THREADED_PIXELS = 250_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,8 +124,10 @@ def _snap(v: np.ndarray) -> np.ndarray:
 
 
 def _size_class(extent: np.ndarray) -> np.ndarray:
-    """log2 of the smallest power of two >= extent (extent >= 1, float), as int16."""
-    return np.frexp(extent - 1.0)[1].astype(np.int16)
+    """The smallest of 1, 2, 3, 4, 6, 8, 12, 16, 24, ... (powers of two and 3/4 of them)
+    >= extent (extent >= 1, float), as int32: boxes are padded by less than half."""
+    p2 = np.ldexp(1.0, np.frexp(extent - 1.0)[1])  # the power of two >= extent
+    return np.where((p2 >= 4.0) & (extent <= 0.75 * p2), 0.75 * p2, p2).astype(np.int32)
 
 
 @dataclass
@@ -232,31 +236,37 @@ def rasterize(
 
     cs = _corners(clip, faces, W, H)
     # contiguous ranges of triangles (in face order) run in a few threads (NumPy releases
-    # the GIL); each resolves visibility into its own buffer (np.minimum.at is not atomic),
-    # and the buffers' minimum is GL_LESS over all triangles
+    # the GIL), interleaved for balance; each thread resolves visibility into its own buffer
+    # (np.minimum.at is not atomic), and the buffers' minimum is GL_LESS over all triangles
     t = cs.tris.shape[1]
-    threads = _THREADS if t >= _THREADED_FROM else 1
-    cuts = np.linspace(0, t, threads + 1).astype(np.int64)
+    threads = _THREADS if t >= _THREADED_TRIANGLES else 1
+    cuts = np.linspace(0, t, (2 * threads if threads > 1 else 1) + 1).astype(np.int64)
+    ranges = list(zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True))
+    keys = [np.full(H * W, _EMPTY, dtype=np.int64) for _ in range(threads)]
 
-    def part(k):
-        return _raster_range(cs, int(cuts[k]), int(cuts[k + 1]), cull_backfaces, W, H)
+    def work(k):
+        return [
+            _raster_range(cs, lo, hi, cull_backfaces, keys[k], W, H)
+            for lo, hi in ranges[k::threads]
+        ]
 
     if threads == 1:
-        parts = [part(0)]
+        done = work(0)
     else:
         with ThreadPoolExecutor(threads) as pool:
-            parts = list(pool.map(part, range(threads)))
-    key = parts[0][0]
-    for other in parts[1:]:
-        np.minimum(key, other[0], out=key)
-    tri, coef, IW, back = (np.concatenate([p[i] for p in parts], axis=-1) for i in range(1, 5))
+            per_thread = list(pool.map(work, range(threads)))
+        done = [per_thread[i % threads][i // threads] for i in range(len(ranges))]
+    key = keys[0]
+    for other in keys[1:]:
+        np.minimum(key, other, out=key)
+    tri, coef, IW, back = (np.concatenate([d[i] for d in done], axis=-1) for i in range(4))
     return _fragments(key, tri, coef, IW, back, cs, W, H)
 
 
-def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, H: int):
-    """Cull, set up and resolve the triangles lo .. hi of ``cs``.
+def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, zbuf, W: int, H: int):
+    """Cull and set up the triangles lo .. hi of ``cs`` and fold them into zbuf (H*W,).
 
-    Returns (key (H*W,) the per-pixel minimum packed key, tri (k,) the kept triangles
+    Returns (tri (k,) the kept triangles
     (ascending, indices into cs.tris: the ranks in the keys), coef (6, k) their barycentric
     planes (see ``_resolve``), IW (3, k) their corners' 1 / w, back (k,) bool: clockwise,
     drawn with corners 1 and 2 swapped).
@@ -283,8 +293,8 @@ def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, 
         T[1, back], T[2, back] = T[2, back], T[1, back].copy()
         A = np.abs(A)
     X, Y = cs.X[T], cs.Y[T]
-    key, coef = _resolve(X, Y, cs.Z[T], A, box, tri, W, H)
-    return key, tri, coef, cs.IW[T], back
+    coef = _resolve(zbuf, X, Y, cs.Z[T], A, box, tri, W)
+    return tri, coef, cs.IW[T], back
 
 
 def _edges(X: np.ndarray, Y: np.ndarray):
@@ -308,20 +318,19 @@ def _edges(X: np.ndarray, Y: np.ndarray):
     return Xa, Ya, dx, dy, (~top_left).astype(np.float64)
 
 
-def _resolve(X, Y, Z, A, box, rank, W, H):
-    """Visibility of counter-clockwise triangles with ranks ``rank`` (t,) (ascending = the
-    order GL would draw them in): (the per-pixel minimum packed key (H*W,) int64,
-    ``_EMPTY`` where nothing is drawn; coef (6, t) the screen-linear barycentrics b1, b2 of
+def _resolve(zbuf, X, Y, Z, A, box, rank, W):
+    """Fold counter-clockwise triangles with ranks ``rank`` (t,) (ascending = the order GL
+    would draw them in) into zbuf (H*W,) int64, the per-pixel minimum packed key (``_EMPTY``
+    where nothing is drawn). Returns coef (6, t): the screen-linear barycentrics b1, b2 of
     each triangle as affine functions b = b_0 + c b_c + r b_r of the pixel column c and row
-    r, rows (b1_0, b1_c, b1_r, b2_0, b2_c, b2_r))."""
-    zbuf = np.full(H * W, _EMPTY, dtype=np.int64)
+    r, rows (b1_0, b1_c, b1_r, b2_0, b2_c, b2_r)."""
     if len(A) == 0:
-        return zbuf, np.zeros((6, 0))
+        return np.zeros((6, 0))
     cmin, cmax, rmin, rmax = box
     cols = cmax - cmin + 1.0
     rows = rmax - rmin + 1.0
-    # size class: log2 of the box height rounded up to a power of two; -1 for one pixel
-    cls = np.where((cols == 1.0) & (rows == 1.0), np.int16(-1), _size_class(rows))
+    # size class: the box height rounded up (see _size_class); 0 for one-pixel boxes
+    cls = np.where((cols == 1.0) & (rows == 1.0), np.int32(0), _size_class(rows))
     order = np.argsort(cls, kind="stable")  # the triangles grouped by class
     X, Y, Z = (np.take(v, order, axis=1) for v in (X, Y, Z))
     A = A[order]
@@ -355,17 +364,17 @@ def _resolve(X, Y, Z, A, box, rank, W, H):
     neg_sc = -sc
     lo_off = np.where(sc > 0.0, 0.0, -np.inf)
     hi_off = np.where(sc < 0.0, 0.0, np.inf)
-    tri = (e0, step_r, neg_sc, lo_off, hi_off, d0, dc, dr, cmin, cols, rmin, rows, rank[order])
+    far = bool((Z > 1.0 - 1e-6).any())  # a corner near or beyond the far plane
+    tri = (e0, step_r, neg_sc, lo_off, hi_off, d0, dc, dr, cmin, cols, rmin, rows, rank[order], far)
 
     # the work: (box rows per pass or 0 for one-pixel boxes, first, end, first row, rows)
     work = []
     starts = np.flatnonzero(np.diff(cls)) + 1
     for s0, s1 in zip(np.r_[0, starts], np.r_[starts, len(cls)], strict=True):
-        c = int(cls[s0])
-        if c < 0:
+        ph = int(cls[s0])
+        if ph == 0:
             work.append((0, s0, s1, 0, 0))
             continue
-        ph = 1 << c
         # chunks of about _CHUNK box pixels (rows x columns)
         cost = np.cumsum(cols[s0:s1] * ph)
         cuts = np.searchsorted(cost, np.arange(_CHUNK, cost[-1], _CHUNK), side="right")
@@ -380,29 +389,34 @@ def _resolve(X, Y, Z, A, box, rank, W, H):
             _single_pass(zbuf, slice(c0, c1), tri, W)
         else:
             _span_pass(zbuf, slice(c0, c1), r0, nrows, tri, W)
-    return zbuf, coef
+    return coef
 
 
-def _fold(zbuf, pix, depth, rank) -> None:
-    """GL_LESS: fold candidate (pixel, depth in 2^-30 units, rank) into zbuf."""
-    near = depth <= _DEPTH_SCALE  # beyond the far plane: clipped
-    if not near.all():
-        pix, depth, rank = pix[near], depth[near], rank[near]
-    key = (np.maximum(depth, 0.0).astype(np.int64) << 32) | rank
+def _fold(zbuf, pix, depth, rank, far: bool) -> None:
+    """GL_LESS: fold candidates (pixel, depth in 2^-30 units (overwritten), rank) into zbuf.
+    far: whether some may lie beyond the far plane (depth > 1), to be dropped (clipped)."""
+    if far:
+        near = depth <= _DEPTH_SCALE
+        if not near.all():
+            pix, depth, rank = pix[near], depth[near], rank[near]
+    np.maximum(depth, 0.0, out=depth)
+    key = depth.astype(np.int64)
+    key <<= 32
+    key |= rank
     np.minimum.at(zbuf, pix, key)
 
 
 def _single_pass(zbuf, g: slice, tri, W) -> None:
     """Triangles g whose box holds one pixel centre: test it."""
-    e0, d0, cmin, rmin, rank = tri[0], tri[5], tri[8], tri[10], tri[12]
+    e0, d0, cmin, rmin, rank, far = tri[0], tri[5], tri[8], tri[10], tri[12], tri[13]
     hit = np.flatnonzero((e0[0, g] >= 0) & (e0[1, g] >= 0) & (e0[2, g] >= 0)) + g.start
     if hit.size:
-        _fold(zbuf, (rmin[hit] * W + cmin[hit]).astype(np.int64), d0[hit], rank[hit])
+        _fold(zbuf, (rmin[hit] * W + cmin[hit]).astype(np.int64), d0[hit], rank[hit], far)
 
 
 def _span_pass(zbuf, g: slice, r0, ph, tri, W) -> None:
     """Rows r0 .. r0 + ph of the boxes of the triangles g: exact spans, then their pixels."""
-    e0, step_r, neg_sc, lo_off, hi_off, d0, dc, dr, cmin, cols, rmin, rows, rank = tri
+    e0, step_r, neg_sc, lo_off, hi_off, d0, dc, dr, cmin, cols, rmin, rows, rank, far = tri
     ii = np.arange(r0, r0 + ph, dtype=np.float64)[None, :]
     lo = np.zeros((g.stop - g.start, ph))
     hi = np.where(ii < rows[g, None], cols[g, None] - 1.0, -1.0)
@@ -425,13 +439,16 @@ def _span_pass(zbuf, g: slice, r0, ph, tri, W) -> None:
     t_of = row // ph + g.start
     i_of = row % ph + r0
     lo = lo.ravel()[row]
-    start = np.cumsum(counts) - counts
-    j = np.arange(total, dtype=np.int64) - np.repeat(start, counts)
-    first = ((rmin[t_of] + i_of) * W + cmin[t_of] + lo).astype(np.int64)
-    pix = j + np.repeat(first, counts)
-    depth = np.repeat(d0[t_of] + i_of * dr[t_of] + lo * dc[t_of], counts)
-    depth += j * np.repeat(dc[t_of], counts)
-    _fold(zbuf, pix, depth, np.repeat(rank[t_of], counts))
+    # pixel p of the output belongs to row q at column lo_q + (p - start_q)
+    start = (np.cumsum(counts) - counts).astype(np.float64)
+    dc_t = dc[t_of]
+    first = (rmin[t_of] + i_of) * W + cmin[t_of] + lo - start
+    seq = np.arange(total, dtype=np.float64)
+    pix = (np.repeat(first, counts) + seq).astype(np.int64)
+    depth = np.repeat(d0[t_of] + i_of * dr[t_of] + (lo - start) * dc_t, counts)
+    seq *= np.repeat(dc_t, counts)
+    depth += seq
+    _fold(zbuf, pix, depth, np.repeat(rank[t_of], counts), far)
 
 
 def _fragments(key, tri, coef, IW, back, cs: _Corners, W, H) -> Fragments:
@@ -485,7 +502,7 @@ def _fragments(key, tri, coef, IW, back, cs: _Corners, W, H) -> Fragments:
         front[sl] = ~swapped
 
     # chunks bound the temporaries; big images use a few threads (NumPy releases the GIL)
-    threads = _THREADS if P >= _THREADED_FROM else 1
+    threads = _THREADS if P >= _THREADED_PIXELS else 1
     size = max(1, min(_CHUNK, -(-P // threads)))
     chunks = [slice(s0, min(s0 + size, P)) for s0 in range(0, P, size)]
     if threads > 1:

@@ -49,15 +49,19 @@ def _needs_points(lights: EyeLights, light_model: LightModel) -> bool:
 
 
 def _visible(frags: Fragments, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(faces that won a pixel (q,) ascending, their back-facing flags (q,), and pos (m,):
-    each face's row among them)."""
+    """(faces that won a pixel (q,) ascending, their back-facing flags (q,), and a mask
+    (m,) of them)."""
     seen = np.zeros(m, dtype=bool)
     seen[frags.pixel_face] = True
     vis = np.flatnonzero(seen)
     back = np.zeros(m, dtype=bool)
     back[frags.pixel_face[~frags.pixel_front]] = True
-    pos = np.cumsum(seen) - 1
-    return vis, back[vis], pos
+    return vis, back[vis], seen
+
+
+def _local_face(frags: Fragments, seen: np.ndarray) -> np.ndarray:
+    """(P,) each covered pixel's face as a row among the visible faces."""
+    return (np.cumsum(seen) - 1)[frags.pixel_face]
 
 
 def _lit(points, normals, lights, material, light_model, reflection, need_points):
@@ -79,7 +83,7 @@ def shade_flat(
     reflection: str = "blinn-phong",
 ) -> np.ndarray:
     """Light each visible face once at its centroid with its geometric normal."""
-    vis, back, pos = _visible(frags, len(mesh.faces))
+    vis, back, seen = _visible(frags, len(mesh.faces))
     P, F = mesh.points, mesh.faces[vis]
     a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
     u, v = b - a, c - a
@@ -97,7 +101,7 @@ def shade_flat(
         n[back] *= -1.0
     centroid = (a + b + c) / 3.0
     colours = light(centroid, n, lights, material, light_model, reflection)
-    return np.take(colours, pos[frags.pixel_face], axis=0)
+    return np.take(colours, _local_face(frags, seen), axis=0)
 
 
 def shade_gouraud(
@@ -115,7 +119,7 @@ def shade_gouraud(
     two = bool(light_model.two_side)
     need_p = _needs_points(lights, light_model)
     args = (lights, material, light_model, reflection, need_p)
-    vis, back, pos = _visible(frags, m)
+    vis, back, seen = _visible(frags, m)
     if mesh.normal_faces is None:  # per-vertex normals: light the vertices in use
         n = len(mesh.points)
         sides = [(mesh.faces[vis[~back]] if two else mesh.faces[vis], 1.0, 0)]
@@ -141,12 +145,13 @@ def shade_gouraud(
         table = _lit(pts, nrm, *args)
         if two:
             table = np.concatenate([table, _lit(pts, -nrm, *args)])
-        local = inverse.reshape(-1, 3)[pos[frags.pixel_face]]
+        local = inverse.reshape(-1, 3)[_local_face(frags, seen)]
         rows = [np.ascontiguousarray(local[:, k]) for k in range(3)]
         if two:
             shift = len(uniq) * ~frags.pixel_front
             rows = [r + shift for r in rows]
-    return np.clip(blend(w, table, rows), 0.0, 1.0)
+    out = blend(w, table, rows)
+    return np.clip(out, 0.0, 1.0, out=out)  # weights sum to 1 up to rounding
 
 
 def shade_phong(

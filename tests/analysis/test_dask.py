@@ -85,6 +85,9 @@ def test_a_worker_killed_mid_study_loses_no_row(tmp_path, cluster):
 
     result = study(spec, tmp_path / "out", dask=cluster.scheduler_address, progress=progress)
     assert killed
+    # the victim is gone (its nanny started a new worker process) ...
+    assert victim not in _worker_pids(cluster).values()
+    # ... and it had rows: the ones it finished before dying, or its rows were rescheduled
     assert result.missing == [] and len(result.rows) == 16
     for r in result.rows:  # rescheduled and finished, or recorded as lost: never dropped
         assert r["status"] == "ok" or "lost on the cluster" in r["error"]

@@ -158,6 +158,12 @@ def test_study_writes_every_row_tables_and_report(tmp_path):
     assert len(data["rows"]) == 30 and len(data["failures"]) == 6
     report = result.report_path.read_text()
     assert "## Failures" in report and "synthetic failure at level 1" in report
+    # the findings read the synthetic laws back (flat order 1, Phong 2, silhouette 4x per
+    # level, here across the failed level 1)
+    assert "icosahedron, max normals, RMS order: flat 1.00 (theory 1: as theory says)" in report
+    assert "phong 2.00 (theory 2: as theory says)" in report
+    assert "icosahedron: mean silhouette error 40.54 px at level 0 to 2.61 px at level 2" in report
+    assert "each level divides it by 3.9 (theory: 4)" in report
     for name in ("convergence", "sbc", "pareto", "silhouette"):
         assert result.charts[name].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert f"charts/{name}.png" in report
@@ -255,3 +261,102 @@ def test_recommendation_is_the_cheapest_row_meeting_every_threshold():
     rows[0][METRICS["sbc"]] = math.nan  # unmeasured never meets
     [rec] = recommend(rows, thr)
     assert rec.best["id"] == "3"
+
+
+# ---- mesh variants: silhouette refinement and simplification as axes ----------------------
+VARIANTS = SYNTHETIC.replace(
+    'normals = ["uniform", "max"]',
+    'normals = ["uniform", "max"]\nrefine_silhouette = ["none", 0.5]\nsimplify = ["none", 0.25]',
+)
+
+
+def test_variant_axes_set_or_drop_the_scene_tables_and_keep_plain_row_ids(tmp_path):
+    plain = _spec(tmp_path).rows()
+    spec = _spec(tmp_path, VARIANTS, "v.toml")
+    rows = spec.rows()
+    assert len(rows) == 5 * 2 * 2 * 2 * 3
+    by = {(r.params["refine_silhouette"], r.params["simplify"]): [] for r in rows}
+    for r in rows:
+        by[(r.params["refine_silhouette"], r.params["simplify"])].append(r)
+    assert set(by) == {(None, None), (0.5, None), (None, 0.25), (0.5, 0.25)}
+    for (refine, simplify), group in by.items():
+        for r in group:
+            mesh = r.scene["mesh"]
+            assert mesh.get("refine_silhouette") == (
+                None if refine is None else {"max_error_px": refine}
+            )
+            assert mesh.get("simplify") == (None if simplify is None else {"ratio": simplify})
+    # the plain rows are the rows of the study without the axes: old folders stay resumable
+    assert [r.id for r in by[(None, None)]] == [r.id for r in plain]
+    # a study.json written before the variant axes existed
+    stored = _spec(tmp_path).to_dict()
+    variant_axes = ("refine_silhouette", "simplify")
+    old = {**stored, "axes": {k: v for k, v in stored["axes"].items() if k not in variant_axes}}
+    old_spec = StudySpec.from_stored(old, "study.json without the variant axes")
+    assert [r.id for r in old_spec.rows()] == [r.id for r in plain]
+    assert old_spec.to_dict() == stored  # so --resume with the study file still matches
+
+
+def test_a_scene_with_refinement_sweeps_its_own_bound_by_default(tmp_path):
+    text = SYNTHETIC + "\n[scene.mesh]\nrefine_silhouette = { max_error_px = 0.25 }\n"
+    rows = _spec(tmp_path, text, "r.toml").rows()
+    assert {r.params["refine_silhouette"] for r in rows} == {0.25}
+    assert rows[0].scene["mesh"]["refine_silhouette"] == {"max_error_px": 0.25}
+    assert all(r.params["simplify"] is None and "simplify" not in r.scene["mesh"] for r in rows)
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("[axes]\nrefine_silhouette = [0.0]", "axes.refine_silhouette"),
+        ("[axes]\nrefine_silhouette = ['off']", "axes.refine_silhouette"),
+        ("[axes]\nsimplify = [1.5]", "axes.simplify"),
+        ("[axes]\nsimplify = ['none', 'none']", "repeats a value"),
+        ("[scene.mesh]\nsimplify = { faces = 100 }", "as a ratio"),
+    ],
+)
+def test_bad_variant_axes_name_the_axis_and_file(tmp_path, text, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(MeshlightError) as info:
+        StudySpec.from_toml(path)
+    assert words in str(info.value) and "bad.toml" in str(info.value)
+
+
+def _row(i, t, sil, faces, refine=None, level=1, shading="phong"):
+    return {
+        "id": str(i),
+        "status": "ok",
+        "shading": shading,
+        "base": "icosahedron",
+        "level": level,
+        "frequency": None,
+        "stacks": None,
+        "slices": None,
+        "normals": "max",
+        "simplify": None,
+        "refine_silhouette": refine,
+        "reflection": "blinn-phong",
+        "size": 256,
+        "ppd": 60.0,
+        "n_vertices": faces // 2 + 2,
+        "n_faces": faces,
+        "time_total": t,
+        METRICS["rms"]: 0.5,
+        METRICS["sbc"]: 0.001,
+        METRICS["silhouette"]: sil,
+    }
+
+
+def test_recommendation_weighs_refined_silhouettes_and_skips_refinements_that_split_nothing():
+    thr = {"sbc": 0.005, "silhouette_px": 0.5, "rms": 1.0}
+    rows = [
+        _row(0, 0.010, 1.1, 320, level=2),  # silhouette too coarse
+        _row(1, 0.014, 0.2, 700, refine=0.5, level=2),  # refined: meets, cheaper than level 3
+        _row(2, 0.020, 0.3, 1280, level=3),
+        _row(3, 0.015, 0.3, 1280, refine=0.5, level=3),  # split nothing: the same mesh as 2
+    ]
+    [rec] = recommend(rows, thr)
+    assert rec.best["id"] == "1" and rec.runner_up["id"] == "2"
+    assert rec.n_measured == 3 and rec.n_meeting == 2
+    assert "icosahedron level 2 with the silhouette refined to 0.5 px" in rec.describe()

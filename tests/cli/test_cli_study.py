@@ -197,3 +197,29 @@ def test_demo_runs_a_study_file_into_one_folder_and_replaces_a_previous_demo(tmp
     assert (out / "report.md").exists() and (out / "results.csv").exists()
     assert main(["demo", "--out", str(out), "--study", str(spec), "--jobs", "1"]) == 0
     assert len(load_rows(out)) == 16
+
+
+def test_refined_silhouettes_and_simplified_meshes_are_swept_end_to_end(tmp_path, capsys):
+    scene = Path(__file__).resolve().parents[2] / "data" / "scenes" / "default.toml"
+    out = tmp_path / "variants"
+    argv = ["study", "--scene", str(scene), "--base", "icosahedron", "--level", "1"]
+    argv += ["--shading", "phong", "--normals", "max", "--size", "96", "--repeats", "1"]
+    argv += ["--refine-silhouette", "none,0.5", "--simplify", "none,0.5", "--no-images"]
+    argv += ["--out", str(out), "--recommend", "--sbc", "100", "--rms", "100"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    rows = {(r["params"]["refine_silhouette"], r["params"]["simplify"]): r for r in load_rows(out)}
+    assert all(r["status"] == "ok" for r in rows.values()), [r["error"] for r in rows.values()]
+    plain, refined = rows[(None, None)]["values"], rows[(0.5, None)]["values"]
+    simplified = rows[(None, 0.5)]["values"]
+    sil = "silhouette_mean_px"
+    # the refinement splits edges along the outline only, until it is within the bound
+    assert plain["n_faces"] == 80 < refined["n_faces"]
+    assert refined[sil] < 0.5 < plain[sil]
+    assert simplified["n_faces"] <= 48  # about half of the 80
+    # the refined level 1 is the only configuration meeting the 0.5 px silhouette threshold
+    assert "icosahedron level 1 with the silhouette refined to 0.5 px" in printed
+    report = (out / "report.md").read_text()
+    assert "Refining rounds the outline" in report
+    assert f"80 -> {refined['n_faces']} faces, silhouette {plain[sil]:.2f} -> " in report
+    assert "simplified to 50 % of its faces" in report

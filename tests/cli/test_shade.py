@@ -64,3 +64,18 @@ def test_sphere_specs():
     assert parse_sphere("tetrahedron") == {"base": "tetrahedron"}
     with pytest.raises(MeshlightError, match="--sphere"):
         parse_sphere("icosahedron:three")
+
+
+def test_shade_renders_a_mesh_file_with_normal_and_reflection_flags(tmp_path, capsys):
+    from meshlight.geometry.sphere import sphere
+    from meshlight.io import save_mesh
+
+    save_mesh(sphere("icosahedron", level=2), tmp_path / "ball.ply")
+    out = tmp_path / "m.npy"
+    argv = ["shade", "-o", str(out), "--mesh", str(tmp_path / "ball.ply"), "--size", "24x24"]
+    assert main([*argv, "--normals", "area", "--reflection", "phong"]) == 0
+    a = np.load(out)
+    assert main([*argv, "--shading", "flat"]) == 0
+    b = np.load(out)
+    assert (a[..., 3] == b[..., 3]).all() and a[..., 3].sum() > 100
+    assert not np.allclose(a[..., :3], b[..., :3])  # smooth and faceted differ

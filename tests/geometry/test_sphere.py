@@ -141,17 +141,68 @@ def test_public_api_and_defaults():
 
 def test_max_faces_refusal_states_prediction_and_fix():
     with pytest.raises(MeshlightError) as err:
-        sphere("icosahedron", level=11)
+        sphere("icosahedron", level=13)  # would need over 100 GB
     msg = str(err.value)
-    p = predict_sphere("icosahedron", level=11)
-    assert f"{p.F:,} faces" in msg and "83,886,080" in msg
-    assert f"{p.bytes / 2**20:,.0f} MiB" in msg
-    assert "max_faces=" in msg and "--max-faces" in msg
+    p = predict_sphere("icosahedron", level=13)
+    assert p.F == 20 * 4**13 and 100e9 < p.bytes < 120e9
+    assert "1,342,177,280 faces" in msg and f"{p.V:,} vertices" in msg and f"{p.E:,} edges" in msg
+    assert f"about {p.bytes / 2**30:,.1f} GiB of memory" in msg
+    assert "max_faces = 33,554,432" in msg and "max_faces=" in msg and "--max-faces" in msg
     with pytest.raises(MeshlightError, match="1,280 faces"):
         sphere("icosahedron", level=3, max_faces=1000)
     with pytest.raises(MeshlightError, match="max_faces = 100"):
         sphere("uv", stacks=10, slices=10, max_faces=100)
     assert sphere("icosahedron", level=3, max_faces=1280).n_faces == 1280
+
+
+def test_refuses_what_the_memory_cannot_hold(monkeypatch):
+    from meshlight.geometry import memory
+
+    monkeypatch.setattr(memory, "available_bytes", lambda: 2**20)  # 1 MiB free
+    p = predict_sphere("octahedron", frequency=40)
+    assert p.bytes > 2**20
+    with pytest.raises(MeshlightError) as err:
+        sphere("octahedron", frequency=40, max_faces=10**9)
+    msg = str(err.value)
+    assert "octahedron with frequency=40" in msg and "12,800 faces" in msg
+    assert f"about {memory.format_bytes(p.bytes)}" in msg and "more than the 1.0 MiB of memory available" in msg
+    assert sphere("octahedron", frequency=5).n_faces == 200  # what fits is built
+
+
+def test_building_out_of_memory_is_a_clear_error(monkeypatch):
+    from meshlight.geometry import sphere as module
+
+    def no_memory(*args):
+        raise MemoryError
+
+    monkeypatch.setattr(module, "_recursive_sphere", no_memory)
+    with pytest.raises(MeshlightError, match="ran out of memory building 1,280 faces"):
+        sphere("icosahedron", level=3)
+
+
+@pytest.mark.parametrize(
+    "base, kwargs",
+    [
+        ("icosahedron", {"level": 5}),
+        ("tetrahedron", {"level": 6}),
+        ("octahedron", {"frequency": 60}),
+        ("icosahedron", {"frequency": 23}),
+        ("uv", {"stacks": 90, "slices": 180}),
+    ],
+)
+def test_predicted_memory_bounds_the_real_peak(base, kwargs):
+    """The prediction the refusals rely on is an upper bound of what building allocates."""
+    import tracemalloc
+
+    p = predict_sphere(base, **kwargs)
+    tracemalloc.start()
+    try:
+        mesh = sphere(base, **kwargs)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert mesh.n_faces == p.F > 10_000
+    assert 24 * (p.V + p.F) <= peak <= p.bytes
 
 
 @pytest.mark.parametrize(

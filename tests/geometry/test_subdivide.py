@@ -196,3 +196,37 @@ def test_loop_rejects_non_manifold_input():
     bowtie = np.array([[0, 1, 2], [0, 3, 4]])  # vertex 0 on four boundary edges
     with pytest.raises(MeshlightError, match="vertex 0 lies on 4 boundary edges"):
         subdivide_loop(np.random.default_rng(3).random((5, 3)), bowtie)
+
+
+@pytest.mark.parametrize("scheme", ["midpoint", "loop"])
+def test_predicted_memory_bounds_the_real_peak(scheme):
+    import tracemalloc
+
+    from meshlight.geometry.subdivide import _BYTES_PER_FACE
+
+    V, F = closed_cases()[0]  # 20 faces -> 20,480 at level 5
+    fn = subdivide_loop if scheme == "loop" else subdivide_midpoint
+    tracemalloc.start()
+    try:
+        _, F2 = fn(V, F, levels=5)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(F2) == 20 * 4**5
+    assert 24 * len(F2) < peak <= _BYTES_PER_FACE[scheme] * len(F2)
+
+
+def test_refuses_what_the_memory_cannot_hold(monkeypatch):
+    from meshlight.geometry import memory
+
+    monkeypatch.setattr(memory, "available_bytes", lambda: 10**6)
+    V, F = closed_cases()[0]
+    with pytest.raises(MeshlightError) as err:
+        subdivide_loop(V, F, levels=4, max_faces=10**9)  # 5,120 faces, about 1.6 MiB
+    assert str(err.value) == (
+        "subdivide: 4 loop levels of 20 faces would make 5,120 faces (about 1.6 MiB of "
+        "memory): more than the 977 KiB of memory available; ask for fewer faces"
+    )
+    with pytest.raises(MeshlightError, match="midpoint levels .* more than the 977 KiB"):
+        subdivide_midpoint(V, F, levels=5, max_faces=10**9)
+    assert len(subdivide_midpoint(V, F, levels=2)[1]) == 320  # what fits is built

@@ -149,3 +149,15 @@ def test_prepare_mesh_simplifies_when_asked():
     s = Scene.from_dict({"mesh": {"sphere": {"level": 4}, "simplify": {"faces": 500}}})
     mesh = prepare_mesh(s)
     assert 400 <= mesh.n_faces <= 500 and mesh.normals is not None
+
+
+def test_prepare_mesh_refines_the_silhouette_before_or_after_the_normals():
+    tables = {"image": {"width": 256, "height": 256}}
+    for crease in (180.0, 40.0):
+        mesh = {"sphere": {"level": 1}, "refine_silhouette": {"max_error_px": 0.5}}
+        s = Scene.from_dict({**tables, "mesh": {**mesh, "crease_angle": crease}})
+        refined = prepare_mesh(s)
+        assert refined.n_faces > 80 and refined.normals is not None
+        # creases need per-corner normals, computed after refining
+        assert (refined.normal_faces is not None) == (crease < 180.0)
+        assert render(s, refined).mask.sum() > 1000

@@ -319,3 +319,19 @@ def test_backface_culling_and_facing():
     assert (front.mask == back.mask).all() and front.front_facing[front.mask].all()
     # barycentrics stay attached to the right corners whatever the winding
     assert np.allclose(back.bary[back.mask][:, [0, 2, 1]], front.bary[front.mask], atol=1e-6)
+
+
+def test_threads_change_nothing(monkeypatch):
+    import meshlight.render.raster as raster
+
+    mesh = sphere("icosahedron", level=7)  # enough triangles and pixels to use threads
+    cam = camera(600, 600, eye=(0.2, 0.1, 4.0))
+    clip = clip_of(cam, mesh.vertices)
+    results = []
+    for threads in (1, 2):
+        monkeypatch.setattr(raster, "_THREADS", threads)
+        results.append(rasterize(clip, mesh.faces, 600, 600))
+    one, two = results
+    assert one.pixels.size > raster._THREADED_PIXELS
+    for name in ("pixels", "pixel_face", "pixel_bary", "pixel_bary_screen", "pixel_depth"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
