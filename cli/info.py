@@ -1,11 +1,13 @@
 """``meshlight info``: the quality report of a mesh file or a sphere spec.
 
-    meshlight info MESH [--json]
+    meshlight info MESH [--json] [--sphere-radius R]
 
 MESH is a mesh file (OBJ, PLY, STL, OFF, GLB) or a sphere spec: ``BASE`` (level 0),
 ``BASE:K`` (K recursive subdivisions), ``BASE:fN`` (frequency N), ``uv:SxL`` (S stacks, L
 slices), BASE one of tetrahedron, octahedron, icosahedron (and ``uv`` alone: 16 x 32).
-Prints the report as an aligned ``key  value`` table on stdout, or as one JSON object.
+Prints the report as an aligned ``key  value`` table on stdout, or as one JSON object. A
+sphere spec knows its sphere; for a file, ``--sphere-radius R`` says it stands for the sphere
+of radius R about the origin, which adds the sphere deviation, area deficit and normal errors.
 """
 
 from __future__ import annotations
@@ -78,15 +80,37 @@ def format_table(report: dict) -> str:
     return "\n".join(lines)
 
 
+def _as_sphere(mesh, radius: float):
+    """``mesh`` with ``surface`` the sphere of ``radius`` about the origin."""
+    import math
+    from dataclasses import replace
+
+    from meshlight.mesh import Sphere
+
+    if not (math.isfinite(radius) and radius > 0):
+        raise MeshlightError(f"info: --sphere-radius must be a finite number > 0, got {radius}")
+    return replace(mesh, surface=Sphere(radius=radius))
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("mesh", metavar="MESH", help=SPEC_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument(
+        "--sphere-radius",
+        type=float,
+        metavar="R",
+        help="the mesh file approximates the sphere of radius R about the origin: also report "
+        "the sphere deviation, area deficit and normal errors",
+    )
 
 
 def run(args) -> int:
     from meshlight.geometry.quality import quality
 
-    report = quality(load_mesh_or_sphere(args.mesh))
+    mesh = load_mesh_or_sphere(args.mesh)
+    if args.sphere_radius is not None:
+        mesh = _as_sphere(mesh, args.sphere_radius)
+    report = quality(mesh)
     if args.json:
         json.dump(report, sys.stdout, indent=2)
         sys.stdout.write("\n")

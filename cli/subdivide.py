@@ -44,7 +44,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=int,
         default=2**25,
         metavar="N",
-        help="refuse to build more faces than this (default 2**25)",
+        help="refuse to build more faces than this (default 2**25); what the memory cannot "
+        "hold is refused anyway",
     )
     p.add_argument("-o", "--output", type=Path, required=True, help="output mesh file")
 

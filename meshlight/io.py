@@ -6,8 +6,7 @@ with ``process=False`` so nothing is merged or reordered behind your back).
 What each format keeps:
 
 - OBJ: positions and normals (``vn``, per corner through ``f v//vn``, so crease normals
-  survive), written with 17 significant digits. On reading, trimesh gives every distinct
-  ``v//vn`` pair its own vertex, so a creased OBJ reads back with split positions.
+  survive), written with 17 significant digits.
 - PLY: positions and per-vertex normals (``nx ny nz``), both float64, binary.
 - GLB: positions and ``NORMAL`` (float32, as glTF stores them); the scene's transforms are
   applied and all its triangle meshes joined.
@@ -17,7 +16,10 @@ What each format keeps:
 - OFF: positions only.
 
 PLY and GLB hold one normal per vertex: a mesh with crease normals (``normal_faces``) is
-written with one vertex per distinct (position, normal) pair there.
+written with one vertex per distinct (position, normal) pair there (and trimesh reads an OBJ
+the same way). So a file with normals is read back welded: bit-identical positions become one
+vertex and the normals stay per corner (``normal_faces``), so a creased mesh keeps its
+topology (a cube has 8 vertices, is watertight) and its normals through any round trip.
 
 Every write goes to a temporary file in the target's folder and is renamed over the target
 only when complete (``os.replace``), so a failed write never leaves a half-written file.
@@ -139,7 +141,8 @@ def _triangle_parts(loaded, path: Path) -> list[tuple[np.ndarray, np.ndarray, np
         parts.append((V, np.asarray(g.faces, dtype=np.int64), N))
     if not parts:
         raise MeshlightError(
-            f"{path}: the file contains no triangles (empty, or only points or lines)"
+            f"{path}: the file contains no triangles (empty, truncated, or only points or "
+            "lines); give a mesh with triangle or polygon faces"
         )
     return parts
 
@@ -148,8 +151,9 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     """Read a triangle mesh (OBJ, PLY, STL, OFF, GLB; polygons are triangulated).
 
     Returns a Mesh named ``name`` (default: the file's stem) with the file's vertex normals
-    (rescaled to unit length) when it has them, else ``normals`` None; zero or non-finite
-    file normals are dropped with a warning. See the module docstring for
+    (rescaled to unit length; per corner through ``normal_faces`` where welding merged
+    positions) when it has them, else ``normals`` None; zero or non-finite file normals are
+    dropped with a warning. See the module docstring for
     what each format keeps.
     """
     import trimesh
@@ -165,15 +169,15 @@ def load_mesh(path, name: str | None = None) -> Mesh:
             warnings.simplefilter("ignore")
             loaded = trimesh.load(str(path), file_type=ext, process=False)
     except Exception as exc:  # trimesh raises anything from its parsers
-        raise MeshlightError(f"{path}: cannot read it as {ext.upper()} ({exc})") from exc
+        raise MeshlightError(
+            f"{path}: cannot read it as {ext.upper()} ({exc}); check or re-export the file"
+        ) from exc
     parts_V, parts_F, parts_N = zip(*_triangle_parts(loaded, path), strict=True)
     offsets = np.cumsum([0] + [len(v) for v in parts_V[:-1]])
     V = np.concatenate(parts_V)
     F = np.concatenate([f + o for f, o in zip(parts_F, offsets, strict=True)])
     N = None if any(n is None for n in parts_N) else np.concatenate(parts_N)
     if ext == "stl":
-        V, index = _weld_exact(V)
-        F = index[F]
         N = None
     name = name or path.stem
     if N is not None:
@@ -182,16 +186,30 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         raise MeshlightError(
             f"{path}: some vertex coordinates are NaN or infinite; repair the file"
         )
-    return Mesh(V, F, normals=N, name=name)
+    NF = None
+    if ext == "stl" or N is not None:  # a soup, or vertices split to carry their normals
+        welded, index = _weld_exact(V)
+        if len(welded) < len(V):
+            V, F, NF = welded, index[F], (None if N is None else F)
+    return Mesh(V, F, normals=N, normal_faces=NF, name=name)
 
 
 def _weld_exact(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Merge bit-identical positions, numbered by first appearance: (V_new, old -> new)."""
-    _, first, inverse = np.unique(V, axis=0, return_index=True, return_inverse=True)
+    """Merge identical positions, numbered by first appearance: (V_new, old -> new)."""
+    n = len(V)
+    order = np.lexsort(V.T[::-1])  # stable: each run of equal rows starts at its first vertex
+    Vs = V[order]
+    starts = np.ones(n, dtype=bool)
+    np.any(Vs[1:] != Vs[:-1], axis=1, out=starts[1:])
+    if starts.all():
+        return V, np.arange(n)
+    first = order[starts]
     by_first = np.argsort(first)
     rank = np.empty_like(by_first)
     rank[by_first] = np.arange(len(by_first))
-    return V[first[by_first]], rank[inverse.ravel()]
+    index = np.empty(n, dtype=np.int64)
+    index[order] = rank[np.cumsum(starts) - 1]
+    return V[first[by_first]], index
 
 
 def _unit_file_normals(N: np.ndarray, path: Path) -> np.ndarray | None:

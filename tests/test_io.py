@@ -66,14 +66,33 @@ def test_round_trip(tmp_path, ext):
 
 
 @pytest.mark.parametrize("ext", ["obj", "ply", "glb"])
-def test_crease_normals_survive(tmp_path, ext):
+def test_crease_normals_survive_and_positions_stay_welded(tmp_path, ext):
+    from meshlight.geometry.topology import is_closed_manifold
+
     cube = _cube()
     back = load_mesh(save_mesh(cube, tmp_path / f"cube.{ext}"))
-    # per-corner normals are kept; positions are split per (position, normal) pair
+    # written split per (position, normal) pair, read back welded with per-corner normals
+    assert back.n_vertices == 8 and len(back.normals) == 24 and back.normal_faces is not None
+    assert is_closed_manifold(back.faces)
     np.testing.assert_allclose(
         back.normals[back.corner_normal_index()], cube.normals[cube.normal_faces], atol=1e-6
     )
     np.testing.assert_allclose(back.vertices[back.faces], cube.vertices[cube.faces], atol=1e-6)
+
+
+def test_file_normals_that_share_positions_are_kept_per_corner(tmp_path):
+    path = tmp_path / "split.ply"  # two triangles meeting at a crease, split by the exporter
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    N = np.array([[0, 0, 1]] * 3 + [[1, 0, 0]] * 3, float)
+    save_mesh(Mesh(V, [[0, 1, 2], [3, 5, 4]], normals=N), path)
+    back = load_mesh(path)
+    np.testing.assert_array_equal(back.vertices, [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    np.testing.assert_array_equal(back.faces, [[0, 1, 2], [0, 3, 2]])  # sharing edge 0-2
+    np.testing.assert_array_equal(back.normals, N)
+    np.testing.assert_array_equal(back.normal_faces, [[0, 1, 2], [3, 5, 4]])
+    plain = tmp_path / "plain.ply"  # without normals nothing is welded: the file's topology
+    save_mesh(Mesh(V, [[0, 1, 2], [3, 5, 4]]), plain)
+    assert load_mesh(plain).n_vertices == 6
 
 
 def test_mesh_without_normals_writes_and_reads_none(tmp_path):
@@ -181,3 +200,29 @@ def test_atomic_write_helpers(tmp_path):
     with pytest.raises(MeshlightError, match="does not exist"):
         atomic_write_text(tmp_path / "nowhere" / "t.txt", "x")
     assert sorted(os.listdir(tmp_path)) == ["b.bin", "t.json", "w.txt"]
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "-inf"])
+def test_non_finite_coordinates_in_a_file_are_an_error(tmp_path, bad):
+    path = tmp_path / "bad.obj"
+    path.write_text(f"v 0 0 0\nv 1 0 {bad}\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(MeshlightError, match=r"bad\.obj: some vertex coordinates are NaN"):
+        load_mesh(path)
+
+
+def test_malformed_files_are_errors_that_name_the_file(tmp_path):
+    cases = {
+        "index.obj": b"v 0 0 0\nv 1 0 0\nf 1 2 7\n",  # a face index past the vertices
+        "short.off": b"OFF\n3 1 0\n0 0 0\n1 0 0\n",  # fewer vertices than announced
+        "junk.glb": b"junk",
+        "cut.ply": b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty "
+        b"float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+        b"end_header\n0 0 0\n1 0 0\n",  # truncated
+    }
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(MeshlightError) as err:
+            load_mesh(tmp_path / name)
+        message = str(err.value)
+        assert message.startswith(str(tmp_path / name) + ": ")
+        assert "re-export" in message or "give a mesh with triangle" in message

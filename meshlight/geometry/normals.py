@@ -142,11 +142,12 @@ def _tile_terms(coords, F0, F1, F2, weighting, X, lengths, s, buf) -> None:
     np.sqrt(length, out=length)
     if weighting in ("uniform", "angle"):
         with np.errstate(divide="ignore", invalid="ignore"):
-            np.divide(1.0, length, out=tmp)
             for j, c in enumerate((cx, cy, cz)):
-                np.multiply(c, tmp, out=X[:, j])
-        np.greater(length, 0.0, out=lengths)
-        if not lengths.all():  # zero-area faces: 0 * inf above, a zero row here
+                np.divide(c, length, out=X[:, j])
+        if length.min(initial=np.inf) > 0.0:
+            lengths.fill(1.0)
+        else:  # zero-area faces: 0 / 0 above, a zero row here
+            np.greater(length, 0.0, out=lengths)
             X[lengths == 0] = 0.0
     else:
         for j, c in enumerate((cx, cy, cz)):

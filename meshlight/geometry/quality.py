@@ -15,7 +15,10 @@ report order. Lengths and areas are in scene units, angles in degrees.
 - With ``mesh.surface`` (a sphere of radius r): ``sphere_radius``,
   ``sphere_deviation_vertices`` (max | |v - c| - r |), ``sphere_deviation_edges`` (the
   sagitta: max r - |midpoint - c| over edges, r (1 - cos(t/2)) for central angle t),
-  ``sphere_deviation_faces`` (the same at face centroids, larger), ``area_deficit``
+  ``sphere_deviation_faces`` (the max deviation of the flat triangles: max r - |p - c| over
+  every point p of every triangle, at its point closest to the centre; for corners on the
+  sphere that is the circumcentre of an acute triangle, else the midpoint of its longest
+  edge, so never less than the sagitta), ``area_deficit``
   ((4 pi r^2 - sum of areas) / (4 pi r^2)), and for each weighting of
   :data:`~meshlight.geometry.normals.WEIGHTINGS` the angle between its vertex normals and
   the exact ones, ``normal_error_<w>_mean_deg`` and ``normal_error_<w>_max_deg``.
@@ -29,10 +32,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import MeshlightError
 from ..mesh import Mesh
 from . import topology
-from .normals import WEIGHTINGS, corner_angles, face_areas, vertex_normals
+from .normals import WEIGHTINGS, VertexNormalOperator, corner_angles, face_areas
 
 
 def angle_between_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -46,26 +48,54 @@ def angle_between_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.degrees(np.arctan2(sine, np.einsum("ij,ij->i", a, b)))
 
 
-def _topology(F: np.ndarray, n: int) -> dict:
-    E, counts = topology.edge_face_counts(F)
-    try:
-        loops = len(topology.boundary_loops(F))
-    except MeshlightError:  # a boundary that is not a set of simple loops
-        loops = None
-    return (
-        {
-            "vertices": n,
-            "edges": len(E),
-            "faces": len(F),
-            "euler_characteristic": n - len(E) + len(F),
-            "watertight": bool(topology.is_closed_manifold(F)),
-            "oriented": bool(topology.is_consistently_oriented(F)),
-            "boundary_edges": int((counts == 1).sum()),
-            "boundary_loops": loops,
-        },
-        E,
-        counts,
+def _topology(F: np.ndarray, n: int) -> tuple[dict, topology.TopologySummary]:
+    t = topology.summary(F)
+    return {
+        "vertices": n,
+        "edges": len(t.edges),
+        "faces": len(F),
+        "euler_characteristic": n - len(t.edges) + len(F),
+        "watertight": t.closed_manifold,
+        "oriented": t.oriented,
+        "boundary_edges": int((t.edge_counts == 1).sum()),
+        "boundary_loops": t.boundary_loops,
+    }, t
+
+
+def _dot(u, v):
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def _cross(u, v):
+    return np.stack(
+        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
     )
+
+
+def closest_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """(m,) distance from the origin to the closest point of each triangle (a, b, c), the
+    corners given as (3, m) coordinate rows relative to the origin; a zero-area triangle is
+    measured by its edges."""
+    n = _cross(b - a, c - a)
+    nn = _dot(n, n)
+    # the foot of the perpendicular from the origin onto the plane, if inside the triangle
+    h = np.zeros_like(nn)
+    np.divide(_dot(a, n), nn, out=h, where=nn > 0)
+    foot = n * h
+    inside = nn > 0
+    for p, q in ((a, b), (b, c), (c, a)):
+        inside &= _dot(_cross(q - p, foot - p), n) >= 0
+    best = np.where(inside, np.abs(h) * np.sqrt(nn), np.inf)
+    # else the closest point lies on an edge
+    for p, q in ((a, b), (b, c), (c, a)):
+        d = q - p
+        dd = _dot(d, d)
+        t = np.zeros_like(dd)
+        np.divide(-_dot(p, d), dd, out=t, where=dd > 0)
+        np.clip(t, 0.0, 1.0, out=t)
+        x = p + t * d
+        np.minimum(best, np.sqrt(_dot(x, x)), out=best)
+    return best
 
 
 def _shape(V: np.ndarray, F: np.ndarray, E: np.ndarray, counts: np.ndarray) -> dict:
@@ -105,18 +135,21 @@ def _sphere(mesh: Mesh, E: np.ndarray, area: np.ndarray) -> dict:
         return r - np.linalg.norm(points - c, axis=1)
 
     full = 4.0 * np.pi * r * r
+    C = np.ascontiguousarray((V - c).T)
+    corners = (C[:, F[:, j]] for j in range(3))  # (3, m) rows of each face's corner j
     report = {
         "sphere_radius": r,
         "sphere_deviation_vertices": float(np.abs(depth(V)).max()),
         "sphere_deviation_edges": float(depth(0.5 * (V[E[:, 0]] + V[E[:, 1]])).max()),
-        "sphere_deviation_faces": float(depth(V[F].mean(axis=1)).max()),
+        "sphere_deviation_faces": float((r - closest_distances(*corners)).max()),
         "area_deficit": float((full - area.sum()) / full),
     }
     exact = surface.normals_at(V)
     used = np.zeros(len(V), dtype=bool)
     used[F.ravel()] = True
+    operator = VertexNormalOperator(F, len(V))
     for weighting in WEIGHTINGS:
-        err = angle_between_deg(vertex_normals(V, F, weighting)[used], exact[used])
+        err = angle_between_deg(operator.normals(V, weighting)[used], exact[used])
         report[f"normal_error_{weighting}_mean_deg"] = float(err.mean())
         report[f"normal_error_{weighting}_max_deg"] = float(err.max())
     return report
@@ -125,12 +158,12 @@ def _sphere(mesh: Mesh, E: np.ndarray, area: np.ndarray) -> dict:
 def quality(mesh: Mesh) -> dict:
     """The quality report of ``mesh`` (see the module docstring for every key)."""
     report = {"name": mesh.name}
-    counts, E, edge_counts = _topology(mesh.faces, mesh.n_vertices)
+    counts, t = _topology(mesh.faces, mesh.n_vertices)
     report.update(counts)
     if mesh.n_faces == 0:
         return report
-    shape, area = _shape(mesh.vertices, mesh.faces, E, edge_counts)
+    shape, area = _shape(mesh.vertices, mesh.faces, t.edges, t.edge_counts)
     report.update(shape)
     if mesh.surface is not None:
-        report.update(_sphere(mesh, E, area))
+        report.update(_sphere(mesh, t.edges, area))
     return report

@@ -30,7 +30,8 @@ triangle fan, so no triangle is degenerate: V = slices (stacks - 1) + 2, F = 2 s
 (stacks - 1), E = 3 slices (stacks - 1).
 
 Use ``predict_sphere`` for the counts and memory before building; ``sphere`` refuses meshes
-of more than ``max_faces`` faces.
+of more than ``max_faces`` faces, or that would not fit in the memory available, with an
+error that states the prediction.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ import numpy as np
 
 from ..errors import MeshlightError
 from ..mesh import Mesh, Sphere
+from .memory import format_bytes, refuse_if_it_does_not_fit
 from .topology import edge_map
 
 BASES = ("tetrahedron", "octahedron", "icosahedron", "uv")
@@ -104,9 +106,11 @@ DEFAULT_MAX_FACES = 2**25
 class SpherePrediction:
     """Sizes of a sphere before it is built.
 
-    ``V``, ``E``, ``F``: vertex, edge and face counts. ``bytes``: estimated peak memory of the
-    construction: the output's float64 vertices (24 V) and int64 faces (24 F) plus the edge
-    arrays (16 E) and face -> edge ids and direction flags (27 F) of the last level.
+    ``V``, ``E``, ``F``: vertex, edge and face counts. ``bytes``: the peak memory of the
+    construction, 24 V + 24 F + 16 E + 27 F: the output's float64 vertices and int64 faces
+    plus, for the recursive build, the edge arrays and face -> edge ids and direction flags
+    carried to the last level (an upper bound for every base and mode; the tests check it
+    against the allocations traced while building).
     """
 
     V: int
@@ -117,7 +121,7 @@ class SpherePrediction:
     def describe(self) -> str:
         return (
             f"{self.F:,} faces, {self.V:,} vertices, {self.E:,} edges, "
-            f"about {self.bytes / 2**20:,.0f} MiB"
+            f"about {format_bytes(self.bytes)} of memory"
         )
 
 
@@ -196,7 +200,8 @@ def sphere(
     subdivisions, >= 0) or ``frequency`` (edge segments, >= 1), not both; neither means the
     bare polyhedron (level 0). ``"uv"`` takes ``stacks`` (>= 2) and ``slices`` (>= 3).
     Raises MeshlightError for bad arguments and, before allocating anything, when the mesh
-    would have more than ``max_faces`` faces.
+    would have more than ``max_faces`` faces or its predicted memory (``predict_sphere``)
+    exceeds the memory available; the message states the prediction.
 
     Returns a Mesh: vertices (n, 3) float64, faces (m, 3) int64, ``surface=Sphere(radius)``,
     named like "icosahedron-L3", "octahedron-F5" or "uv-16x32" (stacks x slices).
@@ -206,22 +211,28 @@ def sphere(
     )
     max_faces = _check_int("max_faces", max_faces, 1)
     prediction = predict_sphere(base, level, frequency, stacks, slices, radius)
+    what = f"sphere: {base} with {_detail(level, frequency, stacks, slices)}"
     if prediction.F > max_faces:
         raise MeshlightError(
-            f"sphere: {base} with {_detail(level, frequency, stacks, slices)} would have "
-            f"{prediction.describe()}, more than max_faces = {max_faces:,}; pass a larger "
-            "max_faces= (command line: --max-faces) if you really want it"
+            f"{what} would have {prediction.describe()}: more than max_faces = {max_faces:,}; "
+            "pass a larger max_faces= (command line: --max-faces) if you really want it"
         )
+    refuse_if_it_does_not_fit(prediction.bytes, f"{what} would have {prediction.describe()}")
     radius = float(radius)
-    if base == "uv":
-        V, F = _uv_sphere(stacks, slices, radius)
-        name = f"uv-{stacks}x{slices}"
-    elif frequency is not None:
-        V, F = _frequency_sphere(base, frequency, radius)
-        name = f"{base}-F{frequency}"
-    else:
-        V, F = _recursive_sphere(base, level, radius)
-        name = f"{base}-L{level}"
+    try:
+        if base == "uv":
+            V, F = _uv_sphere(stacks, slices, radius)
+            name = f"uv-{stacks}x{slices}"
+        elif frequency is not None:
+            V, F = _frequency_sphere(base, frequency, radius)
+            name = f"{base}-F{frequency}"
+        else:
+            V, F = _recursive_sphere(base, level, radius)
+            name = f"{base}-L{level}"
+    except MemoryError:
+        raise MeshlightError(
+            f"{what} ran out of memory building {prediction.describe()}; ask for fewer faces"
+        ) from None
     return Mesh(vertices=V, faces=F, surface=Sphere(radius=radius), name=name)
 
 
@@ -358,36 +369,47 @@ def _frequency_sphere(base: str, n: int, radius: float) -> tuple[np.ndarray, np.
     n_inner = int(inner.sum())
     first_inner = V0 + E0 * (n - 1)
     gid[:, inner] = first_inner + np.arange(F0)[:, None] * n_inner + np.arange(n_inner)
-    # positions: corners, edge points once per edge, inner points once per face
+    # positions, written in place: corners, edge points once per edge, inner points once per
+    # face (each a small matrix product of grid weights and corner positions: no temporaries)
+    V = np.empty((first_inner + F0 * n_inner, 3))
+    V[:V0] = C
     k = np.arange(1, n) / n
-    lo, hi = C[BE[:, 0]], C[BE[:, 1]]
-    edge_pts = (lo[:, None, :] * (1 - k)[:, None] + hi[:, None, :] * k[:, None]).reshape(-1, 3)
-    wa, wb, wc = a[inner] / n, b[inner] / n, c[inner] / n
-    c0, c1, c2 = (C[BF[:, j]][:, None, :] for j in range(3))
-    face_pts = c0 * wc[:, None] + c1 * wa[:, None] + c2 * wb[:, None]
-    V = np.concatenate(
-        [C, _to_sphere(edge_pts, radius), _to_sphere(face_pts.reshape(-1, 3), radius)]
-    )
+    edge_w = np.stack([1 - k, k], axis=1)  # (n - 1, 2): weights of the low and high corner
+    np.matmul(edge_w, C[BE], out=V[V0:first_inner].reshape(E0, n - 1, 3))
+    face_w = np.stack([c[inner], a[inner], b[inner]], axis=1) / n  # (n_inner, 3): c0, c1, c2
+    np.matmul(face_w, C[BF], out=V[first_inner:].reshape(F0, n_inner, 3))
+    _to_sphere(V[V0:], radius)
     return V, gid[:, tri].reshape(-1, 3)
 
 
 def _uv_sphere(stacks: int, slices: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """Latitude/longitude sphere with one vertex per pole (module doc)."""
+    """Latitude/longitude sphere with one vertex per pole (module doc), written straight into
+    the output arrays (no temporaries the size of the mesh)."""
+    rings = stacks - 1
+    n = slices * rings + 2
     phi = np.pi / 2 - np.arange(1, stacks) * (np.pi / stacks)  # ring latitudes, north first
     theta = np.arange(slices) * (2 * np.pi / slices)
-    cp, sp_ = np.cos(phi)[:, None], np.sin(phi)[:, None]
-    rings = np.stack(
-        [cp * np.cos(theta), cp * np.sin(theta), np.broadcast_to(sp_, (stacks - 1, slices))],
-        axis=-1,
-    ).reshape(-1, 3)
-    V = radius * np.concatenate([[[0.0, 0.0, 1.0]], rings, [[0.0, 0.0, -1.0]]])
-    south = len(V) - 1
+    V = np.empty((n, 3))
+    V[0], V[-1] = (0.0, 0.0, radius), (0.0, 0.0, -radius)
+    grid = V[1:-1].reshape(rings, slices, 3)
+    cp = radius * np.cos(phi)[:, None]
+    np.multiply(cp, np.cos(theta), out=grid[:, :, 0])
+    np.multiply(cp, np.sin(theta), out=grid[:, :, 1])
+    grid[:, :, 2] = radius * np.sin(phi)[:, None]
+    south = n - 1
     j = np.arange(slices)
     jn = (j + 1) % slices
-    ring = 1 + np.arange(stacks - 1)[:, None] * slices  # first vertex id of each ring
-    top = np.stack([np.zeros(slices, np.int64), 1 + j, 1 + jn], axis=1)
-    bottom = np.stack([np.full(slices, south), ring[-1] + jn, ring[-1] + j], axis=1)
-    a, b = ring[:-1] + j, ring[1:] + j  # (stacks - 2, slices): upper and lower ring vertices
-    an, bn = ring[:-1] + jn, ring[1:] + jn
-    quads = np.stack([np.stack([a, b, bn], -1), np.stack([a, bn, an], -1)], axis=2)
-    return V, np.concatenate([top, quads.reshape(-1, 3), bottom]).astype(np.int64)
+    ring = 1 + np.arange(rings)[:, None] * slices  # first vertex id of each ring
+    F = np.empty((2 * slices * rings, 3), dtype=np.int64)
+    top, bottom = F[:slices], F[-slices:]
+    top[:, 0], top[:, 1], top[:, 2] = 0, 1 + j, 1 + jn
+    bottom[:, 0], bottom[:, 1], bottom[:, 2] = south, ring[-1] + jn, ring[-1] + j
+    # each band between ring i and ring i + 1: quads (a, b, bn, an) split along a-bn, with
+    # a, an on the upper ring and b, bn below them
+    quads = F[slices:-slices].reshape(rings - 1, slices, 2, 3)
+    a, an = ring[:-1] + j, ring[:-1] + jn
+    quads[:, :, 0, 0] = quads[:, :, 1, 0] = a
+    quads[:, :, 0, 1] = a + slices
+    quads[:, :, 0, 2] = quads[:, :, 1, 1] = an + slices
+    quads[:, :, 1, 2] = an
+    return V, F

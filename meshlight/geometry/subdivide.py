@@ -25,22 +25,35 @@ import scipy.sparse as sp
 
 from ..errors import MeshlightError
 from ..mesh import Mesh, Sphere
+from .memory import format_bytes, refuse_if_it_does_not_fit
 from .topology import edge_map
 
 SCHEMES = ("midpoint", "loop")
 DEFAULT_MAX_FACES = 2**25
 
 
-def _check_levels(levels, n_faces: int, max_faces: int) -> int:
+# peak bytes per output face, measured (tracemalloc) with a margin: midpoint levels hold the
+# positions, faces and one edge map; Loop also the sparse operator and its products
+_BYTES_PER_FACE = {"midpoint": 128, "loop": 320}
+
+
+def _check_levels(levels, n_faces: int, max_faces: int, scheme: str) -> int:
+    """``levels`` validated; refuses (stating the prediction) past ``max_faces`` faces or the
+    available memory."""
     if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 0:
         raise MeshlightError(f"subdivide: levels must be an integer >= 0, got {levels!r}")
     faces = n_faces * 4 ** int(levels)
+    nbytes = _BYTES_PER_FACE[scheme] * faces
+    what = (
+        f"subdivide: {levels} {scheme} levels of {n_faces:,} faces would make {faces:,} faces "
+        f"(about {format_bytes(nbytes)} of memory)"
+    )
     if faces > max_faces:
         raise MeshlightError(
-            f"subdivide: {levels} levels of {n_faces:,} faces would make {faces:,} faces "
-            f"(about {faces * 36 / 2**20:,.0f} MiB), more than max_faces = {max_faces:,}; "
-            "pass a larger max_faces= (command line: --max-faces) if you really want it"
+            f"{what}: more than max_faces = {max_faces:,}; pass a larger max_faces= "
+            "(command line: --max-faces) if you really want it"
         )
+    refuse_if_it_does_not_fit(nbytes, what)
     return int(levels)
 
 
@@ -149,7 +162,7 @@ def subdivision_matrix(
     F = np.asarray(F)
     mesh = Mesh(vertices=np.zeros((n_vertices, 3)), faces=F, name="subdivide input")
     F = mesh.faces
-    levels = _check_levels(levels, len(F), max_faces)
+    levels = _check_levels(levels, len(F), max_faces, scheme)
     S = sp.identity(n_vertices, format="csr")
     for _ in range(levels):
         step, F = (_loop_level if scheme == "loop" else _midpoint_level)(F, S.shape[0])[:2]
@@ -177,7 +190,7 @@ def subdivide_midpoint(
     the ``project`` Sphere if given, else the input's surface; no normals).
     """
     V, F, mesh = _unpack(V, F)
-    levels = _check_levels(levels, len(F), max_faces)
+    levels = _check_levels(levels, len(F), max_faces, "midpoint")
     if isinstance(project, Sphere):
         surface, project_fn = project, project.project
     elif project is None or callable(project):

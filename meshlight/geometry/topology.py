@@ -10,6 +10,8 @@ The edge of a face between corners j and j + 1 (mod 3) is called edge j: a face'
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
@@ -50,7 +52,12 @@ def edge_map(F, order: str = "sorted") -> tuple[np.ndarray, np.ndarray]:
     ``order="first"``: edges numbered by first appearance, walking faces in order and each
     face's edges 0, 1, 2 (libigl's ``upsample`` / ``loop`` numbering of new vertices).
     """
-    F = _faces(F)
+    return _edge_map(_faces(F), order)[:2]
+
+
+def _edge_map(F: np.ndarray, order: str = "sorted") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`edge_map` of checked faces, plus (E,) int64 the first half-edge (3 f + j) of
+    each edge."""
     if order not in ("sorted", "first"):
         raise MeshlightError(f"edge_map: order must be 'sorted' or 'first', got {order!r}")
     a, b = _half_edges(F)
@@ -61,11 +68,11 @@ def edge_map(F, order: str = "sorted") -> tuple[np.ndarray, np.ndarray]:
         by_first = np.argsort(first, kind="stable")
         rank = np.empty_like(by_first)
         rank[by_first] = np.arange(len(by_first))
-        keys = keys[by_first]
+        keys, first = keys[by_first], first[by_first]
         inverse = rank[inverse]
     n = max(n, 1)
     edges = np.stack([keys // n, keys % n], axis=1).astype(np.int64)
-    return edges, inverse.reshape(-1, 3).astype(np.int64)
+    return edges, inverse.reshape(-1, 3).astype(np.int64), first.astype(np.int64)
 
 
 def edges(F) -> np.ndarray:
@@ -92,7 +99,10 @@ def boundary_half_edges(F) -> tuple[np.ndarray, np.ndarray]:
     A boundary edge is an undirected edge used by exactly one face.
     """
     F = _faces(F)
-    _, FE = edge_map(F)
+    return _boundary_half_edges(F, _edge_map(F)[1])
+
+
+def _boundary_half_edges(F: np.ndarray, FE: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     count = np.bincount(FE.ravel())
     on_boundary = count[FE.ravel()] == 1
     a, b = _half_edges(F)
@@ -106,7 +116,12 @@ def boundary_loops(F) -> list[np.ndarray]:
     mesh has none. Raises MeshlightError where the boundary is not a set of simple loops
     (a vertex with two outgoing boundary edges: non-manifold or inconsistently oriented).
     """
-    start, end = boundary_half_edges(F)
+    F = _faces(F)
+    return _boundary_loops(F, _edge_map(F)[1])
+
+
+def _boundary_loops(F: np.ndarray, FE: np.ndarray) -> list[np.ndarray]:
+    start, end = _boundary_half_edges(F, FE)
     if len(start) == 0:
         return []
     verts, inv = np.unique(np.concatenate([start, end]), return_inverse=True)
@@ -145,40 +160,98 @@ def is_closed_manifold(F) -> bool:
     F = _faces(F)
     if len(F) == 0:
         return False
+    _, FE, first = _edge_map(F)
+    return _closed_manifold(F, FE, first)
+
+
+def _closed_manifold(F: np.ndarray, FE: np.ndarray, first: np.ndarray) -> bool:
+    if len(F) == 0:
+        return False
     if (F[:, 0] == F[:, 1]).any() or (F[:, 1] == F[:, 2]).any() or (F[:, 2] == F[:, 0]).any():
         return False
-    _, FE = edge_map(F)
-    count = np.bincount(FE.ravel())
-    if (count != 2).any():
+    flat = FE.ravel()
+    if (np.bincount(flat) != 2).any():
         return False
+    # the two half-edges of every edge: its first one, and the rest of the sum of both ids
+    h0 = first
+    h1 = np.bincount(flat, weights=np.arange(len(flat), dtype=np.float64)).astype(np.int64) - h0
     # corners (3f + j) around the same vertex, joined across each shared edge: one
     # component per vertex iff every vertex is manifold
-    h = np.argsort(FE.ravel(), kind="stable")
-    h0, h1 = h[0::2], h[1::2]  # the two half-edges of every edge
     f0, j0, f1, j1 = h0 // 3, h0 % 3, h1 // 3, h1 % 3
     # half-edge 3f + j runs from corner j to corner j + 1 of face f
     c0a, c0b = 3 * f0 + j0, 3 * f0 + (j0 + 1) % 3
     c1a, c1b = 3 * f1 + j1, 3 * f1 + (j1 + 1) % 3
     same = F.ravel()[c0a] == F.ravel()[c1a]  # same direction: corners match a-a, b-b
-    rows = np.concatenate([c0a, c0b])
-    cols = np.concatenate([np.where(same, c1a, c1b), np.where(same, c1b, c1a)])
+    # every corner has two links, across the edge leaving it (slot 0) and the edge arriving
+    # (slot 1): a symmetric graph of degree 2, written straight into CSR form (float64, the
+    # dtype csgraph works in; symmetric, so its strong components are its components and
+    # scipy need not transpose it)
     m3 = 3 * len(F)
-    graph = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(m3, m3))
-    n_comp, _ = connected_components(graph, directed=False)
-    return n_comp == len(np.unique(F))
+    links = np.empty((m3, 2), dtype=np.int64)
+    links[c0a, 0] = np.where(same, c1a, c1b)
+    links[c0b, 1] = np.where(same, c1b, c1a)
+    links[c1a, 0] = np.where(same, c0a, c0b)
+    links[c1b, 1] = np.where(same, c0b, c0a)
+    indptr = np.arange(0, 2 * m3 + 1, 2, dtype=np.int64)
+    graph = sp.csr_matrix((np.ones(2 * m3), links.ravel(), indptr), (m3, m3))
+    n_comp, _ = connected_components(graph, directed=True, connection="strong")
+    return n_comp == int(np.count_nonzero(np.bincount(F.ravel())))
 
 
 def is_consistently_oriented(F) -> bool:
     """True when no directed edge is used twice and no edge by more than two faces, i.e.
     every interior edge appears once in each direction (boundary edges once)."""
     F = _faces(F)
-    a, b = _half_edges(F)
-    n = _n_ids(F)
-    _, directed_count = np.unique(a * n + b, return_counts=True)
-    if directed_count.size and directed_count.max() > 1:
-        return False
-    _, FE = edge_map(F)
-    return not FE.size or np.bincount(FE.ravel()).max() <= 2
+    E, FE, _ = _edge_map(F)
+    return _oriented(F, E, FE)
+
+
+def _oriented(F: np.ndarray, E: np.ndarray, FE: np.ndarray) -> bool:
+    # per undirected edge, at most one half-edge running low -> high and one high -> low
+    flat = FE.ravel()
+    forward = F.ravel() == E[flat, 0]
+    forward &= F.ravel() != E[flat, 1]  # a loop edge (v, v) counts as running backward
+    return bool(
+        not flat.size
+        or (np.bincount(flat[forward]).max(initial=0) <= 1)
+        and (np.bincount(flat[~forward]).max(initial=0) <= 1)
+    )
+
+
+@dataclass(frozen=True)
+class TopologySummary:
+    """Everything :func:`summary` finds, from one edge map.
+
+    ``edges`` (E, 2), ``face_edges`` (m, 3) as :func:`edge_map`; ``edge_counts`` (E,) faces
+    per edge; ``closed_manifold``, ``oriented`` as :func:`is_closed_manifold` and
+    :func:`is_consistently_oriented`; ``boundary_loops``: the number of loops of
+    :func:`boundary_loops`, or None when the boundary is not a set of simple loops.
+    """
+
+    edges: np.ndarray
+    face_edges: np.ndarray
+    edge_counts: np.ndarray
+    closed_manifold: bool
+    oriented: bool
+    boundary_loops: int | None
+
+
+def summary(F) -> TopologySummary:
+    """The topology of faces ``F`` (m, 3) in one pass (one edge map for every question)."""
+    F = _faces(F)
+    E, FE, first = _edge_map(F)
+    try:
+        loops = len(_boundary_loops(F, FE))
+    except MeshlightError:  # a boundary that is not a set of simple loops
+        loops = None
+    return TopologySummary(
+        edges=E,
+        face_edges=FE,
+        edge_counts=np.bincount(FE.ravel(), minlength=len(E)),
+        closed_manifold=_closed_manifold(F, FE, first),
+        oriented=_oriented(F, E, FE),
+        boundary_loops=loops,
+    )
 
 
 def weld(V, F, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

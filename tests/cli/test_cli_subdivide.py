@@ -95,3 +95,30 @@ def test_mesh_options_reject_sphere_arguments(tmp_path, capsys):
     io.save_mesh(sphere("tetrahedron"), src)
     code, _, err = run(capsys, "--mesh", str(src), "--radius", "2", "-o", str(tmp_path / "o.ply"))
     assert code == 2 and "--radius only apply to BASE" in err
+
+
+def test_a_100_gb_sphere_is_refused_with_its_prediction(tmp_path, capsys):
+    path = tmp_path / "huge.ply"
+    code, out, err = run(capsys, "icosahedron", "--level", "13", "-o", str(path))
+    assert code == 2 and out == {} and not path.exists()
+    assert "1,342,177,280 faces" in err and "GiB of memory" in err and "--max-faces" in err
+
+
+def test_raising_max_faces_past_the_memory_is_still_refused(tmp_path, capsys, monkeypatch):
+    from meshlight.geometry import memory
+
+    monkeypatch.setattr(memory, "available_bytes", lambda: 2**30)  # 1 GiB free
+    path = tmp_path / "huge.obj"
+    code, out, err = run(
+        capsys, "icosahedron", "--level", "10", "--max-faces", str(10**12), "-o", str(path)
+    )
+    assert code == 2 and out == {} and not path.exists()
+    assert "20,971,520 faces" in err and "more than the 1.0 GiB of memory available" in err
+    src = tmp_path / "in.ply"
+    io.save_mesh(sphere("icosahedron"), src)
+    code, out, err = run(
+        capsys, "--mesh", str(src), "--levels", "9", "--scheme", "loop", "--max-faces",
+        str(10**12), "-o", str(path),
+    )  # fmt: skip
+    assert code == 2 and "loop levels of 20 faces" in err and "1.0 GiB" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.ply"]

@@ -96,3 +96,55 @@ def test_normals_file_weighting_needs_file_normals(tmp_path, capsys):
     assert main(["normals", str(src), "-w", "file", "-o", str(tmp_path / "x.obj")]) == 2
     assert "file has no normals" in capsys.readouterr().err
     assert not (tmp_path / "x.obj").exists()
+
+
+def test_normals_file_weighting_keeps_the_file_normals(tmp_path, capsys):
+    src, out = tmp_path / "in.ply", tmp_path / "out.obj"
+    assert main(["normals", "octahedron:f3", "-w", "angle", "-o", str(src)]) == 0
+    stored = load_mesh(src).normals
+    capsys.readouterr()
+    assert main(["normals", str(src), "-w", "file", "-o", str(out)]) == 0
+    assert "(file, per vertex)" in capsys.readouterr().out
+    np.testing.assert_array_equal(load_mesh(out).normals, stored)  # not recomputed
+    assert not np.allclose(stored, load_mesh(out).vertices)  # angle-weighted, not exact
+
+
+def test_info_shows_what_is_wrong_with_the_uv_sphere(capsys):
+    assert main(["info", "uv:16x32", "--json"]) == 0
+    uv = json.loads(capsys.readouterr().out)
+    assert main(["info", "icosahedron:3", "--json"]) == 0
+    ico = json.loads(capsys.readouterr().out)
+    assert uv["valence_max"] == 32 and ico["valence_max"] == 6
+    assert uv["face_area_ratio"] > 5 > 1.5 > ico["face_area_ratio"]
+    assert uv["angle_min_deg"] < 12 < 50 < ico["angle_min_deg"]
+
+
+def test_help_and_version_list_the_commands(capsys):
+    import subprocess
+    import sys
+
+    import meshlight
+
+    with pytest.raises(SystemExit) as done:
+        main(["--help"])
+    assert done.value.code == 0
+    text = capsys.readouterr().out
+    for command in ("subdivide", "normals", "info"):
+        assert f"    {command}" in text
+    run = subprocess.run(
+        [sys.executable, "-m", "meshlight", "--version"], capture_output=True, text=True
+    )
+    assert run.returncode == 0 and run.stdout.strip() == f"meshlight {meshlight.__version__}"
+
+
+def test_info_sphere_radius_gives_a_file_the_sphere_metrics(tmp_path, capsys):
+    path = tmp_path / "ico.obj"  # OBJ keeps 17 digits: the same mesh as the spec
+    assert main(["subdivide", "icosahedron", "--level", "2", "--radius", "2", "-o", str(path)]) == 0
+    capsys.readouterr()
+    assert main(["info", str(path), "--sphere-radius", "2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    expected = quality(sphere("icosahedron", level=2, radius=2.0))
+    for key in ("sphere_deviation_faces", "area_deficit", "normal_error_uniform_max_deg"):
+        assert report[key] == pytest.approx(expected[key], rel=1e-9), key
+    assert main(["info", str(path), "--sphere-radius", "0"]) == 2
+    assert "--sphere-radius must be a finite number > 0" in capsys.readouterr().err

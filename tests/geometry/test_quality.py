@@ -97,3 +97,60 @@ def test_angle_between_deg_is_accurate_near_zero():
     b = np.array([[1.0, 1e-9, 0.0]])
     assert angle_between_deg(a, b)[0] == pytest.approx(np.degrees(1e-9), rel=1e-9)
     assert angle_between_deg(a, -a)[0] == pytest.approx(180.0)
+
+
+def test_closest_distances_by_hand():
+    from meshlight.geometry.quality import closest_distances
+
+    tri = np.array(
+        [
+            [[1, 0, 0], [0, 1, 0], [0, 0, 1]],  # acute: the centroid, 1 / sqrt 3
+            [[-1, 0.2, 1], [1, 0.2, 1], [0, 1, 1]],  # foot (0, 0, 1) outside: edge point
+            [[1, 0, 0], [3, 0, 0], [2, 0, 0]],  # collinear: its nearest end
+            [[0, 2, 0], [0, 2, 0], [0, 2, 0]],  # a point
+            [[-1, -1, 0.5], [1, -1, 0.5], [0, 2, 0.5]],  # contains the foot (0, 0, 0.5)
+        ],
+        dtype=float,
+    )
+    d = closest_distances(*(np.ascontiguousarray(tri[:, j].T) for j in range(3)))
+    np.testing.assert_allclose(d, [1 / np.sqrt(3), np.sqrt(1.04), 1.0, 2.0, 0.5], atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        dict(base="uv", stacks=6, slices=7),
+        dict(base="icosahedron", level=1),
+        dict(base="octahedron", frequency=3),
+    ],
+)
+def test_face_deviation_is_the_deepest_point_of_the_triangles(spec):
+    """Against dense barycentric sampling of every triangle: never exceeded, nearly reached."""
+    m = sphere(**spec, radius=2.0)
+    q = quality(m)
+    k = 60
+    i, j = np.nonzero(np.add.outer(np.arange(k + 1), np.arange(k + 1)) <= k)
+    w = np.stack([k - i - j, i, j], axis=1) / k  # (p, 3) barycentric weights
+    points = np.einsum("pc,fcx->fpx", w, m.vertices[m.faces])
+    sampled = (2.0 - np.linalg.norm(points, axis=2)).max()
+    assert sampled <= q["sphere_deviation_faces"] + 1e-15
+    assert q["sphere_deviation_faces"] - sampled < 1e-3 * q["sphere_deviation_faces"]
+    assert q["sphere_deviation_faces"] >= q["sphere_deviation_edges"]
+
+
+def test_normal_errors_are_per_weighting_against_the_exact_normal():
+    from meshlight.geometry.normals import vertex_normals
+    from meshlight.mesh import Sphere
+
+    m = sphere("icosahedron", level=2)
+    rng = np.random.default_rng(7)
+    V = m.vertices + rng.normal(scale=0.02, size=m.vertices.shape)  # off the sphere a little
+    q = quality(Mesh(V, m.faces, surface=Sphere(radius=1.0)))
+    exact = V / np.linalg.norm(V, axis=1, keepdims=True)
+    seen = set()
+    for w in WEIGHTINGS:
+        err = angle_between_deg(vertex_normals(V, m.faces, w), exact)
+        assert q[f"normal_error_{w}_mean_deg"] == pytest.approx(err.mean(), rel=1e-12)
+        assert q[f"normal_error_{w}_max_deg"] == pytest.approx(err.max(), rel=1e-12)
+        seen.add(round(err.mean(), 6))
+    assert len(seen) == len(WEIGHTINGS)  # the weightings differ, so a mix-up would show

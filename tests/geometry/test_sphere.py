@@ -127,8 +127,14 @@ def test_uv_sphere(stacks, slices):
     # one vertex per pole: a fan of `slices` triangles around each
     assert (mesh.faces == 0).any(axis=1).sum() == slices
     assert (mesh.faces == len(P) - 1).any(axis=1).sum() == slices
-    # ring 1 at latitude pi/2 - pi/stacks (z = r sin(phi))
-    np.testing.assert_allclose(P[1 : 1 + slices, 2], 3.0 * np.cos(np.pi / stacks), atol=1e-12)
+    # ring i, slice j: x = r cos(phi) cos(theta), y = r cos(phi) sin(theta), z = r sin(phi)
+    # at latitude phi = pi/2 - i pi / stacks and longitude theta = 2 pi j / slices
+    phi = np.pi / 2 - np.arange(1, stacks)[:, None] * np.pi / stacks
+    theta = 2 * np.pi * np.arange(slices)[None, :] / slices
+    expected = 3.0 * np.stack(
+        [np.cos(phi) * np.cos(theta), np.cos(phi) * np.sin(theta), np.sin(phi) + 0 * theta], -1
+    )
+    np.testing.assert_allclose(P[1:-1], expected.reshape(-1, 3), rtol=0, atol=1e-14)
 
 
 def test_public_api_and_defaults():
@@ -165,7 +171,10 @@ def test_refuses_what_the_memory_cannot_hold(monkeypatch):
         sphere("octahedron", frequency=40, max_faces=10**9)
     msg = str(err.value)
     assert "octahedron with frequency=40" in msg and "12,800 faces" in msg
-    assert f"about {memory.format_bytes(p.bytes)}" in msg and "more than the 1.0 MiB of memory available" in msg
+    assert (
+        f"about {memory.format_bytes(p.bytes)}" in msg
+        and "more than the 1.0 MiB of memory available" in msg
+    )
     assert sphere("octahedron", frequency=5).n_faces == 200  # what fits is built
 
 

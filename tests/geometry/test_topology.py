@@ -150,3 +150,32 @@ def test_vertex_face_incidence():
 def test_bad_faces_are_errors(F, match):
     with pytest.raises(MeshlightError, match=match):
         topo.edges(F)
+
+
+def bowtie_closed():
+    """Two tetrahedra sharing only vertex 0: every edge has two faces, vertex 0 two fans."""
+    return np.concatenate([TETRA, np.where(TETRA > 0, TETRA + 3, 0)])
+
+
+@pytest.mark.parametrize(
+    "F, closed, oriented, loops",
+    [
+        (TETRA, True, True, 0),
+        (SQUARE, False, True, 1),
+        (annulus_faces(8), False, True, 2),
+        (torus_faces(6, 5), True, True, 0),
+        (bowtie_closed(), False, True, 0),
+        (np.array([[0, 1, 2], [0, 3, 4]]), False, True, None),  # open bow-tie
+        (np.array([[0, 1, 2], [0, 1, 3]]), False, False, None),  # misoriented pair
+        (np.concatenate([TETRA[:3], TETRA[3:, ::-1]]), True, False, 0),  # one face flipped
+    ],
+)
+def test_summary_agrees_with_the_single_questions(F, closed, oriented, loops):
+    s = topo.summary(F)
+    assert (s.closed_manifold, s.oriented, s.boundary_loops) == (closed, oriented, loops)
+    assert topo.is_closed_manifold(F) == closed
+    assert topo.is_consistently_oriented(F) == oriented
+    E, FE = topo.edge_map(F)
+    np.testing.assert_array_equal(s.edges, E)
+    np.testing.assert_array_equal(s.face_edges, FE)
+    np.testing.assert_array_equal(s.edge_counts, topo.edge_face_counts(F)[1])

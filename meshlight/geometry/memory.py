@@ -1,0 +1,48 @@
+"""Memory budgets for the mesh builders: how much there is, and a refusal that says why.
+
+``sphere`` and the subdividers predict their peak memory before allocating anything and call
+:func:`refuse_if_it_does_not_fit`, so a request that the machine cannot hold fails at once
+with the prediction, instead of swapping the machine to a halt or dying half-way.
+"""
+
+from __future__ import annotations
+
+import os
+
+from ..errors import MeshlightError
+
+
+def format_bytes(n: int) -> str:
+    """``n`` bytes as a short human figure: "750 KiB", "76.0 MiB", "93.8 GiB", "1.5 TiB"."""
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20)):
+        if n >= scale:
+            return f"{n / scale:,.1f} {unit}"
+    return f"{n / 2**10:,.0f} KiB"
+
+
+def available_bytes() -> int | None:
+    """Memory a new allocation can use now, in bytes: ``MemAvailable`` of /proc/meminfo on
+    Linux, else the physical memory (``os.sysconf``), else None (unknown)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def refuse_if_it_does_not_fit(nbytes: int, what: str) -> None:
+    """Raise MeshlightError when ``nbytes`` (a predicted peak) exceeds the available memory.
+
+    ``what`` starts the message: the request and its prediction, memory included.
+    """
+    free = available_bytes()
+    if free is not None and nbytes > free:
+        raise MeshlightError(
+            f"{what}: more than the {format_bytes(free)} of memory available; ask for fewer faces"
+        )
