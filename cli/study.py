@@ -3,6 +3,8 @@
     meshlight study data/studies/default.toml --out out/study --jobs 2
     meshlight study --scene scene.toml --base icosahedron,uv --level 0,1,2,3 \\
         --shading flat,gouraud,phong --out out/s
+    meshlight study --scene scene.toml --level 1,2,3 --shading phong \\
+        --refine-silhouette none,0.5 --out out/r      # coarse meshes, refined outlines
     meshlight study --resume out/s --recommend          # finish an interrupted study
     meshlight study spec.toml --out out/s --dask local:4      # or --dask tcp://HOST:8786
 
@@ -38,6 +40,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--frequency", help="edge frequencies instead of levels, e.g. 1,2,4,8")
     g.add_argument("--uv", help="UV sphere stacks x slices, e.g. 8x16,16x32")
     g.add_argument("--normals", help="uniform,area,angle,max,exact")
+    g.add_argument(
+        "--refine-silhouette",
+        metavar="PX",
+        help="silhouette refinement bounds in pixels, or none, e.g. none,0.5",
+    )
+    g.add_argument(
+        "--simplify", metavar="RATIO", help="fractions of faces kept, or none, e.g. none,0.5"
+    )
     g.add_argument("--shading", help="flat,gouraud,phong")
     g.add_argument("--reflection", help="blinn-phong,phong")
     g.add_argument("--size", help="square image sizes in pixels, e.g. 256,512")
@@ -87,6 +97,10 @@ def _split(text: str, flag: str, cast=str) -> list:
     return values
 
 
+def _none_or_float(text: str):
+    return "none" if text.lower() == "none" else float(text)
+
+
 def _uv(text: str) -> list[list[int]]:
     from meshlight.errors import MeshlightError
 
@@ -112,6 +126,9 @@ def flag_changes(args) -> dict:
         axes["ppd"] = _split(args.ppd, "ppd", float)
     if args.uv:
         axes["uv"] = _uv(args.uv)
+    for name in ("refine_silhouette", "simplify"):
+        if getattr(args, name):
+            axes[name] = _split(getattr(args, name), name.replace("_", "-"), _none_or_float)
     changes: dict = {}
     if axes:
         changes["axes"] = axes

@@ -15,11 +15,36 @@ from .study import NOISE_FLOOR_255
 from .study_spec import FREE_PREFIX
 
 FINENESS_KEYS = ("level", "frequency", "stacks", "slices")
-SERIES_KEYS = ("base", "normals", "shading", "reflection", "size", "ppd")
+SERIES_KEYS = (
+    "base",
+    "normals",
+    "simplify",
+    "refine_silhouette",
+    "shading",
+    "reflection",
+    "size",
+    "ppd",
+)
+#: the mesh variants (study_spec.MESH_OPTIONS): None = the plain tessellation
+VARIANT_KEYS = ("simplify", "refine_silhouette")
 
 
 def ok_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [r for r in rows if r["status"] == "ok"]
+
+
+def is_plain(row: dict[str, Any]) -> bool:
+    """Neither simplified nor silhouette-refined: the tessellation as built."""
+    return all(row.get(k) is None for k in VARIANT_KEYS)
+
+
+def plain_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The plain rows; when there are none, the rows of the first variant measured."""
+    plain = [r for r in rows if is_plain(r)]
+    if plain or not rows:
+        return plain
+    first = tuple(rows[0].get(k) for k in VARIANT_KEYS)
+    return [r for r in rows if tuple(r.get(k) for k in VARIANT_KEYS) == first]
 
 
 def free_keys(rows: list[dict[str, Any]]) -> list[str]:

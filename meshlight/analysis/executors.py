@@ -32,6 +32,7 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
@@ -213,6 +214,19 @@ _DASK_MISSING = (
 )
 
 
+@contextmanager
+def _sigint_ignored():
+    """SIGINT ignored inside the block (main thread only: elsewhere signals cannot be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class DaskExecutor:
     """Rows as Dask tasks (see the module docstring). ``address``: ``"tcp://HOST:PORT"`` or
     ``"local:N"``."""
@@ -229,7 +243,9 @@ class DaskExecutor:
                 raise MeshlightError(
                     f"--dask {address!r}: local:N needs a positive number of workers N"
                 )
-            with warnings.catch_warnings():  # "port 8787 in use": it takes another, quietly
+            # "port 8787 in use": it takes another, quietly; the worker processes start with
+            # SIGINT ignored (inherited), so a terminal's Ctrl-C is the driver's to handle
+            with warnings.catch_warnings(), _sigint_ignored():
                 warnings.filterwarnings("ignore", message="Port .* is already in use")
                 self.cluster = LocalCluster(
                     n_workers=int(n),

@@ -1,12 +1,16 @@
 """ "Model no more than a scene needs": the cheapest measured configuration meeting thresholds.
 
 A configuration is what the modeller chooses: shading, base, level / frequency / UV stacks and
-slices, and the normals weighting. The conditions are what the scene fixes: the reflection
-model, the image size, the pixels per degree and any free scene axis; rows are compared only
-within one set of conditions. Cheapest means the lowest measured total render time (the sum of
-the per-stage medians: build, normals, rasterize, shade). A configuration meets the thresholds
-when all three hold: SBC < ``sbc`` (fraction), mean silhouette error < ``silhouette_px``
-pixels, and RMS shading error < ``rms`` (units of 1/255).
+slices, the normals weighting, and whether the mesh is simplified or its silhouette refined.
+The conditions are what the scene fixes: the reflection model, the image size, the pixels per
+degree and any free scene axis; rows are compared only within one set of conditions. Cheapest
+means the lowest measured total render time (the sum of the per-stage medians: build (with
+simplification and silhouette refinement), normals, rasterize, shade). A configuration meets
+the thresholds when all three hold: SBC < ``sbc`` (fraction), mean silhouette error <
+``silhouette_px`` pixels, and RMS shading error < ``rms`` (units of 1/255). A simplified or
+silhouette-refined row whose mesh came out the same as its plain row's (same vertex and face
+counts: the refinement found nothing to split) is that plain configuration, not a
+candidate of its own (its time differs only by measurement noise).
 """
 
 from __future__ import annotations
@@ -17,15 +21,29 @@ from typing import Any
 
 from .study import METRICS
 
-CONFIG_KEYS = ("shading", "base", "level", "frequency", "stacks", "slices", "normals")
+CONFIG_KEYS = (
+    "shading",
+    "base",
+    "level",
+    "frequency",
+    "stacks",
+    "slices",
+    "normals",
+    "simplify",
+    "refine_silhouette",
+)
 _CONDITION_KEYS = ("reflection", "size", "ppd")
 _TESTS = (("sbc", "sbc"), ("silhouette", "silhouette_px"), ("rms", "rms"))
+#: two times closer than this fraction are a tie (timing noise on a shared machine)
+TIMING_TIE = 0.5
 
 
 @dataclass(frozen=True)
 class Recommendation:
     """For one set of ``conditions``: the ``best`` and ``runner_up`` rows (flat dicts, or None
-    when fewer rows meet the thresholds), how many rows were measured and how many met them."""
+    when fewer rows meet the thresholds), how many rows were measured, how many met them all,
+    and how many met each threshold on its own (``n_meeting_each``: "sbc", "silhouette_px",
+    "rms" -> count)."""
 
     conditions: dict[str, Any]
     thresholds: dict[str, float]
@@ -33,6 +51,7 @@ class Recommendation:
     runner_up: dict[str, Any] | None
     n_measured: int
     n_meeting: int
+    n_meeting_each: dict[str, int]
 
     def to_dict(self) -> dict[str, Any]:
         def pick(r):
@@ -49,6 +68,7 @@ class Recommendation:
             else self.runner_up["time_total"],
             "n_measured": self.n_measured,
             "n_meeting": self.n_meeting,
+            "n_meeting_each": self.n_meeting_each,
         }
 
     def describe(self) -> str:
@@ -57,18 +77,36 @@ class Recommendation:
         if self.best is None:
             return (
                 f"For {cond}: none of the {self.n_measured} measured configurations meets "
-                f"{threshold_words(self.thresholds)}; refine further or relax the thresholds."
+                f"{threshold_words(self.thresholds)} ({self.each_words()}); refine further or "
+                "relax the thresholds."
             )
         text = (
             f"For {cond}: the cheapest configuration meeting {threshold_words(self.thresholds)} "
             f"is {config_words(self.best)} ({measure_words(self.best)}); "
-            f"{self.n_meeting} of {self.n_measured} measured configurations meet them."
+            f"{self.n_meeting} of {self.n_measured} measured configurations meet them"
+            f" ({self.each_words()})."
         )
-        if self.runner_up is not None:
-            text += f" Runner-up: {config_words(self.runner_up)} ({measure_words(self.runner_up)})."
-        else:
-            text += " No other configuration meets them."
+        if self.runner_up is None:
+            return text + " No other configuration meets them."
+        text += f" Runner-up: {config_words(self.runner_up)} ({measure_words(self.runner_up)})."
+        best_t, next_t = self.best["time_total"], self.runner_up["time_total"]
+        if next_t <= best_t * (1 + TIMING_TIE):
+            fewer = min((self.best, self.runner_up), key=lambda r: r["n_faces"])
+            text += (
+                f" The two times are within {100 * TIMING_TIE:g} % of each other, about the "
+                "noise of timings on a shared machine: call it a tie"
+                + (
+                    f" and prefer the one with fewer faces ({config_words(fewer)})."
+                    if fewer is not self.best
+                    else "."
+                )
+            )
         return text
+
+    def each_words(self) -> str:
+        """'SBC alone: 2, silhouette alone: 41, RMS alone: 20'."""
+        names = {"sbc": "SBC", "silhouette_px": "silhouette", "rms": "RMS"}
+        return ", ".join(f"{names[k]} alone: {n}" for k, n in self.n_meeting_each.items())
 
 
 def threshold_words(t: dict[str, float]) -> str:
@@ -79,14 +117,34 @@ def threshold_words(t: dict[str, float]) -> str:
 
 
 def config_words(row: dict[str, Any]) -> str:
-    """'Phong shading, icosahedron level 3, max normals'."""
+    """'Phong shading, icosahedron level 2 with the silhouette refined to 0.5 px, max
+    normals'."""
+    return (
+        f"{row['shading'].capitalize()} shading, {tessellation_words(row)}, "
+        f"{row['normals']} normals"
+    )
+
+
+def tessellation_words(row: dict[str, Any]) -> str:
+    """'icosahedron level 2', 'UV sphere 8 x 16', plus the variant (variant_words)."""
     if row["base"] == "uv":
         tess = f"UV sphere {row['stacks']} x {row['slices']}"
     elif row.get("level") is not None:
         tess = f"{row['base']} level {row['level']}"
     else:
         tess = f"{row['base']} frequency {row['frequency']}"
-    return f"{row['shading'].capitalize()} shading, {tess}, {row['normals']} normals"
+    variant = variant_words(row)
+    return f"{tess} {variant}" if variant else tess
+
+
+def variant_words(row: dict[str, Any]) -> str:
+    """'simplified to 50 % of its faces, with the silhouette refined to 0.5 px', or ''."""
+    bits = []
+    if row.get("simplify") is not None:
+        bits.append(f"simplified to {100 * row['simplify']:g} % of its faces")
+    if row.get("refine_silhouette") is not None:
+        bits.append(f"with the silhouette refined to {row['refine_silhouette']:g} px")
+    return ", ".join(bits)
 
 
 def measure_words(row: dict[str, Any]) -> str:
@@ -104,9 +162,12 @@ def condition_keys(rows: list[dict[str, Any]]) -> list[str]:
     return [*_CONDITION_KEYS, *free_keys(rows)]
 
 
-def meets(row: dict[str, Any], thresholds: dict[str, float]) -> bool:
-    """True when every thresholded metric is measured, finite and below its threshold."""
+def meets(row: dict[str, Any], thresholds: dict[str, float], only: str | None = None) -> bool:
+    """True when every thresholded metric (or just the one of threshold ``only``) is
+    measured, finite and below its threshold."""
     for metric, key in _TESTS:
+        if only is not None and key != only:
+            continue
         v = row.get(METRICS[metric])
         if not isinstance(v, (int, float)) or not math.isfinite(v) or v >= thresholds[key]:
             return False
@@ -115,7 +176,7 @@ def meets(row: dict[str, Any], thresholds: dict[str, float]) -> bool:
 
 def recommend(rows: list[dict[str, Any]], thresholds: dict[str, float]) -> list[Recommendation]:
     """One Recommendation per set of conditions, from the successful rows (flat dicts)."""
-    ok = [r for r in rows if r["status"] == "ok"]
+    ok = without_void_variants([r for r in rows if r["status"] == "ok"])
     keys = condition_keys(ok)
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in ok:
@@ -131,9 +192,38 @@ def recommend(rows: list[dict[str, Any]], thresholds: dict[str, float]) -> list[
                 runner_up=good[1] if len(good) > 1 else None,
                 n_measured=len(group),
                 n_meeting=len(good),
+                n_meeting_each={
+                    key: sum(meets(r, thresholds, only=key) for r in group) for _, key in _TESTS
+                },
             )
         )
     return out
+
+
+_VARIANT_KEYS = ("simplify", "refine_silhouette")
+
+
+def without_void_variants(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows minus the variants that left their plain row's mesh unchanged."""
+
+    def key(r):
+        return tuple(
+            _hashable(r.get(k))
+            for k in (*CONFIG_KEYS, *condition_keys(rows))
+            if k not in _VARIANT_KEYS
+        )
+
+    plain = {key(r): r for r in rows if all(r.get(k) is None for k in _VARIANT_KEYS)}
+
+    def void(r):
+        p = plain.get(key(r))
+        return (
+            p is not None
+            and p is not r
+            and (p.get("n_vertices"), p.get("n_faces")) == (r.get("n_vertices"), r.get("n_faces"))
+        )
+
+    return [r for r in rows if not void(r)]
 
 
 def _hashable(v: Any) -> Any:

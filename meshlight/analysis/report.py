@@ -12,8 +12,16 @@ from typing import Any
 
 from ..io import atomic_write_bytes
 from .charts import SBC_VISIBLE, primary_rows
-from .convergence import fineness, ok_rows, series, series_order
-from .recommend import CONFIG_KEYS, config_words
+from .convergence import (
+    VARIANT_KEYS,
+    fineness,
+    is_plain,
+    ok_rows,
+    plain_rows,
+    series,
+    series_order,
+)
+from .recommend import CONFIG_KEYS, config_words, tessellation_words, variant_words
 from .study import METRICS, NOISE_FLOOR_255
 
 _AVERAGED = ("uniform", "area", "angle")
@@ -32,6 +40,7 @@ def render_report(spec, rows, missing, charts, recommendations, out: Path) -> st
     ok = ok_rows(rows)
     failed = [r for r in rows if r["status"] != "ok"]
     prim = primary_rows(rows)
+    plain = plain_rows(prim)
     parts = [f"# meshlight study: {spec.name}", ""]
     parts += _conditions(spec, rows, ok, failed, missing, out)
     parts += ["## Recommendation: model no more than the scene needs", ""]
@@ -41,17 +50,20 @@ def render_report(spec, rows, missing, charts, recommendations, out: Path) -> st
         "",
     ]
     parts += [f"- {r.describe()}" for r in recommendations] or ["- No successful rows yet."]
+    parts += ["", *_timing_noise(ok)]
     parts += ["", "## Findings", ""]
     for title, fn in (
         ("Convergence orders", _orders),
         ("Flat shading's Mach bands", _mach_bands),
         ("Gouraud shading and the specular highlight", lambda rows: _highlight(rows, spec)),
-        ("The UV sphere's poles", _uv_poles),
+        ("The UV sphere's poles", lambda rows: _uv_poles(rows, spec)),
         ("Phong reflection's cut at r . v = 0 against Blinn-Phong", _reflection),
         ("Averaged normals at the irregular vertices", _averaged_normals),
         ("The polygonal silhouette that no shading fixes", _silhouette),
     ):
-        parts += [f"### {title}", "", *fn(prim if fn is not _reflection else ok), ""]
+        parts += [f"### {title}", "", *fn(plain if fn is not _reflection else ok), ""]
+    parts += ["### Refined silhouettes and simplified meshes", ""]
+    parts += [*_variants(prim, spec.thresholds), ""]
     if charts:
         parts += ["## Charts", ""]
         for name, path in charts.items():
@@ -62,6 +74,35 @@ def render_report(spec, rows, missing, charts, recommendations, out: Path) -> st
         parts += [f"- `{r['id']}` ({_params(r)}): {r['status']}: {r['error']}" for r in failed]
         parts += [""]
     return "\n".join(parts)
+
+
+def _timing_noise(rows) -> list[str]:
+    """How much the times of identical renders differ: rows whose mesh counts and every
+    metric agree exactly (flat shading under different normals weightings, a refinement
+    that split nothing) rendered the same image."""
+    same: dict[tuple, list[float]] = {}
+    for r in rows:
+        if not _finite(r.get("time_total")):
+            continue
+        key = (
+            r.get("n_vertices"),
+            r.get("n_faces"),
+            r.get("reflection"),
+            r.get("size"),
+            *(r.get(m) for m in METRICS.values()),
+        )
+        same.setdefault(key, []).append(r["time_total"])
+    ratios = sorted(max(t) / min(t) for t in same.values() if len(t) > 1 and min(t) > 0)
+    if len(ratios) < 3:
+        return []
+    median = ratios[len(ratios) // 2]
+    return [
+        f"Timing noise: {len(ratios)} groups of rows rendered identical images (e.g. flat "
+        "shading under different normals weightings); their total times differ by a median "
+        f"{median:.2f} times and at most {ratios[-1]:.2f} times. Time differences smaller "
+        "than that are measurement noise (a shared machine), not a cheaper configuration.",
+        "",
+    ]
 
 
 def _conditions(spec, rows, ok, failed, missing, out) -> list[str]:
@@ -116,7 +157,47 @@ def _orders(rows) -> list[str]:
             + " | ".join("n/a" if f is None else f"{f.order:.2f}" for f in fits)
             + " |"
         )
-    return lines
+    return lines + ["", *_orders_reading(groups)]
+
+
+#: metrics.md's theory of the RMS order, per shading mode (with exact / Max normals)
+_THEORY = {
+    "flat": ("1", 0.8, 1.2),
+    "gouraud": ("about 2, nearer 1 where the shaded colour has kinks", 1.0, 2.3),
+    "phong": ("2", 1.7, 2.3),
+}
+
+
+def _orders_reading(groups) -> list[str]:
+    """The measured RMS orders of the best-normals series against metrics.md's theory."""
+    out = []
+    for base in _bases([g[0] for g in groups.values()]):
+        for normals in ("exact", "max"):
+            gs = {
+                g[0]["shading"]: g
+                for g in groups.values()
+                if g[0]["base"] == base and g[0]["normals"] == normals
+            }
+            if gs:
+                break
+        else:
+            continue
+        bits = []
+        for shading, (theory, lo, hi) in _THEORY.items():
+            fit = series_order(gs[shading], METRICS["rms"]) if shading in gs else None
+            if fit is not None:
+                verdict = "as theory says" if lo <= fit.order <= hi else "off the theory"
+                bits.append(f"{shading} {fit.order:.2f} (theory {theory}: {verdict})")
+        if bits:
+            out.append(f"- {base}, {normals} normals, RMS order: " + "; ".join(bits) + ".")
+    if out:
+        out.append(
+            "  Gouraud shading interpolates colours, so the diffuse terminator and a specular "
+            "highlight smaller than the faces (both kinks or peaks of the true shading) pull its "
+            "order below 2; Phong shading interpolates normals and keeps order 2 when they are "
+            "exact."
+        )
+    return out
 
 
 def _reading(sbc: float) -> str:
@@ -130,8 +211,7 @@ def _reading(sbc: float) -> str:
 def _mach_bands(rows) -> list[str]:
     metric = METRICS["sbc"]
     out = []
-    for base in _bases(rows):
-        normals = _first(rows, base, "normals")
+    for base, normals in _base_normals(rows):
         by_shading = {
             s: sorted(
                 (
@@ -217,7 +297,7 @@ def _highlight(rows, spec) -> list[str]:
                 f"- {base}, {word} level {_lv(go)}: the brightest pixel is "
                 f"{go[key]:+.1f}/255 off the exact peak with Gouraud shading and "
                 f"{ph[key]:+.1f}/255 with Phong shading; the peak sits "
-                f"{go.get(pos, math.nan):.1f} px and {ph.get(pos, math.nan):.1f} px from the "
+                f"{_num(go.get(pos)):.1f} px and {_num(ph.get(pos)):.1f} px from the "
                 "exact one."
             )
     if out:
@@ -226,41 +306,119 @@ def _highlight(rows, spec) -> list[str]:
             "smaller than a face that falls between vertices is dimmed or lost (negative "
             "values), Phong shading evaluates it at every pixel."
         )
+        if _highlight_saturates(spec):
+            out.append(
+                "  Here the material's diffuse plus specular colour reaches 1, so the exact "
+                "highlight is clipped to white: +0.0 means the brightest pixel reaches white too, "
+                "and the peak position among the clipped pixels is only approximate."
+            )
     return out or ["Not measured: needs both gouraud and phong rows with a highlight metric."]
 
 
-def _uv_poles(rows) -> list[str]:
+def _highlight_saturates(spec) -> bool:
+    """True when diffuse + specular of the material reach 1 in a channel (white lights): the
+    highlight's peak can be clipped."""
+    from ..scene import Scene
+
+    m = Scene.from_dict(spec.scene, base_dir=spec.base_dir, source=spec.source).material
+    return any(d + s >= 1.0 for d, s in zip(m.diffuse[:3], m.specular[:3], strict=True))
+
+
+def _uv_poles(rows, spec) -> list[str]:
     uv = [r for r in rows if r["base"] == "uv"]
-    other = [r for r in rows if r["base"] != "uv"]
-    if not uv or not other:
+    others = [b for b in _bases(rows) if b != "uv"]
+    if not uv or not others:
         return ['Not measured: sweep base = ["uv", "icosahedron", ...] to compare.']
+    peer = "icosahedron" if "icosahedron" in others else others[0]
+    normals = uv[0]["normals"]
+    out = []
+    for shading in ("flat", "gouraud", "phong"):
+        mine = [r for r in uv if r["shading"] == shading and r["normals"] == normals]
+        theirs = sorted(
+            (
+                r
+                for r in rows
+                if r["base"] == peer and r["shading"] == shading and r["normals"] == normals
+            ),
+            key=lambda r: r["n_faces"],
+        )
+        ratios = {m: [] for m in ("rms", "max")}
+        for r in mine:
+            for m in ratios:
+                at = _at_faces(theirs, r["n_faces"], METRICS[m])
+                if at is not None and at > 0 and _finite(r.get(METRICS[m])):
+                    ratios[m].append(r[METRICS[m]] / at)
+        if not ratios["rms"]:
+            continue
+        out.append(
+            f"- {shading} shading, {normals} normals: at equal face count the UV sphere's RMS "
+            f"error is {_range(ratios['rms'])} times the {peer}'s and its max error "
+            f"{_range(ratios['max'])} times; {_worse(ratios)} of the {len(ratios['rms'])} UV "
+            f"spheres within the {peer}'s measured range have the higher RMS error per face "
+            f"(the {peer}'s errors interpolated log-log between its levels)."
+        )
     angle = _quality_key(rows, "angle_min_deg")
     ratio = _quality_key(rows, "face_area_ratio")
-    out = []
-    for r in uv:
-        if r["shading"] != uv[0]["shading"] or r["normals"] != uv[0]["normals"]:
-            continue
-        peers = [o for o in other if o["shading"] == r["shading"] and o["normals"] == r["normals"]]
-        if not peers:
-            continue
-        o = min(peers, key=lambda o: abs(math.log(o["n_faces"] / r["n_faces"])))
-        text = (
-            f"- UV {r['stacks']} x {r['slices']} ({r['n_faces']} faces) against {o['base']} "
-            f"{_tess(o)} ({o['n_faces']} faces), {r['shading']} shading: max error "
-            f"{r[METRICS['max']]:.2f} vs {o[METRICS['max']]:.2f}, RMS {r[METRICS['rms']]:.2f} "
-            f"vs {o[METRICS['rms']]:.2f} (1/255)"
-        )
-        if angle:
-            text += f"; smallest angle {r[angle]:.2f} vs {o[angle]:.2f} degrees"
-        if ratio:
-            text += f"; face area ratio max/min {r[ratio]:.1f} vs {o[ratio]:.1f}"
-        out.append(text + ".")
-    if out:
+    if angle and ratio:
+        fine = max(uv, key=lambda r: r["n_faces"])
+        ico = max((r for r in rows if r["base"] == peer), key=lambda r: r["n_faces"])
         out.append(
-            "  The UV sphere's thin triangles are the fans at its two poles, where all slices "
-            "meet; the subdivided polyhedra have no such point."
+            f"- Triangle quality: the UV {fine['stacks']} x {fine['slices']} sphere's smallest "
+            f"angle is {fine[angle]:.2f} degrees and its face area ratio max/min "
+            f"{fine[ratio]:.1f}, against {ico[angle]:.2f} degrees and {ico[ratio]:.1f} for "
+            f"{tessellation_words(ico)}: the thin triangles are the fans at the two poles, "
+            "where all slices meet, and they get thinner with every refinement."
         )
-    return out or ["Not measured."]
+    out.append("  " + _pole_visibility(spec))
+    return out
+
+
+def _at_faces(series_rows, n_faces: int, metric: str) -> float | None:
+    """``metric`` of a series at ``n_faces``, interpolated linearly in log-log between its
+    two nearest measured rows (None outside the measured range)."""
+    pts = [(r["n_faces"], r[metric]) for r in series_rows if _finite(r.get(metric))]
+    pts = [(f, e) for f, e in pts if e > 0]
+    for (f0, e0), (f1, e1) in zip(pts, pts[1:], strict=False):
+        if f0 <= n_faces <= f1 and f1 > f0:
+            w = math.log(n_faces / f0) / math.log(f1 / f0)
+            return math.exp((1 - w) * math.log(e0) + w * math.log(e1))
+    return None
+
+
+def _range(values) -> str:
+    if not values:
+        return "n/a"
+    lo, hi = min(values), max(values)
+    return f"{lo:.2f}" if f"{lo:.2f}" == f"{hi:.2f}" else f"{lo:.2f}-{hi:.2f}"
+
+
+def _worse(ratios) -> str:
+    n = sum(x > 1 for x in ratios["rms"])
+    return "none" if n == 0 else str(n)
+
+
+def _pole_visibility(spec) -> str:
+    """Whether a UV pole (the z axis) lies in the measured interior (n . v >= 0.3)."""
+    from ..scene import Scene
+
+    scene = Scene.from_dict(spec.scene, base_dir=spec.base_dir, source=spec.source)
+    eye = scene.camera.eye
+    r = float(scene.mesh.sphere.radius) if scene.mesh.sphere is not None else 1.0
+    best = -1.0
+    for sign in (1.0, -1.0):
+        pole = (0.0, 0.0, sign * r)
+        v = [e - p for e, p in zip(eye, pole, strict=True)]
+        best = max(best, sign * v[2] / math.sqrt(sum(x * x for x in v)))
+    if best >= 0.3:
+        return (
+            f"In this scene a pole faces the camera (n . v = {best:.2f} there), so its fan of "
+            "thin triangles is inside the measured interior and in the errors above."
+        )
+    return (
+        f"In this scene neither pole is inside the measured interior (n . v = {best:.2f} < "
+        "0.3 at the nearer one), so the errors above do not see the poles; turn the camera "
+        "towards the z axis to measure them."
+    )
 
 
 def _reflection(rows) -> list[str]:
@@ -271,7 +429,12 @@ def _reflection(rows) -> list[str]:
     pairs = {}
     for r in rows:
         pairs.setdefault(tuple(r.get(k) for k in keys), {})[r["reflection"]] = r
-    both = [p for p in pairs.values() if len(p) == 2]
+    measured = (METRICS["max"], METRICS["sbc"])
+    both = [
+        p
+        for p in pairs.values()
+        if len(p) == 2 and all(_finite(r.get(k)) for r in p.values() for k in measured)
+    ]
     if not both:
         return ["Not measured: no configuration was run with both reflection models."]
     worst = max(both, key=lambda p: p["phong"][METRICS["max"]] - p["blinn-phong"][METRICS["max"]])
@@ -308,6 +471,19 @@ def _averaged_normals(rows) -> list[str]:
                 f"- {base} (irregular vertices of valence {_IRREGULAR[base]}), {shading} "
                 f"shading: " + "; ".join(words) + "."
             )
+            a_max, e_max = (
+                series_order(avg[0], METRICS["max"]),
+                series_order(exact[0], METRICS["max"]),
+            )
+            if a_max is not None and e_max is not None:
+                change = "lower" if a_max.order < e_max.order else "do not lower"
+                out.append(
+                    f"  {avg[0][0]['normals'].capitalize()} (averaged) normals {change} the "
+                    f"max-norm order, {e_max.order:.2f} with {exact[0][0]['normals']} normals "
+                    f"against {a_max.order:.2f}: averaging is biased where the vertex's "
+                    "neighbourhood is not symmetric, at the irregular vertices and next to "
+                    "them (theory: toward order 1 in the max norm)."
+                )
             break
     return out or [
         'Not measured: sweep normals = ["uniform", "max"] with phong shading on a subdivided base.'
@@ -341,11 +517,100 @@ def _silhouette(rows) -> list[str]:
                 f"; the shading modes differ by at most {100 * max(spread):.1f} % at any level "
                 "(the outline is the mesh's, whatever the shading)"
             )
-        steps = [a / b for a, b in zip(means, means[1:], strict=False) if b > 0]
+        # per level, also across levels that are missing (failed) or fractional (UV spheres)
+        steps = [
+            (a / b) ** (1.0 / (lb - la))
+            for (la, a), (lb, b) in zip(
+                zip(levels, means, strict=True),
+                list(zip(levels, means, strict=True))[1:],
+                strict=False,
+            )
+            if b > 0 and lb > la
+        ]
         if steps:
-            text += f"; each level divides it by {min(steps):.1f}-{max(steps):.1f} (theory: 4)"
+            lo, hi = f"{min(steps):.1f}", f"{max(steps):.1f}"
+            text += f"; each level divides it by {lo if lo == hi else f'{lo}-{hi}'} (theory: 4)"
         out.append(text + ".")
+    if out:
+        out.append(
+            "  Only more triangles along the outline make it rounder: see refined silhouettes "
+            "below."
+        )
     return out or ["Not measured: the rows carry no silhouette metric."]
+
+
+def _variants(rows, thresholds) -> list[str]:
+    """Each simplified / silhouette-refined row against the plain row it was made from."""
+    needed = (METRICS["silhouette"], METRICS["rms"], METRICS["sbc"], "time_total")
+    rows = [r for r in rows if all(_finite(r.get(k)) for k in needed)]
+    plain = {_config(r, VARIANT_KEYS): r for r in rows if is_plain(r)}
+    pairs: dict[tuple, list[tuple[dict, dict]]] = {}
+    for r in rows:
+        p = plain.get(_config(r, VARIANT_KEYS))
+        if not is_plain(r) and p is not None:
+            pairs.setdefault(tuple(r.get(k) for k in VARIANT_KEYS), []).append((p, r))
+    if not pairs:
+        return [
+            'Not measured: sweep refine_silhouette = ["none", 0.5] (pixels) to refine only the '
+            'triangles along the outline, and simplify = ["none", 0.5] (the fraction of faces '
+            "kept), against the plain tessellations."
+        ]
+    sil, rms, sbc = METRICS["silhouette"], METRICS["rms"], METRICS["sbc"]
+    out = []
+    for variant, group in pairs.items():
+        words = variant_words(dict(zip(VARIANT_KEYS, variant, strict=True)))
+        normals, shading = group[0][1]["normals"], _shading_of_interest(group)
+        shown = [(p, r) for p, r in group if r["normals"] == normals and r["shading"] == shading]
+        out.append(
+            f"- The mesh {words} ({shading} shading, {normals} normals), against the plain one:"
+        )
+        for p, r in sorted(shown, key=lambda pr: (pr[0]["base"], fineness(pr[0]))):
+            if (p["n_vertices"], p["n_faces"]) == (r["n_vertices"], r["n_faces"]):
+                out.append(
+                    f"  - {tessellation_words(p)}: unchanged, {p['n_faces']} faces, already "
+                    f"within the bound (time {1e3 * p['time_total']:.1f} -> "
+                    f"{1e3 * r['time_total']:.1f} ms: the refinement's check, and timing noise)"
+                )
+                continue
+            out.append(
+                f"  - {tessellation_words(p)}: {p['n_faces']} -> {r['n_faces']} faces, "
+                f"silhouette {p[sil]:.2f} -> {r[sil]:.2f} px, RMS {p[rms]:.2f} -> "
+                f"{r[rms]:.2f}/255, SBC {100 * p[sbc]:.2f} -> {100 * r[sbc]:.2f} %, time "
+                f"{1e3 * p['time_total']:.1f} -> {1e3 * r['time_total']:.1f} ms"
+            )
+        if variant[VARIANT_KEYS.index("refine_silhouette")] is not None:
+            out.append(_refine_verdict(group, thresholds))
+    return out
+
+
+def _shading_of_interest(group) -> str:
+    shadings = {r["shading"] for _, r in group}
+    return "phong" if "phong" in shadings else sorted(shadings)[0]
+
+
+def _refine_verdict(group, thresholds) -> str:
+    """Where refining lets a coarser mesh meet the silhouette threshold."""
+    sil, limit = METRICS["silhouette"], thresholds["silhouette_px"]
+    fixed = [(p, r) for p, r in group if p[sil] >= limit > r[sil]]
+    if not fixed:
+        return (
+            f"  Refining brought no mesh that missed the {limit:g} px silhouette threshold "
+            "below it."
+        )
+    p, r = min(fixed, key=lambda pr: pr[1]["n_faces"])
+    return (
+        f"  Refining rounds the outline without refining the interior: {tessellation_words(p)} "
+        f"misses the {limit:g} px silhouette threshold ({p[sil]:.2f} px) and meets it refined "
+        f"({r[sil]:.2f} px, {r['n_faces']} faces); {len(fixed)} of {len(group)} refined "
+        "configurations meet the silhouette threshold only because of the refinement. It adds "
+        "triangles near the outline only: the interior's shading error and bands above are "
+        "still about those of the coarse mesh."
+    )
+
+
+def _config(r, leave_out=()) -> tuple:
+    keys = [k for k in (*CONFIG_KEYS, "reflection", "size", "ppd") if k not in leave_out]
+    return tuple(r.get(k) for k in keys)
 
 
 def _table(rows) -> list[str]:
@@ -362,7 +627,7 @@ def _table(rows) -> list[str]:
             return f"{scale * v:{fmt}}" if ok and _finite(v) else "-"
 
         lines.append(
-            f"| {r['index']} | {r['shading']} | {r['base']} {_tess(r)} | {r['normals']} | "
+            f"| {r['index']} | {r['shading']} | {tessellation_words(r)} | {r['normals']} | "
             f"{r['reflection']} | {r['size']} | {r.get('n_faces', '-') if ok else '-'} | "
             f"{f('time_total', 1e3, '.1f')} | {f(METRICS['rms'])} | {f(METRICS['max'])} | "
             f"{f(METRICS['sbc'], 100)} | {f(METRICS['silhouette'])} | {r['status']} |"
@@ -376,6 +641,15 @@ def _bases(rows) -> list[str]:
     for r in rows:
         if r["base"] not in out:
             out.append(r["base"])
+    return out
+
+
+def _base_normals(rows) -> list[tuple[str, str]]:
+    """(base, normals weighting) pairs in row order."""
+    out: list[tuple[str, str]] = []
+    for r in rows:
+        if (r["base"], r["normals"]) not in out:
+            out.append((r["base"], r["normals"]))
     return out
 
 
@@ -402,13 +676,17 @@ def _o(fit) -> str:
 
 
 def _params(r) -> str:
-    return f"{r['shading']}, {r['base']} {_tess(r)}, {r['normals']} normals, size {r['size']}"
+    return f"{r['shading']}, {tessellation_words(r)}, {r['normals']} normals, size {r['size']}"
 
 
 def _quality_key(rows, name: str) -> str | None:
     """``q_<name>`` when every row has it measured (quality.py's key), else None."""
     key = f"q_{name}"
     return key if all(_finite(r.get(key)) for r in rows) else None
+
+
+def _num(v: Any) -> float:
+    return float(v) if _finite(v) else math.nan
 
 
 def _finite(v: Any) -> bool:

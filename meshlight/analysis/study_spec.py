@@ -19,6 +19,8 @@ A study file, version 1 (every key optional; unknown keys are errors naming the 
     level = [0, 1, 2, 3]      # or frequency = [1, 2, 4, 8] (not both); not used by "uv"
     uv = [[8, 16], [16, 32]]  # [stacks, slices] pairs for base "uv"
     normals = ["uniform", "max"]
+    refine_silhouette = ["none", 0.5]   # mesh.refine_silhouette.max_error_px, or "none"
+    simplify = ["none", 0.5]  # mesh.simplify.ratio (the fraction of faces kept), or "none"
     shading = ["flat", "gouraud", "phong"]
     reflection = ["blinn-phong"]
     size = [256]              # square image side in pixels
@@ -35,7 +37,8 @@ A study file, version 1 (every key optional; unknown keys are errors naming the 
     fail_level = 2            # rows at this level raise
     hang_level = 3            # rows at this level sleep past any time limit
 
-An axis left out takes the base scene's value. A row is identified by a stable hash of its
+An axis left out takes the base scene's value ("none" for refine_silhouette and simplify
+when the scene has no such table). A row is identified by a stable hash of its
 resolved configuration (kind, the row's full scene table with the scene parser's defaults
 filled in, ppd), so ``--resume`` knows which rows a folder already holds; repeats, timeout
 and images change how a row is measured, not what it is, and are not part of the hash.
@@ -77,7 +80,24 @@ _TOP_KEYS = {
     "thresholds",
     "synthetic",
 }
-_AXES = ("base", "level", "frequency", "uv", "normals", "shading", "reflection", "size", "ppd")
+#: the mesh options swept as axes: axis -> (the key of its scene table, lowest, highest,
+#: lowest excluded); the axis value "none" leaves the table out
+MESH_OPTIONS = {
+    "refine_silhouette": ("max_error_px", 0.0, 1e3, True),
+    "simplify": ("ratio", 0.0, 1.0, True),
+}
+_AXES = (
+    "base",
+    "level",
+    "frequency",
+    "uv",
+    "normals",
+    *MESH_OPTIONS,
+    "shading",
+    "reflection",
+    "size",
+    "ppd",
+)
 _SYNTHETIC_KEYS = {"sleep", "fail_level", "hang_level"}
 # the row parameters, in table order (free dotted axes follow)
 PARAM_KEYS = (
@@ -87,6 +107,7 @@ PARAM_KEYS = (
     "stacks",
     "slices",
     "normals",
+    *MESH_OPTIONS,
     "shading",
     "reflection",
     "size",
@@ -259,7 +280,7 @@ class StudySpec:
                 kind=data["kind"],
                 scene=data["scene"],
                 base_dir=data["base_dir"],
-                axes={k: list(v) for k, v in data["axes"].items()},
+                axes={**_OPTION_DEFAULTS, **{k: list(v) for k, v in data["axes"].items()}},
                 repeats=int(data["repeats"]),
                 timeout_s=float(data["timeout"]),
                 images=bool(data["images"]),
@@ -294,6 +315,7 @@ class StudySpec:
         combos = itertools.product(
             self.tessellations(),
             self.axes["normals"],
+            *[self.axes[k] for k in MESH_OPTIONS],
             self.axes["shading"],
             self.axes["reflection"],
             self.axes["size"],
@@ -301,11 +323,16 @@ class StudySpec:
             *[self.axes[k] for k in free],
         )
         tasks = []
-        for index, (tess, normals, shading, reflection, size, ppd, *extra) in enumerate(combos):
+        n_opt = len(MESH_OPTIONS)
+        for index, (tess, normals, *rest) in enumerate(combos):
+            options, (shading, reflection, size, ppd, *extra) = rest[:n_opt], rest[n_opt:]
             params: dict[str, Any] = {k: None for k in PARAM_KEYS}
             params.update(tess)
             params.update(
                 normals=normals, shading=shading, reflection=reflection, size=size, ppd=ppd
+            )
+            params.update(
+                {k: None if v == "none" else v for k, v in zip(MESH_OPTIONS, options, strict=True)}
             )
             params.update({f"{FREE_PREFIX}{k}": v for k, v in zip(free, extra, strict=True)})
             scene = self._row_scene(params, free)
@@ -342,6 +369,12 @@ class StudySpec:
             sphere["radius"] = old["radius"]
         mesh["sphere"] = sphere
         mesh["normals"] = params["normals"]
+        for axis, (key, *_) in MESH_OPTIONS.items():
+            if params[axis] is None:
+                mesh.pop(axis, None)
+            else:  # the scene's other keys of the table (method, ...) stay
+                table = mesh.get(axis) if isinstance(mesh.get(axis), dict) else {}
+                mesh[axis] = {**{k: v for k, v in table.items() if k != "faces"}, key: params[axis]}
         render = scene.setdefault("render", {})
         render["shading"] = params["shading"]
         render["reflection"] = params["reflection"]
@@ -465,6 +498,8 @@ def _axes(table, scene: dict, source: str) -> dict[str, list]:
     axes["normals"] = _choice_list(
         table.get("normals", [mesh.get("normals", "uniform")]), "normals", NORMALS, source
     )
+    for axis, (key, lo, hi, lo_open) in MESH_OPTIONS.items():
+        axes[axis] = _option_list(table, mesh, axis, key, lo, hi, lo_open, source)
     axes["shading"] = _choice_list(
         table.get("shading", [render.get("shading", "gouraud")]), "shading", SHADINGS, source
     )
@@ -495,6 +530,40 @@ def _axes(table, scene: dict, source: str) -> dict[str, list]:
         if len(set(keys)) != len(keys):
             raise MeshlightError(f"{source}: axes.{key} repeats a value: {values}")
     return axes
+
+
+_OPTION_DEFAULTS = {axis: ["none"] for axis in MESH_OPTIONS}
+
+
+def _option_list(table, mesh, axis, key, lo, hi, lo_open, source: str) -> list:
+    """axes.<axis>: "none" or numbers in (lo, hi]; by default the scene's own value."""
+    if axis in table:
+        values = table[axis]
+    elif isinstance(mesh.get(axis), dict):
+        scene_table = mesh[axis]
+        if key not in scene_table and axis == "simplify":
+            raise MeshlightError(
+                f"{source}: a study sweeps mesh.simplify as a ratio; set scene mesh.simplify."
+                f"ratio instead of faces, or give axes.simplify = [ratio, ...]"
+            )
+        values = [scene_table.get(key, 0.5)]
+    else:
+        values = ["none"]
+    if not isinstance(values, list) or not values:
+        raise MeshlightError(f"{source}: axes.{axis} must be a non-empty list")
+    out = []
+    for v in values:
+        if v == "none":
+            out.append(v)
+            continue
+        number = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        if not number or not (lo < v <= hi if lo_open else lo <= v <= hi):
+            raise MeshlightError(
+                f'{source}: axes.{axis} holds "none" or {key} values in '
+                f"{'(' if lo_open else '['}{lo:g}, {hi:g}], got {v!r}"
+            )
+        out.append(float(v))
+    return out
 
 
 def _thresholds(table, source: str) -> dict[str, float]:

@@ -107,3 +107,38 @@ def test_without_dask_the_flag_says_what_to_install(monkeypatch, tmp_path):
     spec = StudySpec.from_dict(SPEC, source="no-dask")
     with pytest.raises(MeshlightError, match=r'pip install "meshlight\[dask\]"'):
         study(spec, tmp_path / "out", dask="local:2")
+
+
+def test_rows_past_their_time_limit_are_recorded_on_dask_too(tmp_path, cluster):
+    # Dask cannot stop a running task: the row checks its own deadline between stages
+    spec = StudySpec.from_dict(
+        {
+            **SPEC,
+            "timeout": 0.1,
+            "axes": {"base": ["icosahedron"], "level": [0, 2], "shading": ["flat"]},
+            "synthetic": {"sleep": 0.3},
+        },
+        source="dask-timeout",
+    )
+    result = study(spec, tmp_path / "out", dask=cluster.scheduler_address)
+    assert [r["status"] for r in result.rows] == ["timeout", "timeout"]
+    assert all("time limit of 0.1 s" in r["error"] for r in result.rows)
+    assert "## Failures" in result.report_path.read_text()
+
+
+def test_local_cluster_workers_leave_ctrl_c_to_the_driver():
+    """A terminal's Ctrl-C reaches the whole process group: the workers of local:N ignore it
+    (the driver stops them cleanly) instead of dying with tracebacks."""
+    import time
+
+    from meshlight.analysis.executors import DaskExecutor
+
+    ex = DaskExecutor("local:1")
+    try:
+        [pid] = ex.client.run(os.getpid).values()
+        os.kill(pid, signal.SIGINT)
+        time.sleep(1.0)
+        assert list(ex.client.run(os.getpid).values()) == [pid]  # the same process, alive
+    finally:
+        ex.close()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored

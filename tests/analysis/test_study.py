@@ -13,6 +13,7 @@ from meshlight.analysis.study import (
     METRICS,
     clear_study,
     comparable,
+    execute_row,
     flat_row,
     load_rows,
     sphere_counts,
@@ -257,6 +258,8 @@ def test_recommendation_is_the_cheapest_row_meeting_every_threshold():
     [rec] = recommend(rows, thr)
     assert rec.best["id"] == "0" and rec.runner_up["id"] == "3"
     assert rec.n_measured == 5 and rec.n_meeting == 3
+    assert rec.n_meeting_each == {"sbc": 4, "silhouette_px": 5, "rms": 4}
+    assert "(SBC alone: 4, silhouette alone: 5, RMS alone: 4)" in rec.describe()
     assert "0.5 %" in rec.describe() and "Runner-up" in rec.describe()
     rows[0][METRICS["sbc"]] = math.nan  # unmeasured never meets
     [rec] = recommend(rows, thr)
@@ -360,3 +363,43 @@ def test_recommendation_weighs_refined_silhouettes_and_skips_refinements_that_sp
     assert rec.best["id"] == "1" and rec.runner_up["id"] == "2"
     assert rec.n_measured == 3 and rec.n_meeting == 2
     assert "icosahedron level 2 with the silhouette refined to 0.5 px" in rec.describe()
+
+
+def test_report_and_charts_survive_unmeasured_metrics(tmp_path):
+    """Row files store NaN as null: findings and charts skip what was not measured."""
+    from meshlight.analysis.charts import make_charts
+    from meshlight.analysis.report import render_report
+
+    text = (
+        VARIANTS.replace("fail_level = 1", "")
+        .replace('normals = ["uniform", "max"]', 'normals = ["max"]')
+        .replace('shading = ["flat", "gouraud", "phong"]', 'shading = ["gouraud", "phong"]')
+        .replace(
+            'simplify = ["none", 0.25]',
+            'simplify = ["none", 0.25]\nreflection = ["blinn-phong", "phong"]',
+        )
+    )
+    spec = _spec(tmp_path, text + "\n[scene.material]\nspecular = [0.5, 0.5, 0.5]\n", "n.toml")
+    flat = [flat_row(execute_row(t.to_dict())) for t in spec.rows()]  # in process: fast
+    for i, r in enumerate(flat):
+        for key in list(METRICS.values())[i % 3 :: 3]:
+            r[key] = None
+    charts = make_charts(flat, tmp_path / "charts", tmp_path / "images")
+    report = render_report(spec, flat, [], charts, recommend(flat, spec.thresholds), tmp_path)
+    assert "### Refined silhouettes and simplified meshes" in report
+    assert "with the silhouette refined to 0.5 px" in report
+    assert "simplified to 25 % of its faces" in report
+
+
+def test_report_measures_timing_noise_on_identical_renders():
+    from meshlight.analysis.report import _timing_noise
+
+    rows = []
+    for i, ratio in enumerate((1.2, 1.5, 2.0)):
+        for t in (0.01, 0.01 * ratio):  # same mesh, same metrics, two times
+            rows.append({**_row(i, t, 0.3, 320 * (i + 1)), "normals": f"n{t}"})
+    rows.append(_row(9, 0.5, 0.3, 99))  # alone: no pair
+    [text, _] = _timing_noise(rows)
+    assert "3 groups of rows rendered identical images" in text
+    assert "a median 1.50 times and at most 2.00 times" in text
+    assert _timing_noise(rows[:4]) == []  # two groups are too few to say
