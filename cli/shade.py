@@ -2,13 +2,17 @@
 
     meshlight shade [SCENE.toml] -o OUT.png|OUT.npy [--shading flat|gouraud|phong]
                     [--size WxH] [--samples S] [--mesh PATH | --sphere BASE[:SPEC]]
-                    [--normals WEIGHTING] [--reflection blinn-phong|phong]
+                    [--normals WEIGHTING] [--reflection blinn-phong|phong] [--fit]
 
 Flags override the scene file; without one the default scene (data/scenes/default.toml,
 else the built-in defaults) is used. --sphere takes ``icosahedron:3`` (level 3),
-``octahedron:f5`` (frequency 5), ``uv:16x32`` (stacks x slices) or a bare base. The output
-format follows OUT's extension and is checked before anything is rendered. Prints the output
-path and the seconds per stage on stdout.
+``octahedron:f5`` (frequency 5), ``uv:16x32`` (stacks x slices) or a bare base.
+--fit points the camera at the mesh's bounding sphere (centre of its bounding box) from the
+scene's viewing direction, at the distance where it fills the view as the default sphere
+does, with near and far scaled alike; --mesh without a scene file implies it (the default
+camera is made for the unit sphere). The output format follows OUT's extension and is
+checked before anything is rendered. Prints the output path and the seconds per stage on
+stdout, and the camera when it was fitted.
 """
 
 from __future__ import annotations
@@ -44,6 +48,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="mesh.normals weighting",
     )
     p.add_argument("--reflection", choices=("blinn-phong", "phong"), help="render.reflection")
+    p.add_argument(
+        "--fit",
+        action="store_true",
+        help="aim the camera at the mesh so it fills the view (implied by --mesh without SCENE)",
+    )
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -101,9 +110,54 @@ def _overrides(args, scene) -> dict:
     return o
 
 
+FIT_MARGIN = 1.035  # the default scene's framing: eye at 4 for the unit sphere, fovy 30
+
+
+def fitted_camera(scene, vertices) -> dict:
+    """A camera table aiming at the bounding sphere of vertices (n, 3): same viewing
+    direction, up and fovy; the sphere (centre of the bounding box, radius to the farthest
+    vertex) fills the narrower image side with the default scene's margin."""
+    import numpy as np
+
+    cam = scene.camera
+    V = np.asarray(vertices, dtype=np.float64)
+    if len(V) == 0:
+        raise MeshlightError("--fit: the mesh has no vertices to aim the camera at")
+    centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
+    radius = float(np.sqrt(((V - centre) ** 2).sum(axis=1).max()))
+    if radius == 0.0:
+        raise MeshlightError("--fit: all the mesh's vertices coincide; nothing to frame")
+    half = np.radians(cam.fovy) / 2.0
+    aspect = scene.image.width / scene.image.height
+    half = min(half, np.arctan(np.tan(half) * aspect))  # the narrower side
+    distance = FIT_MARGIN * radius / np.sin(half)
+    view = np.subtract(cam.eye, cam.target)
+    eye = centre + view / np.linalg.norm(view) * distance
+    return {
+        "eye": eye.tolist(),
+        "target": centre.tolist(),
+        "up": list(cam.up),
+        "fovy": cam.fovy,
+        "near": distance / 40.0,  # the default's 0.1 and 100 at distance 4
+        "far": distance * 25.0,
+    }
+
+
+def _bounds_vertices(scene):
+    """The vertices to frame before the mesh is prepared (refinement needs the camera)."""
+    import numpy as np
+
+    if scene.mesh.sphere is not None:
+        r = scene.mesh.sphere.radius
+        return np.array([[-r, -r, -r], [r, r, r]]) / np.sqrt(3.0)  # centre 0, radius r
+    from meshlight.io import load_mesh
+
+    return load_mesh(scene.mesh.path).vertices
+
+
 def run(args) -> int:
     from meshlight.render.image import image_format
-    from meshlight.render.pipeline import render
+    from meshlight.render.pipeline import prepare_mesh, render
     from meshlight.scene import Scene
 
     image_format(args.output)  # unknown extensions and missing folders fail before any work
@@ -119,9 +173,28 @@ def run(args) -> int:
     overrides = _overrides(args, scene)
     if overrides:
         scene = scene.with_overrides(overrides, origin="command line")
-    image = render(scene)
+    fit = args.fit or (args.scene is None and args.mesh is not None)
+    mesh, timings = None, {}
+    if fit:
+        if scene.mesh.refine_silhouette is None:  # the mesh does not depend on the camera
+            mesh = prepare_mesh(scene, timings)
+            vertices = mesh.vertices
+        else:
+            vertices = _bounds_vertices(scene)
+        scene = scene.with_overrides(
+            {"camera": fitted_camera(scene, vertices)}, origin="command line (--fit)"
+        )
+    image = render(scene, mesh, timings)
     path = image.save(args.output)
     print(path)
     stages = ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in image.timings.items())
     print(f"{image.width}x{image.height}: {stages}")
+    if fit:
+        c = scene.camera
+        where = f"eye {_vec(c.eye)}, target {_vec(c.target)}"
+        print(f"camera: {where}, near {c.near:.4g}, far {c.far:.4g}")
     return 0
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"

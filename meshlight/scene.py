@@ -18,7 +18,8 @@ Lights: when the file has no ``[[lights]]``, the scene has OpenGL's default GL_L
 white headlight (``space = "eye"``, position (0, 0, 1, 0)). Listed lights default to
 ``space = "world"``; the first defaults to diffuse = specular = (1, 1, 1, 1), the others to
 (0, 0, 0, 1), as GL_LIGHT1.. do. ``lights = []`` means no lights at all (emission and
-light-model ambient only). At most 8 lights (GL_MAX_LIGHTS, so any scene replays in OpenGL).
+light-model ambient only). Any number of lights (the OpenGL replay, ``render.gl_replay``,
+refuses more than its GL_MAX_LIGHTS, 8 in Mesa).
 A spot cutoff other than 180 needs a positional light (w = 1): OpenGL implementations differ
 on spots for directional lights, so the scene refuses them.
 """
@@ -41,7 +42,6 @@ from typing import Any, ClassVar
 
 from .errors import MeshlightError
 
-MAX_LIGHTS = 8
 MAX_IMAGE_SIZE = 16384
 
 # ---------------------------------------------------------------------------------------------
@@ -310,7 +310,12 @@ class MeshSpec:
         if normals == "file" and self.path is None:
             raise c.fail("normals", '"file" needs mesh.path (a sphere has no stored normals)')
         c.number("crease_angle", 0.0, 180.0)
-        c.table("simplify", SimplifySpec)
+        if c.table("simplify", SimplifySpec) is not None and normals == "file":
+            raise c.fail(
+                "normals",
+                '"file" cannot be used with mesh.simplify (the simplified mesh\'s vertices '
+                'have no stored normals); use "area", "angle", "max" or "uniform"',
+            )
         c.table("refine_silhouette", RefineSpec)
 
 
@@ -549,10 +554,6 @@ class Scene:
         lights = self.lights
         if isinstance(lights, str | bytes | Mapping) or not hasattr(lights, "__len__"):
             raise c.fail("lights", f"must be a list of light tables, got {lights!r}")
-        if len(lights) > MAX_LIGHTS:
-            raise c.fail(
-                "lights", f"at most {MAX_LIGHTS} lights (GL_MAX_LIGHTS), got {len(lights)}"
-            )
         built = []
         for i, light in enumerate(lights):
             key = c.key(f"lights[{i}]")

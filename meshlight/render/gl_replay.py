@@ -64,6 +64,14 @@ INSTALL_HINT = (
 
 _FOG_MODES = {"linear": 1, "exp": 2, "exp2": 3}
 
+REQUIRE_ENV = "MESHLIGHT_REQUIRE_OSMESA"
+
+
+def opengl_required() -> bool:
+    """Whether this machine must have OSMesa: ``MESHLIGHT_REQUIRE_OSMESA`` set to anything
+    but "" or "0" (CI sets 1). Tests that need OpenGL then fail instead of skipping."""
+    return os.environ.get(REQUIRE_ENV, "").strip() not in ("", "0")
+
 
 def _import_gl() -> SimpleNamespace:
     """The PyOpenGL modules GL, GLU, osmesa, imported with the OSMesa platform."""

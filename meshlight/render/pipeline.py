@@ -3,7 +3,8 @@
 Deferred: visibility is resolved first (``rasterize``), then each visible pixel (sample) is
 shaded once. Supersampling renders s x s samples per pixel (at the sample positions of
 ``CameraMatrices.pixel_rays``) and box-filters them down; the coverage mask is the fraction
-of covered samples. Fog applies to the surface only, never to the background.
+of covered samples. Fog applies to the surface only, never to the background, at each
+pixel's own distance |z_eye| (exact, even on faces clipped at the near plane).
 """
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ from ..scene import Scene
 from .camera import CameraMatrices
 from .fog import apply_fog
 from .image import Image
+from .interpolate import interpolate
 from .lighting import eye_space_lights
 from .raster import rasterize
-from .shading import EyeMesh, eye_distance, shade_flat, shade_gouraud, shade_phong
+from .shading import EyeMesh, shade_flat, shade_gouraud, shade_phong
 
 
 def _lazy(module: str, name: str, what: str):
@@ -33,13 +35,18 @@ def _lazy(module: str, name: str, what: str):
         ) from None
 
 
-def _build(scene: Scene, timings: dict[str, float]) -> Mesh:
-    """Build or load the mesh, and simplify it if asked; record "build" seconds."""
+def _build(scene: Scene, timings: dict[str, float]) -> tuple[Mesh, Mesh | None]:
+    """(mesh, original): the sphere built or the file loaded, simplified if asked; original
+    is the loaded file's mesh before simplifying (None for spheres and unsimplified files).
+    Records "build" seconds."""
     spec = scene.mesh
     if spec.path is not None:
         load_mesh = _lazy("meshlight.io", "load_mesh", "mesh.path")
         t0 = time.perf_counter()
-        mesh = load_mesh(spec.path)
+        try:
+            mesh = load_mesh(spec.path)
+        except MeshlightError as e:  # say which scene key named the file
+            raise MeshlightError(f"{scene.source or '<scene>'}: mesh.path: {e}") from e
     else:
         s = spec.sphere
         sphere = _lazy("meshlight.geometry.sphere", "sphere", "mesh.sphere")
@@ -48,14 +55,16 @@ def _build(scene: Scene, timings: dict[str, float]) -> Mesh:
             mesh = sphere("uv", stacks=s.stacks, slices=s.slices, radius=s.radius)
         else:
             mesh = sphere(s.base, level=s.level, frequency=s.frequency, radius=s.radius)
+    original = None
     if spec.simplify is not None:
         simplify = _lazy("meshlight.geometry.simplify", "simplify", "mesh.simplify")
         s = spec.simplify
+        original = mesh if spec.path is not None else None
         mesh = simplify(
             mesh, faces=s.faces, ratio=s.ratio, method=s.method, preserve_border=s.preserve_border
         ).mesh
     _add(timings, "build", time.perf_counter() - t0)
-    return mesh
+    return mesh, original
 
 
 def _add(timings: dict[str, float], stage: str, seconds: float) -> None:
@@ -67,33 +76,41 @@ def prepare_mesh(scene: Scene, timings: dict[str, float] | None = None) -> Mesh:
 
     Builds the sphere or loads ``mesh.path``, simplifies it if ``mesh.simplify`` asks,
     computes normals (``mesh.normals`` weighting, ``mesh.crease_angle`` degrees) and refines
-    the silhouette for the scene's camera if ``mesh.refine_silhouette`` asks. Refinement
-    comes after the normals, so the old vertices keep theirs and the new ones get the
-    surface's; with creases (crease_angle < 180, per-corner normals, which refinement cannot
-    carry) it comes first and the normals are computed on the refined mesh. Records seconds
-    in ``timings`` (module imports excluded): "build" (build, simplify, refine), "normals".
+    the silhouette for the scene's camera and image size if ``mesh.refine_silhouette`` asks.
+
+    Refinement puts new vertices on the smooth surface the mesh stands for: the exact sphere
+    for sphere scenes (simplified or not), the original file's mesh (closest point) when the
+    file was simplified, else PN triangles built from the mesh's normals. Their normals are
+    that surface's (exact ones on a sphere); the old vertices keep the normals computed
+    before refining (so refinement does not change the shading away from the silhouette).
+    The original mesh, as a surface, carries the scene's normals too. With creases
+    (crease_angle < 180, per-corner normals, which refinement cannot carry) the smooth
+    normals of the same weighting guide the refinement and the crease normals are computed
+    on the refined mesh. Records seconds in ``timings`` (module imports excluded): "build"
+    (build, simplify, refine) and "normals".
     """
     timings = {} if timings is None else timings
     spec = scene.mesh
-    mesh = _build(scene, timings)
+    mesh, original = _build(scene, timings)
     compute_normals = _lazy("meshlight.geometry.normals", "compute_normals", "mesh.normals")
-    refine_first = spec.refine_silhouette is not None and spec.crease_angle < 180.0
-    if refine_first:
-        mesh = _refine(scene, mesh, timings)
+    creased = spec.crease_angle < 180.0 and spec.normals not in ("exact", "file")
     t0 = time.perf_counter()
-    mesh = compute_normals(mesh, spec.normals, crease_angle_deg=spec.crease_angle)
+    smooth_angle = 180.0 if spec.refine_silhouette is not None else spec.crease_angle
+    mesh = compute_normals(mesh, spec.normals, crease_angle_deg=smooth_angle)
+    if spec.refine_silhouette is not None and original is not None:
+        original = compute_normals(original, spec.normals, crease_angle_deg=spec.crease_angle)
     _add(timings, "normals", time.perf_counter() - t0)
-    if spec.refine_silhouette is not None and not refine_first:
-        mesh = _refine(scene, mesh, timings)
-    return mesh
-
-
-def _refine(scene: Scene, mesh: Mesh, timings: dict[str, float]) -> Mesh:
+    if spec.refine_silhouette is None:
+        return mesh
     refine = _lazy("meshlight.geometry.silhouette", "refine_silhouette", "mesh.refine_silhouette")
     t0 = time.perf_counter()
     camera = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
-    mesh = refine(mesh, camera, max_error_px=scene.mesh.refine_silhouette.max_error_px)
+    mesh = refine(mesh, camera, max_error_px=spec.refine_silhouette.max_error_px, surface=original)
     _add(timings, "build", time.perf_counter() - t0)
+    if creased:
+        t0 = time.perf_counter()
+        mesh = compute_normals(mesh, spec.normals, crease_angle_deg=spec.crease_angle)
+        _add(timings, "normals", time.perf_counter() - t0)
     return mesh
 
 
@@ -151,12 +168,23 @@ def render(
     else:
         colours = shade_phong(*args, scene.render.interpolation)
     if scene.fog is not None:
-        colours = apply_fog(colours, eye_distance(frags, eye), scene.fog)
+        colours = apply_fog(colours, _fog_distance(frags, eye), scene.fog)
     rgb, mask = _compose(frags.pixels, colours, scene.image.background[:3], W, H, s)
     t2 = time.perf_counter()
     _add(timings, "rasterize", t1 - t0)
     _add(timings, "shade", t2 - t1)
     return Image(rgb=rgb, mask=mask, timings=timings)
+
+
+def _fog_distance(frags, eye: EyeMesh) -> np.ndarray:
+    """|z_eye| (P,) of the surface point at each covered pixel: the signed eye-space z is
+    interpolated (perspective-correct, exact for the plane of the face) and then made
+    positive. (Interpolating the vertices' |z| instead is wrong for a face with a corner
+    behind the eye, clipped at the near plane: OpenGL permits that per-vertex
+    approximation, and Mesa makes it, but the scene format asks for |z_eye| per pixel.)"""
+    if len(frags.pixels) == 0:
+        return np.zeros(0)
+    return np.abs(interpolate(frags, eye.points[:, 2], eye.faces, "perspective"))
 
 
 def _transform(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = False):
@@ -176,7 +204,11 @@ def _transform(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = Fa
 
 
 def _compose(pixels, colours, background, W: int, H: int, s: int):
-    """Scatter sample colours over the background and box-filter s x s samples per pixel."""
+    """Scatter sample colours (P, 3) at flat sample indices ``pixels`` (P,) of the
+    (H s, W s) sample grid over the background and box-filter s x s samples per pixel:
+    rgb (H, W, 3) float64 and mask (H, W), the covered fraction of each pixel's samples.
+    Supersampled, the covered samples are summed straight into their pixels (bincount), so
+    no full-size sample buffer is made."""
     bg = np.asarray(background, dtype=np.float64)
     if s == 1:
         rgb = np.empty((H * W, 3))
@@ -185,12 +217,12 @@ def _compose(pixels, colours, background, W: int, H: int, s: int):
         mask = np.zeros(H * W)
         mask[pixels] = 1.0
         return rgb.reshape(H, W, 3), mask.reshape(H, W)
-    n = H * s * W * s
-    samples = np.empty((n, 3), dtype=np.float32)  # float32 halves the big buffer
-    samples[:] = bg
-    samples[pixels] = colours
-    cover = np.zeros(n, dtype=np.float32)
-    cover[pixels] = 1.0
-    rgb = samples.reshape(H, s, W, s, 3).mean(axis=(1, 3), dtype=np.float64)
-    mask = cover.reshape(H, s, W, s).mean(axis=(1, 3), dtype=np.float64)
-    return np.clip(rgb, 0.0, 1.0), mask
+    row, col = np.divmod(pixels, W * s)
+    pixel = (row // s) * W + col // s
+    n = H * W
+    mask = np.bincount(pixel, minlength=n) / float(s * s)
+    rgb = np.empty((n, 3))
+    for c in range(3):
+        rgb[:, c] = np.bincount(pixel, weights=colours[:, c], minlength=n) / float(s * s)
+    rgb += (1.0 - mask)[:, None] * bg
+    return np.clip(rgb, 0.0, 1.0).reshape(H, W, 3), mask.reshape(H, W)

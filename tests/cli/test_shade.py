@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from PIL import Image as PILImage
@@ -79,3 +81,100 @@ def test_shade_renders_a_mesh_file_with_normal_and_reflection_flags(tmp_path, ca
     b = np.load(out)
     assert (a[..., 3] == b[..., 3]).all() and a[..., 3].sum() > 100
     assert not np.allclose(a[..., :3], b[..., :3])  # smooth and faceted differ
+
+
+SCENES = Path(__file__).resolve().parents[2] / "data" / "scenes"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in SCENES.glob("*.toml")))
+def test_every_example_scene_renders_as_the_library_renders_it(tmp_path, capsys, name):
+    # the simplified and silhouette-refined scenes included (issue 5): shade runs the scene
+    # file as it is, simplification and refinement too, only the size overridden
+    from meshlight.render.pipeline import prepare_mesh, render
+    from meshlight.scene import Scene
+
+    out = tmp_path / "x.npy"
+    assert main(["shade", str(SCENES / name), "-o", str(out), "--size", "160x160"]) == 0
+    size = {"image.width": 160, "image.height": 160}  # refinement shows at this size
+    scene = Scene.from_toml(SCENES / name).with_overrides(size)
+    expect = render(scene)
+    got = np.load(out)
+    assert np.array_equal(got[..., :3], expect.rgb) and np.array_equal(got[..., 3], expect.mask)
+    assert expect.mask.sum() > 1000
+    if scene.mesh.refine_silhouette is not None:  # the refinement really ran
+        plain = scene.with_overrides({"mesh.refine_silhouette": None})
+        assert prepare_mesh(scene).n_faces > prepare_mesh(plain).n_faces
+
+
+def test_a_mesh_without_a_scene_is_framed(tmp_path, capsys):
+    # a small ball far off the default camera's axis: the default camera sees nothing; the
+    # fitted one centres it and fills the view as the default sphere does
+    from meshlight.geometry.sphere import sphere
+    from meshlight.io import save_mesh
+    from meshlight.mesh import Mesh
+
+    ball = sphere("icosahedron", level=4)
+    save_mesh(Mesh(ball.vertices * 0.1 + [5.0, 2.0, -3.0], ball.faces), tmp_path / "b.ply")
+    out = tmp_path / "b.npy"
+    argv = ["shade", "-o", str(out), "--mesh", str(tmp_path / "b.ply"), "--size", "64x48"]
+    assert main(argv) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2].startswith("camera: eye [5, 2, ") and "target [5, 2, -3]" in lines[2]
+    mask = np.load(out)[..., 3]
+    rows, cols = np.nonzero(mask)
+    assert abs(rows.mean() + 0.5 - 24) < 0.2 and abs(cols.mean() + 0.5 - 32) < 0.2
+    # the ball's outline: angle asin(r / d) with d = 1.035 r / sin(15 deg), the narrower side
+    radius_px = 24 * np.tan(np.arcsin(np.sin(np.radians(15)) / 1.035)) / np.tan(np.radians(15))
+    assert abs(np.sqrt(mask.sum() / np.pi) - radius_px) < 0.5
+    # with a scene file the scene's camera stays unless --fit asks
+    scene = tmp_path / "s.toml"
+    scene.write_text("[image]\nwidth = 64\nheight = 48\n")
+    assert main(["shade", str(scene), "-o", str(out), "--mesh", str(tmp_path / "b.ply")]) == 0
+    assert np.load(out)[..., 3].sum() == 0 and len(capsys.readouterr().out.splitlines()) == 2
+    assert (
+        main(["shade", str(scene), "-o", str(out), "--mesh", str(tmp_path / "b.ply"), "--fit"]) == 0
+    )
+    assert np.array_equal(np.load(out)[..., 3], mask)
+
+
+def test_fit_before_refinement_frames_the_sphere_analytically(tmp_path, capsys):
+    out = tmp_path / "r.png"
+    argv = ["shade", str(SCENES / "refined-phong.toml"), "-o", str(out), "--size", "32x32"]
+    assert main([*argv, "--fit"]) == 0
+    camera = capsys.readouterr().out.splitlines()[2]
+    d = 1.035 / np.sin(np.radians(15.0))  # 3.999: the default scene's framing
+    assert camera.startswith(f"camera: eye [0, 0, {d:.4g}], target [0, 0, 0]")
+
+
+@pytest.mark.parametrize(
+    ("flags", "overrides"),
+    [
+        (["--shading", "flat"], {"render.shading": "flat"}),
+        (["--shading", "phong"], {"render.shading": "phong"}),
+        (["--reflection", "phong"], {"render.reflection": "phong"}),
+        (["--normals", "area"], {"mesh.normals": "area"}),
+        (["--normals", "exact"], {"mesh.normals": "exact"}),
+        (["--samples", "3"], {"image.samples": 3}),
+        (["--size", "40x30"], {"image.width": 40, "image.height": 30}),
+        (["--sphere", "octahedron:2"], {"mesh.sphere": {"base": "octahedron", "level": 2}}),
+        (["--sphere", "uv:6x9"], {"mesh.sphere": {"base": "uv", "stacks": 6, "slices": 9}}),
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, list) else None,
+)
+def test_each_flag_overrides_its_scene_key(tmp_path, capsys, flags, overrides):
+    # the CLI's image is the library's for the scene with that key set, and not without it
+    from meshlight.render.pipeline import render
+    from meshlight.scene import Scene
+
+    scene_file = tmp_path / "s.toml"
+    base = Scene.from_toml(SCENES / "default.toml").with_overrides(
+        {"image.width": 36, "image.height": 28, "mesh.sphere.level": 2}
+    )
+    base.save(scene_file)
+    out = tmp_path / "x.npy"
+    assert main(["shade", str(scene_file), "-o", str(out), *flags]) == 0
+    got = np.load(out)
+    expect = render(base.with_overrides(overrides))
+    assert np.array_equal(got[..., :3], expect.rgb) and np.array_equal(got[..., 3], expect.mask)
+    plain = render(base)
+    assert plain.rgb.shape != expect.rgb.shape or not np.array_equal(plain.rgb, expect.rgb)

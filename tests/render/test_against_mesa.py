@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
-import os
-import types
 from pathlib import Path
 
 import numpy as np
@@ -22,24 +20,57 @@ import pytest
 
 from meshlight.errors import MeshlightError
 from meshlight.mesh import Mesh
+from meshlight.render import gl_replay
 from meshlight.render.camera import CameraMatrices
-from meshlight.render.gl_replay import OpenGLRenderer, opengl_available, render_opengl
+from meshlight.render.gl_replay import (
+    OpenGLRenderer,
+    opengl_available,
+    opengl_required,
+    render_opengl,
+)
 from meshlight.scene import Scene
 
 TOL = 2.0 / 255.0 + 1e-6
 
 
-@pytest.fixture(scope="module")
-def osmesa():
-    ok, why = opengl_available()
+def require_osmesa(available=opengl_available) -> None:
+    """Return if OSMesa works; else fail where it is required (CI), skip elsewhere."""
+    ok, why = available()
     if ok:
         return
-    if os.environ.get("MESHLIGHT_REQUIRE_OSMESA"):
+    if opengl_required():
         pytest.fail(f"MESHLIGHT_REQUIRE_OSMESA is set but Mesa's OSMesa is not usable: {why}")
     pytest.skip(f"Mesa's OSMesa is not available: {why}")
 
 
+@pytest.fixture(scope="module")
+def osmesa():
+    require_osmesa()
+
+
 needs_osmesa = pytest.mark.usefixtures("osmesa")
+
+
+@pytest.mark.parametrize(
+    ("env", "outcome"),
+    [("1", pytest.fail.Exception), ("0", pytest.skip.Exception), (None, pytest.skip.Exception)],
+)
+def test_missing_osmesa_fails_on_ci_and_skips_with_an_install_hint_elsewhere(
+    monkeypatch, env, outcome
+):
+    if env is None:
+        monkeypatch.delenv("MESHLIGHT_REQUIRE_OSMESA", raising=False)
+    else:
+        monkeypatch.setenv("MESHLIGHT_REQUIRE_OSMESA", env)
+
+    def no_library():
+        raise ImportError("Unable to load OpenGL library OSMesa")
+
+    monkeypatch.setattr(gl_replay, "_import_gl", no_library)
+    with pytest.raises(outcome) as info:
+        require_osmesa(gl_replay.opengl_available.__wrapped__)  # uncached: the real probe
+    assert "apt-get install libosmesa6" in str(info.value)
+    assert "ImportError: Unable to load OpenGL library OSMesa" in str(info.value)
 
 
 # --------------------------------------------------------------------------------------------
@@ -263,6 +294,48 @@ def test_two_sided_and_culling_by_hand(shading, reflection):
 
 
 @needs_osmesa
+@pytest.mark.xfail(
+    strict=True,
+    reason="raster.py maps a clipped triangle's screen-linear planes with the clip-space "
+    "barycentrics of the new corners (right for perspective-correct ones only); GL and Mesa "
+    "keep noperspective values linear in the original triangle's window coordinates",
+)
+@pytest.mark.parametrize("shading", ["gouraud", "phong"])
+def test_screen_interpolation_on_a_face_cut_by_the_near_plane(shading):
+    # one corner between the eye and the near plane (w > 0): screen-linear interpolation is
+    # linear over the original triangle's window positions, as GL specifies for
+    # noperspective varyings under clipping; the hand-computed values are that plane
+    V = np.array([[-1.5, -1.0, 0.0], [1.5, -1.0, 0.0], [0.0, 0.8, 3.5]])  # the eye at z = 4
+    N = np.array([[0.0, 0.0, 1.0], [0.8, 0.0, 0.6], [0.0, 0.6, 0.8]])
+    mesh = Mesh(V, np.array([[0, 1, 2]]), N)
+    scene = _scene(
+        camera={"near": 1.0, "fovy": 60.0},
+        render={"shading": shading, "interpolation": "screen", "cull_backfaces": False},
+        lights=[{"space": "eye"}],
+    )
+    from meshlight.render.pipeline import render
+
+    cam = CameraMatrices.from_camera(scene.camera, 64, 64)
+    win = cam.clip_to_window(cam.eye_to_clip(cam.to_eye(V)))
+    (ax, ay), (bx, by), (cx, cy) = win[:, :2]
+    yy, xx = np.mgrid[0:64, 0:64] + 0.5
+    det = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
+    l1 = ((xx - ax) * (cy - ay) - (cx - ax) * (yy - ay)) / det
+    l2 = ((bx - ax) * (yy - ay) - (xx - ax) * (by - ay)) / det
+    lam = np.stack([1 - l1 - l2, l1, l2], axis=-1)
+    if shading == "gouraud":  # the corners' colours 0.04 + 0.8 n_z, interpolated
+        expect = lam @ (0.04 + 0.8 * N[:, 2])
+    else:  # the interpolated normal, renormalised, lit
+        n = lam @ N
+        expect = 0.04 + 0.8 * n[..., 2] / np.linalg.norm(n, axis=-1)
+    ref, img = render_opengl(scene, mesh), render(scene, mesh)
+    both = (ref.mask == 1) & (img.mask == 1)
+    assert both.sum() > 1000
+    assert np.abs(ref.rgb[..., 0] - expect)[both].max() <= 0.6 / 255  # Mesa: the plane
+    assert np.abs(img.rgb[..., 0] - expect)[both].max() <= 0.6 / 255  # meshlight: not yet
+
+
+@needs_osmesa
 def test_supersampled_image_is_box_filtered():
     scene = _scene(image={"width": 64, "height": 64, "samples": 4})
     img = render_opengl(scene, _quad())
@@ -278,14 +351,32 @@ def test_supersampled_image_is_box_filtered():
 
 
 @needs_osmesa
+@pytest.mark.parametrize(
+    "camera",
+    [
+        {},
+        {"eye": [2.6, 1.7, 2.4], "target": [0.15, -0.1, 0.05], "up": [0.35, 1.0, -0.2]},
+        {"eye": [-3.0, 0.5, -1.0], "up": [0.0, 0.0, 1.0], "fovy": 75.0, "near": 0.5, "far": 9.0},
+    ],
+)
+def test_camera_matrices_are_glus(camera):
+    # the matrices meshlight transforms with are those gluLookAt and gluPerspective leave
+    # on OpenGL's stacks (a non-square image: aspect = width / height)
+    scene = Scene.from_dict({"image": {"width": 96, "height": 40}, "camera": camera})
+    with OpenGLRenderer(scene, _quad()) as r:
+        GL = r._gl.GL
+        modelview = np.asarray(GL.glGetDoublev(GL.GL_MODELVIEW_MATRIX)).reshape(4, 4).T
+        projection = np.asarray(GL.glGetDoublev(GL.GL_PROJECTION_MATRIX)).reshape(4, 4).T
+    cam = CameraMatrices.from_camera(scene.camera, 96, 40)
+    assert np.allclose(cam.view, modelview, rtol=0, atol=1e-6)  # GL keeps float32
+    assert np.allclose(cam.projection, projection, rtol=1e-6, atol=1e-6)
+
+
+@needs_osmesa
 def test_more_lights_than_gl_max_lights_is_an_error():
-    scene = Scene()
-    fake = types.SimpleNamespace(
-        **{f.name: getattr(scene, f.name) for f in dataclasses.fields(scene)}
-    )
-    fake.lights = scene.lights * 9
-    with pytest.raises(MeshlightError, match="GL_MAX_LIGHTS"):
-        OpenGLRenderer(fake, _quad())
+    scene = Scene.from_dict({"lights": [{"diffuse": [0.1, 0.1, 0.1]}] * 9})  # meshlight: fine
+    with pytest.raises(MeshlightError, match="at most GL_MAX_LIGHTS = 8"):
+        OpenGLRenderer(scene, _quad())
 
 
 # --------------------------------------------------------------------------------------------
@@ -555,6 +646,23 @@ CASES: list[tuple[str, dict]] = [
             },
         )
         for normals, sh in (("file", "phong"), ("uniform", "gouraud"), ("uniform", "flat"))
+    ),
+    # the scan simplified to 5 % of its faces, its silhouette refined onto the original scan
+    _case(
+        "bunny-simplified-refined-phong",
+        {
+            "mesh": {
+                "path": str(BUNNY),
+                "normals": "area",
+                "simplify": {"ratio": 0.05},
+                "refine_silhouette": {"max_error_px": 0.5},
+            },
+            "image": {"width": 240, "height": 200},
+            "camera": {"eye": [0.55, 0.45, 1.6], "target": [0.31, 0.24, 0.31], "fovy": 30.0},
+            "render": {"shading": "phong"},
+            "lights": [_RGB_LIGHTS[0], _RGB_LIGHTS[1]],
+            "material": SHINY,
+        },
     ),
 ]
 

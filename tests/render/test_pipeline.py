@@ -32,11 +32,15 @@ def test_render_records_every_stage_and_returns_the_requested_size():
     assert 0.0 <= img.rgb.min() and img.rgb.max() <= 1.0
 
 
-def test_empty_scene_is_background_only():
+@pytest.mark.parametrize("samples", [1, 2])
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_empty_scene_is_background_only(shading, samples):
     empty = Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), normals=np.zeros((0, 3)))
-    img = render(small(image={"width": 8, "height": 6, "background": [0.1, 0.2, 0.3]}), empty)
-    assert (img.mask == 0).all()
-    assert np.allclose(img.rgb, [0.1, 0.2, 0.3])
+    image = {"width": 8, "height": 6, "background": [0.1, 0.2, 0.3], "samples": samples}
+    scene = small(image=image, render={"shading": shading}, fog={"mode": "exp"})
+    img = render(scene, empty)
+    assert img.rgb.shape == (6, 8, 3) and (img.mask == 0).all()
+    assert np.allclose(img.rgb, [0.1, 0.2, 0.3])  # the background is never fogged
 
 
 def test_supersampling_box_filters_a_half_covered_pixel_column():
@@ -151,13 +155,149 @@ def test_prepare_mesh_simplifies_when_asked():
     assert 400 <= mesh.n_faces <= 500 and mesh.normals is not None
 
 
-def test_prepare_mesh_refines_the_silhouette_before_or_after_the_normals():
+def test_refined_sphere_keeps_its_normals_and_puts_exact_ones_on_new_vertices():
     tables = {"image": {"width": 256, "height": 256}}
-    for crease in (180.0, 40.0):
-        mesh = {"sphere": {"level": 1}, "refine_silhouette": {"max_error_px": 0.5}}
-        s = Scene.from_dict({**tables, "mesh": {**mesh, "crease_angle": crease}})
-        refined = prepare_mesh(s)
-        assert refined.n_faces > 80 and refined.normals is not None
-        # creases need per-corner normals, computed after refining
-        assert (refined.normal_faces is not None) == (crease < 180.0)
-        assert render(s, refined).mask.sum() > 1000
+    mesh = {"sphere": {"level": 2}, "normals": "uniform"}
+    base = prepare_mesh(Scene.from_dict({**tables, "mesh": mesh}))
+    refine = {**mesh, "refine_silhouette": {"max_error_px": 0.5}}
+    refined = prepare_mesh(Scene.from_dict({**tables, "mesh": refine}))
+    n = base.n_vertices
+    assert refined.n_faces > 2 * base.n_faces and refined.normal_faces is None
+    # the old vertices and their uniform normals are untouched (the shading away from the
+    # outline does not change); the new vertices lie on the sphere with its exact normals
+    assert np.array_equal(refined.vertices[:n], base.vertices)
+    assert np.array_equal(refined.normals[:n], base.normals)
+    new = refined.vertices[n:]
+    assert np.allclose(np.linalg.norm(new, axis=1), 1.0, atol=1e-12)
+    assert np.allclose(refined.normals[n:], new, atol=1e-12)
+    assert np.abs(base.normals - base.vertices).max() > 1e-2  # level 2: uniform is not exact
+
+
+def test_refined_sphere_with_creases_gets_crease_normals_of_the_refined_mesh():
+    from meshlight.geometry.normals import compute_normals
+
+    mesh = {"sphere": {"level": 1}, "crease_angle": 40.0, "refine_silhouette": {}}
+    s = Scene.from_dict({"image": {"width": 256, "height": 256}, "mesh": mesh})
+    refined = prepare_mesh(s)
+    assert refined.n_faces > 160 and refined.normal_faces is not None
+    bare = Mesh(refined.vertices, refined.faces, surface=refined.surface)
+    again = compute_normals(bare, "uniform", crease_angle_deg=40.0)
+    assert np.array_equal(refined.normals, again.normals)
+    assert np.array_equal(refined.normal_faces, again.normal_faces)
+    assert render(s, refined).mask.sum() > 1000
+
+
+def test_a_simplified_file_is_refined_onto_the_original_mesh(tmp_path):
+    # a fine polyhedral ball saved to a file (no analytic surface), simplified, refined: the
+    # new vertices go onto the original fine mesh (closest point), not onto PN triangles
+    import igl
+
+    from meshlight.geometry.silhouette import refine_silhouette
+    from meshlight.geometry.sphere import sphere
+    from meshlight.io import load_mesh, save_mesh
+    from meshlight.render.camera import CameraMatrices
+
+    save_mesh(sphere("icosahedron", level=3), tmp_path / "ball.ply")
+    fine = load_mesh(tmp_path / "ball.ply")
+    mesh = {"path": str(tmp_path / "ball.ply"), "normals": "area", "simplify": {"faces": 160}}
+    tables = {"image": {"width": 200, "height": 200}}
+    coarse = prepare_mesh(Scene.from_dict({**tables, "mesh": mesh}))
+    scene = Scene.from_dict({**tables, "mesh": {**mesh, "refine_silhouette": {}}})
+    refined = prepare_mesh(scene)
+    n = coarse.n_vertices
+    assert refined.n_vertices > n and refined.normal_faces is None
+
+    def off_fine(points):
+        return np.sqrt(igl.point_mesh_squared_distance(points, fine.vertices, fine.faces)[0])
+
+    assert off_fine(refined.vertices[n:]).max() < 1e-9
+    moved = (refined.vertices[:n] != coarse.vertices).any(axis=1)
+    assert off_fine(refined.vertices[:n][moved]).max(initial=0.0) < 1e-9
+    assert np.allclose(np.linalg.norm(refined.normals, axis=1), 1.0)
+    # PN triangles from the coarse mesh would bulge off the fine mesh (the test can fail)
+    camera = CameraMatrices.from_camera(scene.camera, 200, 200)
+    pn = refine_silhouette(coarse, camera, surface="pn")
+    assert off_fine(pn.vertices[n:]).max() > 1e-4
+
+
+@pytest.mark.parametrize("extent", [20.0, 1e6])  # 1e6: huge triangles, clipped at the far plane
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_fog_on_a_floor_reaching_behind_the_eye_uses_each_pixels_own_depth(shading, extent):
+    # the floor y = -1 from z = -extent to +extent (behind the eye at z = 4): both triangles
+    # cross the eye plane and are clipped at the near plane. Emission 1 alone and linear
+    # fog 0..10 towards black: a pixel shows (10 - |z_eye|) / 10, where the pixel centre's
+    # ray (X, Y, -1), Y = (1 - 2 (row + 0.5) / H) tan 15deg, meets the floor: |z_eye| = -1 / Y.
+    # (Interpolating the corners' |z_eye| instead, as Mesa does, gives 16..24 here: black.)
+    V = np.array([[-extent, -1, -extent], [extent, -1, -extent], [extent, -1, extent],
+                  [-extent, -1, extent]])  # fmt: skip
+    floor = Mesh(V, np.array([[0, 2, 1], [0, 3, 2]]), normals=np.tile([0.0, 1.0, 0.0], (4, 1)))
+    scene = small(
+        render={"shading": shading},
+        lights=[],
+        light_model={"ambient": [0.0, 0.0, 0.0]},
+        material={"emission": [1.0, 1.0, 1.0]},
+        fog={"mode": "linear", "start": 0.0, "end": 10.0},
+    )
+    img = render(scene, floor)
+    Y = (1.0 - 2.0 * (np.arange(24) + 0.5) / 24) * np.tan(np.radians(15.0))
+    z = np.full(24, np.inf)
+    z[Y < 0] = -1.0 / Y[Y < 0]
+    covered = z <= min(extent + 4.0, 100.0)  # the floor's far edge, or the far plane
+    assert (img.mask == covered[:, None]).all()
+    expect = np.clip((10.0 - z[covered]) / 10.0, 0.0, 1.0)
+    assert np.abs(img.rgb[covered] - expect[:, None, None]).max() < 1.5 / 255
+
+
+def test_degenerate_triangles_in_a_mesh_draw_nothing_and_make_no_nan():
+    # a square plus a collinear triangle, one with a repeated vertex and a point triangle
+    V = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0], [0, 0, 0.5], [0.5, 0.5, 0.5],
+                  [1, 1, 0.5]], dtype=float)  # fmt: skip
+    F = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 4, 5], [0, 0, 0]])
+    mesh = Mesh(V, F, normals=np.tile([0.0, 0.0, 1.0], (7, 1)))
+    square_only = Mesh(V, F[:2], normals=mesh.normals)
+    for shading in ("flat", "gouraud", "phong"):
+        s = small(render={"shading": shading})
+        img, ref = render(s, mesh), render(s, square_only)
+        assert np.isfinite(img.rgb).all() and img.mask.sum() > 100
+        assert np.array_equal(img.mask, ref.mask) and np.array_equal(img.rgb, ref.rgb)
+        assert np.allclose(img.rgb[img.mask == 1], 0.84)  # 0.04 + 0.8 n_z
+
+
+def test_a_mesh_wholly_behind_the_eye_draws_nothing():
+    behind = square(-1.0, 1.0)
+    behind = Mesh(behind.vertices + [0.0, 0.0, 10.0], behind.faces, normals=behind.normals)
+    img = render(small(image={"width": 8, "height": 8, "background": [0.0, 0.5, 0.0]}), behind)
+    assert (img.mask == 0).all() and np.allclose(img.rgb, [0.0, 0.5, 0.0])
+
+
+def test_supersampled_compose_is_the_box_filter_of_the_sample_grid():
+    from meshlight.render.pipeline import _compose
+
+    rng = np.random.default_rng(3)
+    W, H, s = 7, 5, 3
+    pixels = np.sort(rng.choice(H * s * W * s, 200, replace=False))
+    colours = rng.random((200, 3)).astype(np.float32)
+    bg = (0.1, 0.6, 0.3)
+    grid = np.tile(np.array(bg), (H * s * W * s, 1))
+    grid[pixels] = colours
+    cover = np.zeros(H * s * W * s)
+    cover[pixels] = 1.0
+    rgb, mask = _compose(pixels, colours, bg, W, H, s)
+    assert np.allclose(rgb, grid.reshape(H, s, W, s, 3).mean(axis=(1, 3)), atol=1e-12)
+    assert np.array_equal(mask, cover.reshape(H, s, W, s).mean(axis=(1, 3)))
+
+
+def test_any_number_of_lights():
+    # twelve headlights of diffuse 0.05 on a facing square: 0.04 + 12 * 0.8 * 0.05 = 0.52
+    headlight = {"space": "eye", "position": [0.0, 0.0, 1.0, 0.0], "diffuse": [0.05] * 3}
+    for shading in ("flat", "gouraud", "phong"):
+        img = render(small(lights=[headlight] * 12, render={"shading": shading}), square(-1, 1))
+        assert img.mask.sum() > 50 and np.allclose(img.rgb[img.mask == 1], 0.52, atol=1e-6)
+
+
+def test_a_missing_mesh_file_names_the_scene_key_and_both_files(tmp_path):
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text('[mesh]\npath = "gone.ply"\n')
+    with pytest.raises(MeshlightError) as err:
+        render(Scene.from_toml(scene_file))
+    assert str(err.value) == f"{scene_file}: mesh.path: {tmp_path / 'gone.ply'}: no such mesh file"

@@ -1,7 +1,6 @@
 """The exact reference renderer against hand-computed geometry and lighting."""
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -198,12 +197,12 @@ def test_phong_with_max_normals_converges_at_order_two():
 
 def test_reference_agrees_with_mesa_to_8_bit_rounding():
     from meshlight.analysis.metrics import compare
-    from meshlight.render.gl_replay import opengl_available, render_opengl
+    from meshlight.render.gl_replay import opengl_available, opengl_required, render_opengl
     from meshlight.render.pipeline import prepare_mesh
 
     ok, why = opengl_available()
     if not ok:
-        if os.environ.get("MESHLIGHT_REQUIRE_OSMESA"):
+        if opengl_required():
             pytest.fail(f"MESHLIGHT_REQUIRE_OSMESA is set but OSMesa is not usable: {why}")
         pytest.skip(f"Mesa's OSMesa is not available: {why}")
     # an independent implementation of the GL equation (Mesa's GLSL Phong on a fine mesh):
