@@ -104,8 +104,21 @@ def _power_inplace(x: np.ndarray, exponent: float) -> None:
 
 
 def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot product of two (k, 3) arrays -> (k,)."""
-    return np.einsum("ij,ij->i", a, b)
+    """Row-wise dot product of two (k, 3) arrays -> (k,), written out per column (no BLAS,
+    which stalls on a busy machine, and fast on column-major input)."""
+    out = a[:, 0] * b[:, 0]
+    out += a[:, 1] * b[:, 1]
+    out += a[:, 2] * b[:, 2]
+    return out
+
+
+def _dot(a: np.ndarray, v) -> np.ndarray:
+    """a (k, 3) . v (3,) -> (k,) in a's dtype, written out per column."""
+    t = a.dtype.type
+    out = a[:, 0] * t(v[0])
+    out += a[:, 1] * t(v[1])
+    out += a[:, 2] * t(v[2])
+    return out
 
 
 def light(
@@ -119,10 +132,11 @@ def light(
     """Lit colours (k, 3) in [0, 1] of k points with unit normals, all in eye space.
 
     points_eye, normals_eye: (k, 3) float32 or float64 (the result has their dtype;
-    float64 for other inputs). ``reflection`` "blinn-phong" uses (n . h)+ with the half
+    float64 for other inputs), any memory layout (column-major is the fastest). The result
+    is column-major. ``reflection`` "blinn-phong" uses (n . h)+ with the half
     vector h = normalise(l + v) (OpenGL); "phong" uses (r . v)+ with r = 2 (n . l) n - l.
     v = (0, 0, 1) for the infinite viewer, normalise(-p) with ``light_model.local_viewer``.
-    Only lights are looped over; the work per light is a handful of (k,) / (k, 3) passes.
+    Only lights are looped over; the work per light is a handful of (k,) passes.
     """
     if reflection not in REFLECTIONS:
         raise MeshlightError(f"reflection must be one of {REFLECTIONS}, got {reflection!r}")
@@ -139,15 +153,17 @@ def light(
     if not (np.isfinite(p).all() and np.isfinite(nrm).all()):
         raise MeshlightError("light: points_eye / normals_eye contain NaN or inf")
     k = len(p)
+    t = dt.type
     a_m = np.asarray(material.ambient[:3])
     d_m = np.asarray(material.diffuse[:3])
     s_m = np.asarray(material.specular[:3])
     shininess = float(material.shininess)
     phong = reflection == "phong"
 
-    out = np.empty((k, 3), dtype=dt)
+    out = np.empty((3, k), dtype=dt).T  # column-major: one contiguous column per channel
     base = np.asarray(material.emission[:3]) + a_m * np.asarray(light_model.ambient[:3])
-    out[:] = base.astype(dt)
+    for ch in range(3):
+        out[:, ch] = base[ch]
 
     v = None  # local viewer: (k, 3) unit vectors from the point to the eye
     n_dot_v = None
@@ -159,7 +175,6 @@ def light(
         v *= inv[:, None]
         if phong:
             n_dot_v = _rowdot(nrm, v)
-    coeff = np.empty((k, 3), dtype=dt)  # per point: ambient, diffuse, specular weights
 
     for i in range(len(lights)):
         amb = a_m * lights.ambient[i]
@@ -168,11 +183,11 @@ def light(
         pos = lights.position[i]
         directional = pos[3] == 0.0
         ldir = None  # the unit direction of a directional light
+        factor = None  # attenuation x spot factor (k,), None for 1
         if directional:
             ldir = pos[:3] / np.linalg.norm(pos[:3])
-            n_dot_l = nrm @ ldir.astype(dt)
+            n_dot_l = _dot(nrm, ldir)
             lvec = None
-            factor = None
         else:
             lvec = pos[:3].astype(dt) - p  # (k, 3), normalised below
             d2 = _rowdot(lvec, lvec)
@@ -183,18 +198,21 @@ def light(
             lvec *= inv[:, None]
             n_dot_l = _rowdot(nrm, lvec)
             k0, k1, k2 = lights.attenuation[i]
-            factor = None
             if not (k0 == 1.0 and k1 == 0.0 and k2 == 0.0):
                 factor = d2
-                factor *= dt.type(k2)
-                d *= dt.type(k1)
+                factor *= t(k2)
+                d *= t(k1)
                 factor += d
-                factor += dt.type(k0)
+                factor += t(k0)
                 np.reciprocal(factor, out=factor)
         if lights.is_spot[i]:
-            s_dir = lights.spot_direction[i].astype(dt)
-            c = -(lvec @ s_dir) if lvec is not None else np.full(k, -(ldir @ s_dir), dtype=dt)
-            inside = c >= dt.type(lights.spot_cos_cutoff[i])
+            s_dir = lights.spot_direction[i]
+            if lvec is not None:
+                c = _dot(lvec, s_dir)
+                np.negative(c, out=c)
+            else:
+                c = np.full(k, -(ldir @ s_dir), dtype=dt)
+            inside = c >= t(lights.spot_cos_cutoff[i])
             np.maximum(c, 0.0, out=c)
             _power_inplace(c, float(lights.spot_exponent[i]))
             c *= inside
@@ -203,20 +221,21 @@ def light(
         spec = None
         if bool(spe.any()):  # before n . l is clamped: f_i = 1 iff n . l > 0
             spec = _specular(nrm, n_dot_l, lvec, ldir, v, n_dot_v, shininess, phong)
+            if factor is not None:
+                spec *= factor
         np.maximum(n_dot_l, 0.0, out=n_dot_l)
-
-        if factor is None:
-            coeff[:, 0] = 1.0
-            coeff[:, 1] = n_dot_l
-        else:
-            coeff[:, 0] = factor
-            np.multiply(n_dot_l, factor, out=coeff[:, 1])
-        m = np.stack([amb, dif, spe]).astype(dt)  # (3, 3): rows ambient, diffuse, specular
-        if spec is None:
-            out += coeff[:, :2] @ m[:2]
-        else:
-            coeff[:, 2] = spec if factor is None else spec * factor
-            out += coeff @ m
+        if factor is not None:
+            n_dot_l *= factor
+        # out += factor amb + (n . l)+ factor dif + spec factor spe, channel by channel
+        for ch in range(3):
+            o = out[:, ch]
+            if factor is None:
+                o += t(amb[ch])
+            else:
+                o += factor * t(amb[ch])
+            o += n_dot_l * t(dif[ch])
+            if spec is not None:
+                o += spec * t(spe[ch])
     np.clip(out, 0.0, 1.0, out=out)
     return out
 
@@ -238,12 +257,12 @@ def _specular(nrm, n_dot_l, lvec, ldir, v, n_dot_v, shininess: float, phong: boo
             lz = lvec[:, 2] if lvec is not None else dt.type(ldir[2])
             spec = 2.0 * n_dot_l * nrm[:, 2] - lz
         else:
-            l_dot_v = _rowdot(lvec, v) if lvec is not None else v @ ldir.astype(dt)
+            l_dot_v = _rowdot(lvec, v) if lvec is not None else _dot(v, ldir)
             spec = 2.0 * n_dot_l * n_dot_v - l_dot_v
     elif v is None and lvec is None:  # directional light, infinite viewer: one half vector
         h = ldir + (0.0, 0.0, 1.0)
         hn = np.linalg.norm(h)
-        spec = nrm @ (h / hn).astype(dt) if hn > 0 else np.zeros(k, dt)
+        spec = _dot(nrm, h / hn) if hn > 0 else np.zeros(k, dt)
     else:  # a half vector per point
         if lvec is None:
             h = v + ldir.astype(dt)

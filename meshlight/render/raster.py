@@ -46,8 +46,8 @@ _ONE = 1 << SUBPIXEL_BITS
 _HALF = _ONE >> 1
 _DEPTH_BITS = 30
 _DEPTH_SCALE = float(1 << _DEPTH_BITS)
-_RANK_MASK = (1 << 32) - 1
 _EMPTY = np.iinfo(np.int64).max
+_SMALL = 4  # boxes of up to _SMALL x _SMALL pixel centres get every centre tested
 _CHUNK = 1 << 19  # box pixels (rows x columns) per span pass, to bound temporary memory
 # window coordinates stay within the guard band, at most 2^16 pixels from the image (clip.py),
 # so fixed-point coordinates, their differences and edge functions are integers below 2^53
@@ -57,35 +57,121 @@ _THREADS = max(1, min(4, len(os.sched_getaffinity(0))))
 # below these sizes thread start-up and contention cost more than they save
 _THREADED_TRIANGLES = 100_000
 _THREADED_PIXELS = 250_000
+_RANGE = 1 << 16  # triangles per range of set-up and scan work
+_PIXEL_CHUNK = 1 << 18  # pixels per pass of per-pixel work, to bound its temporaries
 
 
 @dataclass(frozen=True, eq=False)
 class Fragments:
     """What the rasterizer saw at the pixel centres of a ``height`` x ``width`` image.
 
-    Stored per covered pixel (P of them, in ascending row-major order; all per-pixel
-    results of interpolation and shading come in this order):
-    - ``pixels`` (P,) int64 flat indices r * width + c;
-    - ``pixel_face`` (P,) int64 the visible face (row of the mesh's faces);
-    - ``pixel_bary`` (3, P) float32 perspective-correct barycentrics with respect to the
-      original face's three corners (row k = corner k), even where the face was clipped;
-    - ``pixel_bary_screen`` (3, P) float32 screen-linear (window-space) barycentrics;
-    - ``pixel_depth`` (P,) float32 GL window z in [0, 1];
-    - ``pixel_front`` (P,) bool counter-clockwise in GL's window.
+    Stored per covered pixel (P of them, in the rasterizer's order: grouped by triangle, the
+    same for any number of threads; all per-pixel results of interpolation and shading come
+    in this order):
+    - ``pixels`` (P,) int64 flat indices r * width + c, each covered pixel once;
+    - ``pixel_tri`` (P,) int64 the visible triangle: a row of the triangle tables below.
 
-    And as full images (built on first use): ``face_id`` (H, W) int64 (-1 where empty),
-    ``bary`` and ``bary_screen`` (H, W, 3) float32 (0 where empty), ``depth`` (H, W) float32
-    (1 where empty), ``front_facing`` (H, W) bool, ``mask`` (H, W) bool.
+    And per visible triangle (T of them: those that won at least one pixel; a clipped face
+    can give several), planes in the pixel column c and row r, a plane q (3, T) standing for
+    q[0] + c q[1] + r q[2]:
+    - ``tri_face`` (T,) int64 the mesh face, ``tri_corners`` (3, T) int64 its corners
+      (faces[tri_face].T), ``tri_back`` (T,) bool clockwise in GL's window;
+    - ``tri_screen`` (3, 3, T) float64: corner k's screen-linear barycentric, a plane, with
+      respect to the original face's corners (clipping and winding undone);
+    - ``tri_persp`` (3, 3, T) float64: perspective-correct barycentrics are
+      tri_persp[k] / sum_j tri_persp[j] (the numerators carry the corners' 1 / w_clip);
+    - ``tri_depth`` (3, T) float64: GL window z, linear in window space.
+
+    Derived per pixel (on first use): ``pixel_face`` (P,) int64, ``pixel_bary`` (3, P)
+    float32 perspective-correct barycentrics (row k = corner k of the original face, even
+    where it was clipped), ``pixel_bary_screen`` (3, P) float32 screen-linear ones,
+    ``pixel_depth`` (P,) float32 window z in [0, 1], ``pixel_front`` (P,) bool; and as full
+    images: ``face_id`` (H, W) int64 (-1 where empty), ``bary`` and ``bary_screen``
+    (H, W, 3) float32 (0 where empty), ``depth`` (H, W) float32 (1 where empty),
+    ``front_facing`` (H, W) bool, ``mask`` (H, W) bool.
     """
 
     width: int
     height: int
     pixels: np.ndarray
-    pixel_face: np.ndarray
-    pixel_bary: np.ndarray
-    pixel_bary_screen: np.ndarray
-    pixel_depth: np.ndarray
-    pixel_front: np.ndarray
+    pixel_tri: np.ndarray
+    tri_face: np.ndarray
+    tri_corners: np.ndarray
+    tri_back: np.ndarray
+    tri_screen: np.ndarray
+    tri_persp: np.ndarray
+    tri_depth: np.ndarray
+
+    @cached_property
+    def pixel_cr(self) -> tuple[np.ndarray, np.ndarray]:
+        """(column, row) (P,) float64 of every covered pixel."""
+        r = self.pixels + 0.5
+        r *= 1.0 / self.width  # floor is exact: the fraction lies in [0.5 / W, 1 - 0.5 / W]
+        np.floor(r, out=r)
+        c = self.pixels - r * self.width
+        return c, r
+
+    def evaluate(self, planes: np.ndarray, dtype=np.float64) -> np.ndarray:
+        """Planes (..., 3, T) (see the class docstring) at every covered pixel: (..., P).
+
+        The coefficients are gathered per pixel one row at a time (1-D gathers are much
+        faster than gathers of short rows) and the sum is taken in float64, in chunks of
+        pixels (big images in a few threads: NumPy releases the GIL).
+        """
+        planes = np.asarray(planes)
+        lead = planes.shape[:-2]
+        flat = planes.reshape(int(np.prod(lead)), 3, planes.shape[-1])
+        c, r = self.pixel_cr
+        P = len(self.pixels)
+        out = np.empty((len(flat), P), dtype=dtype)
+
+        def run(sl: slice) -> None:
+            t, cs, rs = self.pixel_tri[sl], c[sl], r[sl]
+            g = np.empty(len(t))
+            v = np.empty(len(t)) if dtype != np.float64 else None
+            for i, q in enumerate(flat):
+                o = out[i, sl] if v is None else v
+                # mode "clip" (the rows are valid): an unbuffered gather into o
+                np.take(q[0], t, out=o, mode="clip")
+                np.take(q[1], t, out=g, mode="clip")
+                g *= cs
+                o += g
+                np.take(q[2], t, out=g, mode="clip")
+                g *= rs
+                o += g
+                if v is not None:
+                    out[i, sl] = v
+
+        _in_chunks(run, P)
+        return out.reshape(*lead, len(self.pixels))
+
+    @cached_property
+    def persp_denominator(self) -> np.ndarray:
+        """(3, T): the plane sum_k tri_persp[k] (positive over each triangle)."""
+        return self.tri_persp.sum(axis=0)
+
+    @cached_property
+    def pixel_face(self) -> np.ndarray:
+        return np.take(self.tri_face, self.pixel_tri)
+
+    @cached_property
+    def pixel_front(self) -> np.ndarray:
+        return ~np.take(self.tri_back, self.pixel_tri)
+
+    @cached_property
+    def pixel_bary(self) -> np.ndarray:
+        num = self.evaluate(self.tri_persp)
+        num /= num.sum(axis=0)
+        return num.astype(np.float32)
+
+    @cached_property
+    def pixel_bary_screen(self) -> np.ndarray:
+        return self.evaluate(self.tri_screen, np.float32)
+
+    @cached_property
+    def pixel_depth(self) -> np.ndarray:
+        d = self.evaluate(self.tri_depth)
+        return np.clip(d, 0.0, 1.0, out=d).astype(np.float32)
 
     def _image(self, values: np.ndarray, empty, dtype) -> np.ndarray:
         tail = values.shape[1:]
@@ -116,6 +202,18 @@ class Fragments:
     @property
     def mask(self) -> np.ndarray:
         return self._image(np.ones(len(self.pixels), dtype=bool), False, bool)
+
+
+def _in_chunks(run, n: int) -> None:
+    """run(slice) over n items in chunks of _PIXEL_CHUNK, in threads when n is big."""
+    chunks = [slice(s, min(s + _PIXEL_CHUNK, n)) for s in range(0, n, _PIXEL_CHUNK)]
+    threads = _THREADS if n >= _THREADED_PIXELS else 1
+    if threads > 1:
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(run, chunks))
+    else:
+        for sl in chunks:
+            run(sl)
 
 
 def _snap(v: np.ndarray) -> np.ndarray:
@@ -235,74 +333,78 @@ def rasterize(
         raise MeshlightError(f"face indices must lie in [0, {len(clip) - 1}]")
 
     cs = _corners(clip, faces, W, H)
-    # contiguous ranges of triangles (in face order) run in a few threads (NumPy releases
-    # the GIL), interleaved for balance; each thread resolves visibility into its own buffer
-    # (np.minimum.at is not atomic), and the buffers' minimum is GL_LESS over all triangles
+    # contiguous ranges of triangles (in face order; how many depends on the job only, so
+    # the result does not depend on the threads; small enough for their temporaries to stay
+    # in cache) run in a few threads when there are many (NumPy releases the GIL)
     t = cs.tris.shape[1]
-    threads = _THREADS if t >= _THREADED_TRIANGLES else 1
-    cuts = np.linspace(0, t, (2 * threads if threads > 1 else 1) + 1).astype(np.int64)
-    ranges = list(zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True))
-    keys = [np.full(H * W, _EMPTY, dtype=np.int64) for _ in range(threads)]
+    n_ranges = max(1, -(-t // _RANGE))
+    cuts = np.linspace(0, t, n_ranges + 1).astype(np.int64).tolist()
+    ranges = list(zip(cuts[:-1], cuts[1:], strict=True))
+    threads = min(_THREADS, n_ranges) if t >= _THREADED_TRIANGLES else 1
 
-    def work(k):
-        return [
-            _raster_range(cs, lo, hi, cull_backfaces, keys[k], W, H)
-            for lo, hi in ranges[k::threads]
-        ]
+    def work(r):
+        return _raster_range(cs, r[0], r[1], cull_backfaces, W, H)
 
     if threads == 1:
-        done = work(0)
+        done = [work(r) for r in ranges]
     else:
         with ThreadPoolExecutor(threads) as pool:
-            per_thread = list(pool.map(work, range(threads)))
-        done = [per_thread[i % threads][i // threads] for i in range(len(ranges))]
-    key = keys[0]
-    for other in keys[1:]:
-        np.minimum(key, other, out=key)
-    tri, coef, IW, back = (np.concatenate([d[i] for d in done], axis=-1) for i in range(4))
-    return _fragments(key, tri, coef, IW, back, cs, W, H)
+            done = list(pool.map(work, ranges))
+    # kept triangles of all ranges, ascending in face order (their index is the GL_LESS rank)
+    tri, A, back = (np.concatenate([d[i] for d in done]) for i in range(3))
+    offsets = np.cumsum([0] + [len(d[0]) for d in done])
+    pix = np.concatenate([d[3] for d in done])
+    own = np.concatenate([d[4] + o for d, o in zip(done, offsets[:-1].tolist(), strict=True)])
+    pix, own = _visibility(pix, own, cs, tri, A, back, W, H)
+    return _fragments(pix, own, tri, A, back, cs, faces, W, H)
 
 
-def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, zbuf, W: int, H: int):
-    """Cull and set up the triangles lo .. hi of ``cs`` and fold them into zbuf (H*W,).
+def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, H: int):
+    """Cull, set up and scan the triangles lo .. hi of ``cs``.
 
-    Returns (tri (k,) the kept triangles
-    (ascending, indices into cs.tris: the ranks in the keys), coef (6, k) their barycentric
-    planes (see ``_resolve``), IW (3, k) their corners' 1 / w, back (k,) bool: clockwise,
-    drawn with corners 1 and 2 swapped).
+    Returns (tri (k,) the kept triangles (ascending, indices into cs.tris), A (k,) twice
+    their fixed-point area (> 0), back (k,) bool: clockwise, scanned with corners 1 and 2
+    swapped (see ``_ccw``), and the candidates: pix (q,) int64 pixels whose centre a triangle
+    covers, own (q,) int64 that triangle (row of tri)).
     """
     T = cs.tris[:, lo:hi]
     X, Y = cs.X[T], cs.Y[T]
     # orientation: A > 0 <=> counter-clockwise in GL's window (y up) <=> front facing
     A = (Y[1] - Y[0]) * (X[2] - X[0]) - (X[1] - X[0]) * (Y[2] - Y[0])
     tri = np.flatnonzero(A > 0 if cull_backfaces else A != 0)
-    T, A = np.take(T, tri, axis=1), A[tri]
-    X, Y = cs.X[T], cs.Y[T]
+    X, Y, A = (np.take(v, tri, axis=-1) for v in (X, Y, A))
     # pixel bounding box of the candidate centres, clamped to the image
+    x0 = np.minimum(np.minimum(X[0], X[1]), X[2])
+    x1 = np.maximum(np.maximum(X[0], X[1]), X[2])
+    y0 = np.minimum(np.minimum(Y[0], Y[1]), Y[2])
+    y1 = np.maximum(np.maximum(Y[0], Y[1]), Y[2])
+    # small: less than _SMALL pixels across, so at most _SMALL x _SMALL centres in the box
+    small = (x1 - x0 < _SMALL * _ONE) & (y1 - y0 < _SMALL * _ONE)
     inv = 1.0 / _ONE
-    cmin = np.maximum(np.ceil((np.minimum(np.minimum(X[0], X[1]), X[2]) - _HALF) * inv), 0.0)
-    cmax = np.minimum(np.floor((np.maximum(np.maximum(X[0], X[1]), X[2]) - _HALF) * inv), W - 1)
-    rmin = np.maximum(np.ceil((np.minimum(np.minimum(Y[0], Y[1]), Y[2]) - _HALF) * inv), 0.0)
-    rmax = np.minimum(np.floor((np.maximum(np.maximum(Y[0], Y[1]), Y[2]) - _HALF) * inv), H - 1)
-    sel = np.flatnonzero((cmin <= cmax) & (rmin <= rmax))
-    tri, T, A = tri[sel] + lo, np.take(T, sel, axis=1), A[sel]
-    box = (cmin[sel], cmax[sel], rmin[sel], rmax[sel])
+    cmin = np.maximum(np.ceil((x0 - _HALF) * inv), 0.0)
+    cmax = np.minimum(np.floor((x1 - _HALF) * inv), W - 1)
+    rmin = np.maximum(np.ceil((y0 - _HALF) * inv), 0.0)
+    rmax = np.minimum(np.floor((y1 - _HALF) * inv), H - 1)
+    box = (cmin, cmax, rmin, rmax)
+    ok = (cmin <= cmax) & (rmin <= rmax)
+    if not ok.all():  # no pixel centre in the box
+        sel = np.flatnonzero(ok)
+        tri, X, Y, A = (np.take(v, sel, axis=-1) for v in (tri, X, Y, A))
+        box = tuple(np.take(v, sel) for v in box)
+        small = small[sel]
     back = A < 0
     if back.any():  # make every kept triangle counter-clockwise: swap corners 1 and 2
-        T = T.copy()
-        T[1, back], T[2, back] = T[2, back], T[1, back].copy()
+        for v in (X, Y):
+            v[1, back], v[2, back] = v[2, back], v[1, back].copy()
         A = np.abs(A)
-    X, Y = cs.X[T], cs.Y[T]
-    coef = _resolve(zbuf, X, Y, cs.Z[T], A, box, tri, W)
-    return tri, coef, cs.IW[T], back
+    pix, own = _scan(X, Y, box, small, W)
+    return tri + lo, A, back, pix, own
 
 
 def _edges(X: np.ndarray, Y: np.ndarray):
     """Edge k runs from corner k+1 to corner k+2 (opposite corner k).
 
-    Returns (Xa, Ya, dx, dy, bias), all (3, t): the start corner of each edge, the edge
-    vector, and bias 1 for edges that are not top-left (a centre exactly on them is
-    outside), else 0.
+    Returns (Xa, Ya, dx, dy), all (3, t): the start corner of each edge and the edge vector.
     """
     Xa = np.empty_like(X)
     Ya = np.empty_like(Y)
@@ -313,49 +415,96 @@ def _edges(X: np.ndarray, Y: np.ndarray):
         Xa[k], Ya[k] = X[a], Y[a]
         np.subtract(X[b], X[a], out=dx[k])
         np.subtract(Y[b], Y[a], out=dy[k])
-    # top-left edges of a counter-clockwise (GL window) triangle, in image coordinates
-    top_left = (dy > 0) | ((dy == 0) & (dx < 0))
-    return Xa, Ya, dx, dy, (~top_left).astype(np.float64)
+    return Xa, Ya, dx, dy
 
 
-def _resolve(zbuf, X, Y, Z, A, box, rank, W):
-    """Fold counter-clockwise triangles with ranks ``rank`` (t,) (ascending = the order GL
-    would draw them in) into zbuf (H*W,) int64, the per-pixel minimum packed key (``_EMPTY``
-    where nothing is drawn). Returns coef (6, t): the screen-linear barycentrics b1, b2 of
-    each triangle as affine functions b = b_0 + c b_c + r b_r of the pixel column c and row
-    r, rows (b1_0, b1_c, b1_r, b2_0, b2_c, b2_r)."""
-    if len(A) == 0:
-        return np.zeros((6, 0))
-    cmin, cmax, rmin, rmax = box
+def _scan(X, Y, box, small, W):
+    """The pixel centres (pix (q,) int64) covered by counter-clockwise triangles (X, Y
+    (3, t) fixed point, pixel boxes ``box``, ``small`` (t,) bool: less than _SMALL pixels
+    across), with the triangle of each (own (q,) int64)."""
+    found = []
+    sel = np.flatnonzero(small)
+    if sel.size:
+        found += _small_boxes(sel, X, Y, box, W)
+    sel = np.flatnonzero(~small)
+    if sel.size:
+        found += _spans(sel, X, Y, box, W)
+    if not found:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    pix = np.concatenate([f[0] for f in found])
+    own = np.concatenate([f[1] for f in found])
+    return pix, own
+
+
+def _small_boxes(sel, X, Y, box, W):
+    """Triangles sel, less than _SMALL pixels across: test every centre of their boxes.
+
+    Grouped by box shape, all of a group's centres at once, with the corners relative to the
+    box's first centre: coordinates and edge functions are then integers below 2^23, which
+    float32 holds exactly. Returns [(pix, own), ...] per group."""
+    cmin, cmax, rmin, rmax = (np.take(v, sel) for v in box)
+    shape = ((cmax - cmin) * _SMALL + (rmax - rmin)).astype(np.int8)
+    perm = np.argsort(shape, kind="stable")  # a radix sort
+    order = sel[perm]
+    bounds = np.cumsum(np.bincount(shape, minlength=_SMALL * _SMALL)).tolist()
+    cmin, rmin = cmin[perm], rmin[perm]
+    Xr = np.take(X, order, axis=1)
+    Xr -= cmin * _ONE + _HALF
+    Yr = np.take(Y, order, axis=1)
+    Yr -= rmin * _ONE + _HALF
+    Xa, Ya, dx, dy = _edges(Xr.astype(np.float32), Yr.astype(np.float32))
+    # the edge functions at the first centre, the top-left bias, the steps along a row
+    # (dy) and down a column (-dx)
+    base = dx * Ya
+    base -= dy * Xa
+    base -= ~((dy > 0) | ((dy == 0) & (dx < 0)))
+    dy *= _ONE
+    dx *= -_ONE
+    start = (rmin * W + cmin).astype(np.int64)
+    out = []
+    for g, (s0, s1) in enumerate(zip([0, *bounds[:-1]], bounds, strict=True)):
+        if s0 == s1:
+            continue
+        nc, nr = g // _SMALL + 1, g % _SMALL + 1
+        jj = np.tile(np.arange(nc), nr)  # the box's centres, row by row
+        ii = np.repeat(np.arange(nr), nc)
+        jf, if_ = jj.astype(np.float32)[:, None], ii.astype(np.float32)[:, None]
+        inside = None
+        for k in range(3):  # (centres, triangles): the long axis last
+            e = jf * dy[k, s0:s1]
+            e += if_ * dx[k, s0:s1]
+            e += base[k, s0:s1]
+            inside = e >= 0.0 if inside is None else np.logical_and(inside, e >= 0.0, out=inside)
+        pos, t = np.divmod(np.flatnonzero(inside), s1 - s0)
+        t += s0
+        pix = np.take(start, t)
+        pix += np.take(jj + ii * W, pos)
+        out.append((pix, np.take(order, t)))
+    return out
+
+
+def _spans(sel, X, Y, box, W):
+    """Triangles sel, bigger ones: every row of the box gets its exact span of covered
+    centres, for all triangles of a size class (box height, see _size_class) at once.
+    Returns [(pix, own), ...] per pass."""
+    cmin, cmax, rmin, rmax = (np.take(v, sel) for v in box)
     cols = cmax - cmin + 1.0
+    cls = _size_class(rmax - rmin + 1.0)
+    perm = np.argsort(cls, kind="stable")  # the triangles grouped by class
+    order, cls = sel[perm], cls[perm]
+    cmin, cols, rmin, rmax = cmin[perm], cols[perm], rmin[perm], rmax[perm]
     rows = rmax - rmin + 1.0
-    # size class: the box height rounded up (see _size_class); 0 for one-pixel boxes
-    cls = np.where((cols == 1.0) & (rows == 1.0), np.int32(0), _size_class(rows))
-    order = np.argsort(cls, kind="stable")  # the triangles grouped by class
-    X, Y, Z = (np.take(v, order, axis=1) for v in (X, Y, Z))
-    A = A[order]
-    cmin, cols, rmin, rows, cls = cmin[order], cols[order], rmin[order], rows[order], cls[order]
-
-    Xa, Ya, dx, dy, bias = _edges(X, Y)
+    first = rmin * W + cmin  # the box's first pixel
+    Xa, Ya, dx, dy = _edges(np.take(X, order, axis=1), np.take(Y, order, axis=1))
+    # top-left edges of a counter-clockwise (GL window) triangle, in image coordinates: a
+    # centre exactly on any other edge is outside (a bias of one unit)
+    bias = ~((dy > 0) | ((dy == 0) & (dx < 0)))
     # edge functions at the first candidate centre (cmin, rmin), exact (integers < 2^53):
     # E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a)
     e0 = dy * (cmin * _ONE + _HALF - Xa) - dx * (rmin * _ONE + _HALF - Ya)
+    e0 -= bias
     step_c = dy * _ONE
     step_r = -dx * _ONE
-    # depth plane in units of 2^-30: z = Z0 + b1 (Z1 - Z0) + b2 (Z2 - Z0), b_k = E_k / A
-    s = _DEPTH_SCALE / A
-    dz1 = (Z[1] - Z[0]) * s
-    dz2 = (Z[2] - Z[0]) * s
-    d0 = Z[0] * _DEPTH_SCALE + dz1 * e0[1] + dz2 * e0[2]
-    dc = dz1 * step_c[1] + dz2 * step_c[2]
-    dr = dz1 * step_r[1] + dz2 * step_r[2]
-    inv_a = 1.0 / A
-    coef = np.empty((6, len(A)))
-    for i, k in enumerate((1, 2)):  # b_k = E_k / A, E_k exact at (0, 0) too
-        coef[3 * i][order] = (e0[k] - cmin * step_c[k] - rmin * step_r[k]) * inv_a
-        coef[3 * i + 1][order] = step_c[k] * inv_a
-        coef[3 * i + 2][order] = step_r[k] * inv_a
-    e0 -= bias
     # Span form of edge k in a box row: base + j sc >= 0 <=> j >= t (sc > 0) or j <= t
     # (sc < 0) for t = base / -sc, the division correctly rounded, so ceil / floor are exact
     # wherever |t| < 2^27 (beyond, the box clamps anyway). A horizontal edge (sc = 0) acts as a
@@ -364,59 +513,28 @@ def _resolve(zbuf, X, Y, Z, A, box, rank, W):
     neg_sc = -sc
     lo_off = np.where(sc > 0.0, 0.0, -np.inf)
     hi_off = np.where(sc < 0.0, 0.0, np.inf)
-    far = bool((Z > 1.0 - 1e-6).any())  # a corner near or beyond the far plane
-    tri = (e0, step_r, neg_sc, lo_off, hi_off, d0, dc, dr, cmin, cols, rmin, rows, rank[order], far)
+    tri = (e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows)
 
-    # the work: (box rows per pass or 0 for one-pixel boxes, first, end, first row, rows)
-    work = []
+    # the work: (box rows per pass, first, end, first row, rows), passes of about _CHUNK
+    # box pixels (rows x columns)
+    out = []
     starts = np.flatnonzero(np.diff(cls)) + 1
     for s0, s1 in zip(np.r_[0, starts], np.r_[starts, len(cls)], strict=True):
         ph = int(cls[s0])
-        if ph == 0:
-            work.append((0, s0, s1, 0, 0))
-            continue
-        # chunks of about _CHUNK box pixels (rows x columns)
         cost = np.cumsum(cols[s0:s1] * ph)
         cuts = np.searchsorted(cost, np.arange(_CHUNK, cost[-1], _CHUNK), side="right")
         bounds = np.unique(np.r_[0, cuts, s1 - s0])
         for c0, c1 in zip(bounds[:-1] + s0, bounds[1:] + s0, strict=True):
             band = ph if c1 - c0 > 1 else max(1, int(_CHUNK // cols[c0]))
             for r0 in range(0, ph, band):
-                work.append((ph, int(c0), int(c1), r0, min(band, ph - r0)))
-
-    for ph, c0, c1, r0, nrows in work:
-        if ph == 0:
-            _single_pass(zbuf, slice(c0, c1), tri, W)
-        else:
-            _span_pass(zbuf, slice(c0, c1), r0, nrows, tri, W)
-    return coef
+                pix, t = _span_pass(slice(int(c0), int(c1)), r0, min(band, ph - r0), tri, W)
+                out.append((pix, np.take(order, t)))
+    return out
 
 
-def _fold(zbuf, pix, depth, rank, far: bool) -> None:
-    """GL_LESS: fold candidates (pixel, depth in 2^-30 units (overwritten), rank) into zbuf.
-    far: whether some may lie beyond the far plane (depth > 1), to be dropped (clipped)."""
-    if far:
-        near = depth <= _DEPTH_SCALE
-        if not near.all():
-            pix, depth, rank = pix[near], depth[near], rank[near]
-    np.maximum(depth, 0.0, out=depth)
-    key = depth.astype(np.int64)
-    key <<= 32
-    key |= rank
-    np.minimum.at(zbuf, pix, key)
-
-
-def _single_pass(zbuf, g: slice, tri, W) -> None:
-    """Triangles g whose box holds one pixel centre: test it."""
-    e0, d0, cmin, rmin, rank, far = tri[0], tri[5], tri[8], tri[10], tri[12], tri[13]
-    hit = np.flatnonzero((e0[0, g] >= 0) & (e0[1, g] >= 0) & (e0[2, g] >= 0)) + g.start
-    if hit.size:
-        _fold(zbuf, (rmin[hit] * W + cmin[hit]).astype(np.int64), d0[hit], rank[hit], far)
-
-
-def _span_pass(zbuf, g: slice, r0, ph, tri, W) -> None:
+def _span_pass(g: slice, r0, ph, tri, W):
     """Rows r0 .. r0 + ph of the boxes of the triangles g: exact spans, then their pixels."""
-    e0, step_r, neg_sc, lo_off, hi_off, d0, dc, dr, cmin, cols, rmin, rows, rank, far = tri
+    e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows = tri
     ii = np.arange(r0, r0 + ph, dtype=np.float64)[None, :]
     lo = np.zeros((g.stop - g.start, ph))
     hi = np.where(ii < rows[g, None], cols[g, None] - 1.0, -1.0)
@@ -432,92 +550,131 @@ def _span_pass(zbuf, g: slice, r0, ph, tri, W) -> None:
         np.minimum(hi, t, out=hi)
     counts = np.maximum(hi - lo + 1.0, 0.0).astype(np.int64).ravel()
     row = np.flatnonzero(counts)
-    if row.size == 0:
-        return
     counts = counts[row]
-    total = int(counts.sum())
     t_of = row // ph + g.start
-    i_of = row % ph + r0
-    lo = lo.ravel()[row]
     # pixel p of the output belongs to row q at column lo_q + (p - start_q)
-    start = (np.cumsum(counts) - counts).astype(np.float64)
-    dc_t = dc[t_of]
-    first = (rmin[t_of] + i_of) * W + cmin[t_of] + lo - start
-    seq = np.arange(total, dtype=np.float64)
-    pix = (np.repeat(first, counts) + seq).astype(np.int64)
-    depth = np.repeat(d0[t_of] + i_of * dr[t_of] + (lo - start) * dc_t, counts)
-    seq *= np.repeat(dc_t, counts)
-    depth += seq
-    _fold(zbuf, pix, depth, np.repeat(rank[t_of], counts), far)
+    start = (first[t_of] + (row % ph + r0) * W + lo.ravel()[row]).astype(np.int64)
+    start -= np.cumsum(counts) - counts
+    pix = np.repeat(start, counts)
+    pix += np.arange(len(pix), dtype=np.int64)
+    return pix, np.repeat(t_of, counts)
 
 
-def _fragments(key, tri, coef, IW, back, cs: _Corners, W, H) -> Fragments:
-    """Barycentrics, depth and facing at the winning pixels (in chunks, to bound memory).
+def _screen_planes(X, Y, A) -> np.ndarray:
+    """(3 corners, 3, t) screen-linear barycentric planes (see ``Fragments``) of
+    counter-clockwise triangles: b_k = E_k / A with the exact edge function
+    E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a) of edge k."""
+    Xa, Ya, dx, dy = _edges(X, Y)
+    inv_a = 1.0 / A
+    planes = np.empty((3, 3, len(A)))
+    planes[:, 0] = (dy * (_HALF - Xa) - dx * (_HALF - Ya)) * inv_a
+    planes[:, 1] = dy * (_ONE * inv_a)
+    planes[:, 2] = dx * (-_ONE * inv_a)
+    return planes
 
-    tri (k,): the kept triangles (indices into cs.tris, the ranks in the keys); coef (6, k),
-    IW (3, k), back (k,) theirs (see ``_raster_range``)."""
-    pixels = np.flatnonzero(key != _EMPTY)
-    P = len(pixels)
-    local = np.zeros(cs.tris.shape[1], dtype=np.int64)  # rank -> row of tri
-    local[tri] = np.arange(len(tri))
-    face = np.empty(P, dtype=np.int64)
-    bary = np.empty((3, P), dtype=np.float32)
-    bary_s = np.empty((3, P), dtype=np.float32)
-    depth = np.empty(P, dtype=np.float32)
-    front = np.empty(P, dtype=bool)
 
-    def run(sl: slice) -> None:
-        px = pixels[sl]
-        k = key[px]
-        orig = k & _RANK_MASK  # row among all (pre-cull) triangles
-        rank = local[orig]
-        depth[sl] = (k >> 32).astype(np.float64) * (1.0 / _DEPTH_SCALE)
-        r_i = px // W
-        c = (px - r_i * W).astype(np.float64)
-        r = r_i.astype(np.float64)
-        g = [np.take(v, rank) for v in coef]
-        bs = np.empty((3, len(px)))
-        bs[1] = g[0] + c * g[1] + r * g[2]
-        bs[2] = g[3] + c * g[4] + r * g[5]
-        bs[0] = 1.0 - bs[1] - bs[2]
-        bp = np.empty_like(bs)
-        for kk in range(3):
-            bp[kk] = bs[kk] * np.take(IW[kk], rank)
-        bp /= bp[0] + bp[1] + bp[2]
-        # back to the original corner order and face
-        swapped = back[rank]
-        if swapped.any():
-            for b in (bs, bp):
-                b[1, swapped], b[2, swapped] = b[2, swapped], b[1, swapped].copy()
-        if cs.clipped.size:
-            pos = np.minimum(np.searchsorted(cs.clipped, orig), len(cs.clipped) - 1)
-            is_c = np.flatnonzero(cs.clipped[pos] == orig)
-            if is_c.size:
-                M = cs.clip_bary[pos[is_c]]
-                bs[:, is_c] = np.einsum("jp,pjk->kp", bs[:, is_c], M)
-                bp[:, is_c] = np.einsum("jp,pjk->kp", bp[:, is_c], M)
-        face[sl] = cs.face[orig]
-        bary[:, sl] = bp
-        bary_s[:, sl] = bs
-        front[sl] = ~swapped
+def _depth_plane(Z, screen) -> np.ndarray:
+    """(3, t) window-z plane: z_0 + (z_1 - z_0) b_1 + (z_2 - z_0) b_2 (exactly z_0 where the
+    corners' depths are equal, so equal-depth triangles tie exactly)."""
+    dz1, dz2 = Z[1] - Z[0], Z[2] - Z[0]
+    plane = screen[1] * dz1 + screen[2] * dz2
+    plane[0] += Z[0]
+    return plane
 
-    # chunks bound the temporaries; big images use a few threads (NumPy releases the GIL)
-    threads = _THREADS if P >= _THREADED_PIXELS else 1
-    size = max(1, min(_CHUNK, -(-P // threads)))
-    chunks = [slice(s0, min(s0 + size, P)) for s0 in range(0, P, size)]
-    if threads > 1:
-        with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(run, chunks))
-    else:
-        for sl in chunks:
-            run(sl)
+
+def _ccw(cs: _Corners, tri, back) -> np.ndarray:
+    """(3, k) the vertex rows of triangles tri, counter-clockwise: back faces with corners 1
+    and 2 swapped."""
+    T = cs.tris[:, tri]
+    if back.any():
+        T[1, back], T[2, back] = T[2, back], T[1, back].copy()
+    return T
+
+
+def _visibility(pix, own, cs: _Corners, tri, A, back, W: int, H: int):
+    """GL_LESS over the candidates (pix, own): the winners (pixel, triangle), each pixel once.
+
+    Depth is window z, linear in window space (as GL), packed into one int64 key per
+    candidate, (z quantised to 30 bits) << 32 | rank, so at equal depth the lowest rank (the
+    first triangle GL would draw) wins; fragments beyond the far plane (z > 1) are dropped.
+    Only pixels with more than one candidate need a depth test: on a closed mesh with culled
+    back faces that is none of them.
+    """
+    if len(pix) == 0:
+        return pix, own
+    far = bool((cs.Z > 1.0 - 1e-6).any())  # a corner near or beyond the far plane
+    planes_of_all = []
+
+    def depth(sel):
+        if not planes_of_all:
+            T = _ccw(cs, tri, back)
+            planes_of_all.append(_depth_plane(cs.Z[T], _screen_planes(cs.X[T], cs.Y[T], A)))
+        planes = np.take(planes_of_all[0], own[sel], axis=1)
+        p = pix[sel]
+        r = np.floor((p + 0.5) * (1.0 / W))
+        c = p - r * W
+        return (planes[0] + c * planes[1] + r * planes[2]) * _DEPTH_SCALE
+
+    if far:
+        near = depth(slice(None)) <= _DEPTH_SCALE
+        if not near.all():
+            pix, own = pix[near], own[near]
+    occupied = np.zeros(H * W, dtype=bool)
+    occupied[pix] = True
+    if np.count_nonzero(occupied) == len(pix):
+        return pix, own  # every pixel has one candidate
+    count = np.bincount(pix, minlength=H * W)
+    multi = np.flatnonzero(np.take(count, pix) > 1)
+    d = depth(multi)
+    np.maximum(d, 0.0, out=d)
+    key = d.astype(np.int64)
+    key <<= 32
+    key |= own[multi]
+    zbuf = np.full(H * W, _EMPTY, dtype=np.int64)
+    p = pix[multi]
+    np.minimum.at(zbuf, p, key)
+    win = np.ones(len(pix), dtype=bool)
+    win[multi[np.take(zbuf, p) != key]] = False
+    return pix[win], own[win]
+
+
+def _fragments(pix, own, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
+    """The Fragments of the winning candidates (pix, own: rows of tri, A, back, see
+    ``_raster_range``; faces (m, 3) the mesh's): the visible triangles' planes and corners
+    (see ``Fragments``)."""
+    seen = np.zeros(len(tri), dtype=bool)
+    seen[own] = True
+    vis = np.flatnonzero(seen)
+    local = np.cumsum(seen) - 1
+    pixel_tri = np.take(local, own)
+    orig = tri[vis]
+    A, back = A[vis], back[vis]
+    T = _ccw(cs, orig, back)
+    screen = _screen_planes(cs.X[T], cs.Y[T], A)  # of the counter-clockwise corners
+    depth = _depth_plane(cs.Z[T], screen)
+    persp = screen * cs.IW[T][:, None]
+    if back.any():  # back to the original corner order
+        for q in (screen, persp):
+            q[1, :, back], q[2, :, back] = q[2, :, back], q[1, :, back].copy()
+        T[1, back], T[2, back] = T[2, back], T[1, back].copy()
+    face = cs.face[orig]
+    if cs.clipped.size:  # corners of clipped triangles: barycentrics in the original face
+        pos = np.minimum(np.searchsorted(cs.clipped, orig), len(cs.clipped) - 1)
+        is_c = np.flatnonzero(cs.clipped[pos] == orig)
+        if is_c.size:
+            M = cs.clip_bary[pos[is_c]]  # (c, 3 new corners, 3 original corners)
+            for q in (screen, persp):
+                q[:, :, is_c] = np.einsum("jqc,cjk->kqc", q[:, :, is_c], M)
+            T[:, is_c] = faces[face[is_c]].T
     return Fragments(
         width=W,
         height=H,
-        pixels=pixels,
-        pixel_face=face,
-        pixel_bary=bary,
-        pixel_bary_screen=bary_s,
-        pixel_depth=depth,
-        pixel_front=front,
+        pixels=pix,
+        pixel_tri=pixel_tri,
+        tri_face=face,
+        tri_corners=T,
+        tri_back=back,
+        tri_screen=screen,
+        tri_persp=persp,
+        tri_depth=depth,
     )

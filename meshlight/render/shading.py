@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene import LightModel, Material
-from .interpolate import blend, corner_rows, weights
+from .interpolate import weights
 from .lighting import EyeLights, light
 from .raster import Fragments
 
@@ -52,16 +52,16 @@ def _visible(frags: Fragments, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarr
     """(faces that won a pixel (q,) ascending, their back-facing flags (q,), and a mask
     (m,) of them)."""
     seen = np.zeros(m, dtype=bool)
-    seen[frags.pixel_face] = True
+    seen[frags.tri_face] = True
     vis = np.flatnonzero(seen)
     back = np.zeros(m, dtype=bool)
-    back[frags.pixel_face[~frags.pixel_front]] = True
+    back[frags.tri_face[frags.tri_back]] = True
     return vis, back[vis], seen
 
 
 def _local_face(frags: Fragments, seen: np.ndarray) -> np.ndarray:
     """(P,) each covered pixel's face as a row among the visible faces."""
-    return (np.cumsum(seen) - 1)[frags.pixel_face]
+    return np.take((np.cumsum(seen) - 1)[frags.tri_face], frags.pixel_tri)
 
 
 def _lit(points, normals, lights, material, light_model, reflection, need_points):
@@ -69,9 +69,45 @@ def _lit(points, normals, lights, material, light_model, reflection, need_points
     normals = normals.astype(np.float32)
     if need_points:
         points = points.astype(np.float32)
-    else:  # the kernel ignores positions: skip converting them
+    else:  # the kernel ignores positions: none given
         points = np.zeros_like(normals)
     return light(points, normals, lights, material, light_model, reflection)
+
+
+def _weight_planes(frags: Fragments, interpolation: str):
+    """The barycentric planes (3, 3, T) of ``interpolation`` and the plane to divide by
+    (3, T), or None (screen-linear weights sum to one)."""
+    if interpolation == "perspective":
+        return frags.tri_persp, frags.persp_denominator
+    if interpolation == "screen":
+        return frags.tri_screen, None
+    weights(frags, interpolation)  # raises the error naming the key
+    raise AssertionError
+
+
+def _corner_planes(planes: np.ndarray, table: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """sum_k table[:, rows[k]] planes[k]: (c, 3, T) planes of a per-corner quantity.
+
+    planes (3, 3, T) weight planes; table (c, n) channel-major (contiguous rows: 1-D gathers);
+    rows (3, T) int64 each triangle's corners as columns of the table."""
+    out = np.empty((len(table), 3, planes.shape[-1]))
+    for ch, col in enumerate(table):
+        o = out[ch]
+        np.multiply(planes[0], np.take(col, rows[0]), out=o)
+        for k in (1, 2):
+            o += planes[k] * np.take(col, rows[k])
+    return out
+
+
+def _at_pixels(frags: Fragments, planes: np.ndarray, denominator) -> np.ndarray:
+    """Planes (c, 3, T) at the covered pixels, divided by the ``denominator`` plane (3, T)
+    unless it is None: (P, c) float64, column-major (contiguous channels)."""
+    values = frags.evaluate(planes)
+    if denominator is not None:
+        inv = frags.evaluate(denominator)
+        np.reciprocal(inv, out=inv)
+        values *= inv
+    return values.T
 
 
 def shade_flat(
@@ -113,44 +149,47 @@ def shade_gouraud(
     reflection: str = "blinn-phong",
     interpolation: str = "perspective",
 ) -> np.ndarray:
-    """Light the corners of the visible faces and interpolate the colours."""
-    w = weights(frags, interpolation)
-    m = len(mesh.faces)
+    """Light the corners of the visible faces and interpolate the colours.
+
+    Each visible triangle's colours become three planes in the pixel coordinates (the
+    interpolation weights are planes, see ``Fragments``), evaluated once per pixel.
+    """
+    planes, denominator = _weight_planes(frags, interpolation)
     two = bool(light_model.two_side)
     need_p = _needs_points(lights, light_model)
     args = (lights, material, light_model, reflection, need_p)
-    vis, back, seen = _visible(frags, m)
+    back = frags.tri_back
     if mesh.normal_faces is None:  # per-vertex normals: light the vertices in use
         n = len(mesh.points)
-        sides = [(mesh.faces[vis[~back]] if two else mesh.faces[vis], 1.0, 0)]
-        if two:
-            sides.append((mesh.faces[vis[back]], -1.0, n))
-        table = np.zeros((n * len(sides), 3), dtype=np.float32)
-        for faces, sign, offset in sides:
+        corners = frags.tri_corners  # (3, T)
+        table = np.zeros((3, 2 * n if two else n), dtype=np.float32)
+        sides = [(back, -1.0, n), (~back, 1.0, 0)] if two else [(None, 1.0, 0)]
+        for side, sign, offset in sides:
+            c = corners if side is None else corners[:, side]
+            if c.size == 0:
+                continue
             used = np.zeros(n, dtype=bool)
-            used[faces] = True
+            used[c] = True
             idx = np.flatnonzero(used)
-            if idx.size:
-                table[offset + idx] = _lit(mesh.points[idx], sign * mesh.normals[idx], *args)
-        rows = corner_rows(frags, mesh.faces)
-        if two:
-            shift = n * ~frags.pixel_front
-            rows = [r + shift for r in rows]
+            nrm = mesh.normals[idx]
+            if sign < 0:
+                nrm = -nrm
+            table[:, offset + idx] = _lit(mesh.points[idx] if need_p else None, nrm, *args).T
+        rows = corners + n * back if two else corners
     else:  # per-corner normals: light each distinct (position, normal) pair in use
-        pv, pn = mesh.faces[vis], mesh.normal_faces[vis]
+        pv, pn = frags.tri_corners, mesh.normal_faces[frags.tri_face].T
         code = pv * np.int64(len(mesh.normals)) + pn
         uniq, inverse = np.unique(code, return_inverse=True)
-        pts = mesh.points[uniq // len(mesh.normals)]
+        pts = mesh.points[uniq // len(mesh.normals)] if need_p else None
         nrm = mesh.normals[uniq % len(mesh.normals)]
         table = _lit(pts, nrm, *args)
         if two:
             table = np.concatenate([table, _lit(pts, -nrm, *args)])
-        local = inverse.reshape(-1, 3)[_local_face(frags, seen)]
-        rows = [np.ascontiguousarray(local[:, k]) for k in range(3)]
+        table = np.ascontiguousarray(table.T)
+        rows = inverse.reshape(pv.shape)
         if two:
-            shift = len(uniq) * ~frags.pixel_front
-            rows = [r + shift for r in rows]
-    out = blend(w, table, rows)
+            rows = rows + len(uniq) * back
+    out = _at_pixels(frags, _corner_planes(planes, table, rows), denominator)
     return np.clip(out, 0.0, 1.0, out=out)  # weights sum to 1 up to rounding
 
 
@@ -164,21 +203,29 @@ def shade_phong(
     interpolation: str = "perspective",
 ) -> np.ndarray:
     """Interpolate normals (renormalised) and eye positions, light every covered pixel."""
-    w = weights(frags, interpolation)
-    nrm = blend(w, mesh.normals.astype(np.float32), corner_rows(frags, mesh.corner_normals))
-    length = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
-    nrm /= np.where(length > 0, length, 1.0)[:, None]
-    if light_model.two_side:
-        nrm[~frags.pixel_front] *= -1.0
-    if _needs_points(lights, light_model):
-        pts = blend(w, mesh.points.astype(np.float32), corner_rows(frags, mesh.faces))
+    planes, denominator = _weight_planes(frags, interpolation)
+    if mesh.normal_faces is None:
+        rows = frags.tri_corners
     else:
-        pts = np.zeros_like(nrm)
-    return light(pts, nrm, lights, material, light_model, reflection)
+        rows = np.ascontiguousarray(mesh.normal_faces[frags.tri_face].T)
+    # the normal's direction needs no division by the weights' sum (positive)
+    table = np.ascontiguousarray(mesh.normals.T)
+    nrm = frags.evaluate(_corner_planes(planes, table, rows), np.float32)
+    length = np.sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2])
+    nrm /= np.where(length > 0, length, 1.0)
+    if light_model.two_side:
+        nrm *= np.where(frags.pixel_front, np.float32(1.0), np.float32(-1.0))
+    if _needs_points(lights, light_model):
+        table = np.ascontiguousarray(mesh.points.T)
+        pts = _at_pixels(frags, _corner_planes(planes, table, frags.tri_corners), denominator)
+        pts = pts.astype(np.float32)
+    else:
+        pts = np.zeros(nrm.shape[::-1], dtype=np.float32)
+    return light(pts, nrm.T, lights, material, light_model, reflection)
 
 
 def eye_distance(frags: Fragments, mesh: EyeMesh) -> np.ndarray:
     """|z_eye| (P,) float64 at the covered pixels (perspective-correct: the true distance to
     the eye plane, as OpenGL's fog coordinate)."""
-    z = np.abs(mesh.points[:, 2:3])
-    return blend(frags.pixel_bary, z, corner_rows(frags, mesh.faces))[:, 0]
+    planes = _corner_planes(frags.tri_persp, np.abs(mesh.points[:, 2])[None], frags.tri_corners)
+    return _at_pixels(frags, planes, frags.persp_denominator)[:, 0]
