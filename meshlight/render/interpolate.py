@@ -19,36 +19,36 @@ from .raster import Fragments
 MODES = ("perspective", "screen")
 
 
-def weights(frags: Fragments, mode: str) -> np.ndarray:
-    """The barycentric weights (3, P) float32 of the covered pixels in ``mode``."""
+def weight_planes(frags: Fragments, mode: str):
+    """The barycentric planes (3, 3, T) of ``mode`` (see ``Fragments``) and the plane to
+    divide by (3, T), or None (screen-linear weights sum to one)."""
     if mode == "perspective":
-        return frags.pixel_bary
+        return frags.tri_persp, frags.persp_denominator
     if mode == "screen":
-        return frags.pixel_bary_screen
+        return frags.tri_screen, None
     raise MeshlightError(f"render.interpolation must be one of {MODES}, got {mode!r}")
 
 
-def corner_rows(frags: Fragments, attribute_faces: np.ndarray) -> list[np.ndarray]:
-    """For each corner k, the row (P,) of the attribute table at every covered pixel."""
-    af = np.asarray(attribute_faces)
-    return [np.take(np.ascontiguousarray(af[:, k]), frags.pixel_face) for k in range(3)]
+def corner_planes(planes: np.ndarray, table: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """sum_k table[:, rows[k]] planes[k]: (c, 3, T) planes of a per-corner quantity.
 
-
-def blend(w: np.ndarray, table: np.ndarray, rows: list[np.ndarray]) -> np.ndarray:
-    """sum_k w[k] * table[rows[k]]: (P, c) in the table's float dtype (float32 at least).
-
-    Computed channel by channel (1-D gathers are much faster than gathers of short rows);
-    the result is a column-major (P, c) array.
-    """
-    dt = np.result_type(table.dtype, np.float32)
-    table = table.astype(dt, copy=False)
-    out = np.empty((table.shape[1], len(rows[0])), dtype=dt)
-    for ch in range(table.shape[1]):
-        col, o = table[:, ch], out[ch]
-        np.multiply(np.take(col, rows[0]), w[0], out=o)
+    planes (3, 3, T) weight planes; table (c, n) channel-major (contiguous rows: 1-D gathers);
+    rows (3, T) int64 each triangle's corners as columns of the table."""
+    out = np.empty((len(table), 3, planes.shape[-1]))
+    for ch, col in enumerate(table):
+        o = out[ch]
+        np.multiply(planes[0], np.take(col, rows[0]), out=o)
         for k in (1, 2):
-            o += np.take(col, rows[k]) * w[k]
-    return out.T
+            o += planes[k] * np.take(col, rows[k])
+    return out
+
+
+def at_pixels(frags: Fragments, table: np.ndarray, rows: np.ndarray, mode: str, dtype):
+    """Per-corner values interpolated at the covered pixels: (P, c) in ``dtype``,
+    column-major (contiguous channels). table (c, n) channel-major, rows (3, T) (see
+    ``corner_planes``); mode "perspective" or "screen"."""
+    planes, denominator = weight_planes(frags, mode)
+    return frags.evaluate(corner_planes(planes, table, rows), denominator, dtype).T
 
 
 def interpolate(
@@ -71,6 +71,8 @@ def interpolate(
         raise MeshlightError(f"attribute_faces must have shape (m, 3), got {af.shape}")
     if af.size and (af.min() < 0 or af.max() >= len(a)):
         raise MeshlightError(f"attribute_faces index rows outside the {len(a)} attributes given")
-    flat = a.reshape(len(a), -1)
-    out = blend(weights(frags, mode), flat, corner_rows(frags, af))
+    weight_planes(frags, mode)  # a bad mode is an error even with nothing to interpolate
+    table = np.ascontiguousarray(a.reshape(len(a), -1).T)
+    rows = np.ascontiguousarray(np.take(af, frags.tri_face, axis=0).T)
+    out = at_pixels(frags, table, rows, mode, np.result_type(a.dtype, np.float32))
     return out[:, 0] if a.ndim == 1 else out

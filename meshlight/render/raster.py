@@ -13,20 +13,26 @@ How (the way GPUs and Mesa's llvmpipe do it):
   every pixel centre is covered exactly once: coverage is watertight by construction,
   sub-pixel triangles included.
 - Front faces are counter-clockwise in GL's window (y up), as glFrontFace(GL_CCW).
-- Triangles are binned by the size class of their pixel bounding box's height (1, 2, 3, 4,
-  6, 8, 12, ...). A box of one pixel is tested directly; otherwise every row of the box gets
-  its exact span of covered centres from the three edge functions (a centre is covered iff
-  it lies in all three half-rows), for all triangles of a class at once by broadcasting, and
-  only the covered pixels are enumerated. Triangles whose bounding box holds no pixel centre, back
-  faces (when culled) and zero-area triangles are dropped before any per-pixel work.
-- Depth: window z is interpolated linearly in window space (as GL) and resolved with GL_LESS
-  through one packed int64 key per candidate, (depth quantised to 30 bits) << 32 | triangle
-  rank, and a per-pixel minimum; triangles are ranked in face order, so at equal depth the
-  lowest face index (the first one GL would draw) wins. Fragments with depth > 1 (beyond
-  the far plane) are discarded.
-- Only the winning pixels get barycentrics: screen-linear ones from the edge functions, and
-  perspective-correct ones weighted by 1 / w_clip, both mapped back to the original face's
-  corners when the triangle was clipped (``clip.py``).
+- Triangles less than ``_SMALL`` (4) pixels across (most of a fine mesh) are grouped by the
+  shape of their pixel box and every centre of the box is tested, all of a group at once;
+  with the corners taken relative to the box the edge functions are small integers, exact
+  in float32. Bigger triangles are binned by the size class of their box's height (1, 2, 3,
+  4, 6, 8, 12, ...) and every row of the box gets its exact span of covered centres from the
+  three edge functions (a centre is covered iff it lies in all three half-rows), for all
+  triangles of a class at once by broadcasting, and only the covered pixels are enumerated.
+  Triangles whose bounding box holds no pixel centre, back faces (when culled) and zero-area
+  triangles are dropped before any per-pixel work.
+- Depth (GL_LESS): only pixels with more than one candidate need a test (on a closed mesh
+  with culled back faces, none). There window z is interpolated linearly in window space (as
+  GL), packed into one int64 key per candidate, (depth quantised to 30 bits) << 32 |
+  triangle rank, and the per-pixel minimum wins; triangles are ranked in face order, so at
+  equal depth the lowest face index (the first one GL would draw) wins. Fragments with depth
+  > 1 (beyond the far plane) are discarded.
+- Deferred: the result holds, per covered pixel, only its winning triangle, and per visible
+  triangle its barycentrics as planes in the pixel coordinates (screen-linear ones from the
+  exact edge functions, perspective-correct ones weighted by 1 / w_clip, both mapped back to
+  the original face's corners when the triangle was clipped, ``clip.py``). Interpolation and
+  shading turn per-corner values into per-triangle planes and evaluate them once per pixel.
 """
 
 from __future__ import annotations
@@ -48,17 +54,19 @@ _DEPTH_BITS = 30
 _DEPTH_SCALE = float(1 << _DEPTH_BITS)
 _EMPTY = np.iinfo(np.int64).max
 _SMALL = 4  # boxes of up to _SMALL x _SMALL pixel centres get every centre tested
-_CHUNK = 1 << 19  # box pixels (rows x columns) per span pass, to bound temporary memory
+_CHUNK = 1 << 16  # box pixels (rows x columns) per span pass, to bound temporary memory
 # window coordinates stay within the guard band, at most 2^16 pixels from the image (clip.py),
 # so fixed-point coordinates, their differences and edge functions are integers below 2^53
 MAX_SIZE = 1 << 16
-# NumPy releases the GIL in its loops: the span passes of big meshes run in a few threads
+# NumPy releases the GIL in its loops: very big jobs run in a few threads. Measured on a
+# shared, loaded 2-core machine, two threads were 5-15 % slower than one at 330 k triangles
+# and 191 k pixels (thread start-up, contention, per-thread malloc arenas), so only jobs well
+# beyond that use them
 _THREADS = max(1, min(4, len(os.sched_getaffinity(0))))
-# below these sizes thread start-up and contention cost more than they save
-_THREADED_TRIANGLES = 100_000
-_THREADED_PIXELS = 250_000
+_THREADED_TRIANGLES = 1_000_000
+_THREADED_PIXELS = 1_000_000
 _RANGE = 1 << 16  # triangles per range of set-up and scan work
-_PIXEL_CHUNK = 1 << 18  # pixels per pass of per-pixel work, to bound its temporaries
+_PIXEL_CHUNK = 1 << 16  # pixels per pass of per-pixel work, to bound its temporaries
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,48 +110,54 @@ class Fragments:
     tri_persp: np.ndarray
     tri_depth: np.ndarray
 
-    @cached_property
-    def pixel_cr(self) -> tuple[np.ndarray, np.ndarray]:
-        """(column, row) (P,) float64 of every covered pixel."""
-        r = self.pixels + 0.5
-        r *= 1.0 / self.width  # floor is exact: the fraction lies in [0.5 / W, 1 - 0.5 / W]
-        np.floor(r, out=r)
-        c = self.pixels - r * self.width
-        return c, r
-
-    def evaluate(self, planes: np.ndarray, dtype=np.float64) -> np.ndarray:
-        """Planes (..., 3, T) (see the class docstring) at every covered pixel: (..., P).
+    def evaluate(
+        self, planes: np.ndarray, denominator: np.ndarray | None = None, dtype=np.float64
+    ) -> np.ndarray:
+        """Planes (..., 3, T) (see the class docstring) at every covered pixel: (..., P) in
+        ``dtype``, divided by the plane ``denominator`` (3, T) unless it is None.
 
         The coefficients are gathered per pixel one row at a time (1-D gathers are much
-        faster than gathers of short rows) and the sum is taken in float64, in chunks of
-        pixels (big images in a few threads: NumPy releases the GIL).
+        faster than gathers of short rows) and the sums are taken in float64, in chunks of
+        pixels (so the temporaries stay small; big images in a few threads: NumPy releases
+        the GIL).
         """
         planes = np.asarray(planes)
         lead = planes.shape[:-2]
         flat = planes.reshape(int(np.prod(lead)), 3, planes.shape[-1])
-        c, r = self.pixel_cr
         P = len(self.pixels)
         out = np.empty((len(flat), P), dtype=dtype)
+        W = self.width
 
         def run(sl: slice) -> None:
-            t, cs, rs = self.pixel_tri[sl], c[sl], r[sl]
+            t = self.pixel_tri[sl]
+            r = self.pixels[sl] + 0.5
+            r *= 1.0 / W  # floor is exact: the fraction lies in [0.5 / W, 1 - 0.5 / W]
+            np.floor(r, out=r)
+            c = self.pixels[sl] - r * W
+            v = np.empty(len(t))
             g = np.empty(len(t))
-            v = np.empty(len(t)) if dtype != np.float64 else None
-            for i, q in enumerate(flat):
-                o = out[i, sl] if v is None else v
+
+            def plane(q, o):
                 # mode "clip" (the rows are valid): an unbuffered gather into o
                 np.take(q[0], t, out=o, mode="clip")
-                np.take(q[1], t, out=g, mode="clip")
-                g *= cs
-                o += g
-                np.take(q[2], t, out=g, mode="clip")
-                g *= rs
-                o += g
-                if v is not None:
-                    out[i, sl] = v
+                for coef, x in ((q[1], c), (q[2], r)):
+                    np.take(coef, t, out=g, mode="clip")
+                    np.multiply(g, x, out=g)
+                    np.add(o, g, out=o)
+
+            inv = None
+            if denominator is not None:
+                inv = np.empty(len(t))
+                plane(denominator, inv)
+                np.reciprocal(inv, out=inv)
+            for i, q in enumerate(flat):
+                plane(q, v)
+                if inv is not None:
+                    v *= inv
+                out[i, sl] = v
 
         _in_chunks(run, P)
-        return out.reshape(*lead, len(self.pixels))
+        return out.reshape(*lead, P)
 
     @cached_property
     def persp_denominator(self) -> np.ndarray:
@@ -160,13 +174,11 @@ class Fragments:
 
     @cached_property
     def pixel_bary(self) -> np.ndarray:
-        num = self.evaluate(self.tri_persp)
-        num /= num.sum(axis=0)
-        return num.astype(np.float32)
+        return self.evaluate(self.tri_persp, self.persp_denominator, np.float32)
 
     @cached_property
     def pixel_bary_screen(self) -> np.ndarray:
-        return self.evaluate(self.tri_screen, np.float32)
+        return self.evaluate(self.tri_screen, dtype=np.float32)
 
     @cached_property
     def pixel_depth(self) -> np.ndarray:
@@ -233,16 +245,16 @@ class _Corners:
     """Window-space corners: per "vertex" arrays and (3, t) vertex indices per triangle.
 
     Triangles that came out of clipping get vertices of their own, appended after the
-    mesh's. ``face`` (t,) is each triangle's original face (ascending); ``clipped`` (c,)
-    the triangles (ascending) that came out of clipping and ``clip_bary`` (c, 3, 3) their
-    corners' barycentrics in the original face."""
+    mesh's. ``face`` (t,) is each triangle's original face (ascending; None: the identity);
+    ``clipped`` (c,) the triangles (ascending) that came out of clipping and ``clip_bary``
+    (c, 3, 3) their corners' barycentrics in the original face."""
 
     X: np.ndarray
     Y: np.ndarray
     Z: np.ndarray
     IW: np.ndarray
     tris: np.ndarray
-    face: np.ndarray
+    face: np.ndarray | None
     clipped: np.ndarray
     clip_bary: np.ndarray
 
@@ -263,13 +275,13 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     n = len(clip)
     rows = np.ascontiguousarray(clip.T)  # (4, n): x, y, z, w rows
     x, y, z, w = rows
-    FT = np.ascontiguousarray(faces.T)
+    FT = faces.T  # a view: gathers through it visit the faces in memory order
     empty = np.zeros(0, dtype=np.int64)
     gw = g * w
     if (z >= -w).all() and (z <= w).all() and (np.abs(x) <= gw).all() and (np.abs(y) <= gw).all():
         # nothing to cut; triangles off the sides are dropped by their empty pixel boxes
         X, Y, Z, IW = _window(rows, width, height)
-        return _Corners(X, Y, Z, IW, FT, np.arange(len(faces)), empty, np.zeros((0, 3, 3)))
+        return _Corners(X, Y, Z, IW, FT, None, empty, np.zeros((0, 3, 3)))
     oc = outcodes(clip, g)
     ok = (oc & NEEDS_CLIP) == 0
     # vertices that need clipping get harmless window coordinates; only cut triangles use them
@@ -352,9 +364,17 @@ def rasterize(
             done = list(pool.map(work, ranges))
     # kept triangles of all ranges, ascending in face order (their index is the GL_LESS rank)
     tri, A, back = (np.concatenate([d[i] for d in done]) for i in range(3))
-    offsets = np.cumsum([0] + [len(d[0]) for d in done])
-    pix = np.concatenate([d[3] for d in done])
-    own = np.concatenate([d[4] + o for d, o in zip(done, offsets[:-1].tolist(), strict=True)])
+    # the candidates of all ranges, written once into their final arrays
+    offsets = np.cumsum([0] + [len(d[0]) for d in done]).tolist()
+    n = sum(len(f[0]) for d in done for f in d[3])
+    pix = np.empty(n, dtype=np.int64)
+    own = np.empty(n, dtype=np.int64)
+    at = 0
+    for d, offset in zip(done, offsets, strict=False):
+        for p, o in d[3]:
+            pix[at : at + len(p)] = p
+            np.add(o, offset, out=own[at : at + len(p)])
+            at += len(p)
     pix, own = _visibility(pix, own, cs, tri, A, back, W, H)
     return _fragments(pix, own, tri, A, back, cs, faces, W, H)
 
@@ -364,8 +384,8 @@ def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, 
 
     Returns (tri (k,) the kept triangles (ascending, indices into cs.tris), A (k,) twice
     their fixed-point area (> 0), back (k,) bool: clockwise, scanned with corners 1 and 2
-    swapped (see ``_ccw``), and the candidates: pix (q,) int64 pixels whose centre a triangle
-    covers, own (q,) int64 that triangle (row of tri)).
+    swapped (see ``_ccw``), and the candidates as a list of pieces (pix (q,) int64 pixels
+    whose centre a triangle covers, own (q,) int64 that triangle (row of tri))).
     """
     T = cs.tris[:, lo:hi]
     X, Y = cs.X[T], cs.Y[T]
@@ -397,8 +417,7 @@ def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, 
         for v in (X, Y):
             v[1, back], v[2, back] = v[2, back], v[1, back].copy()
         A = np.abs(A)
-    pix, own = _scan(X, Y, box, small, W)
-    return tri + lo, A, back, pix, own
+    return tri + lo, A, back, _scan(X, Y, box, small, W)
 
 
 def _edges(X: np.ndarray, Y: np.ndarray):
@@ -419,9 +438,9 @@ def _edges(X: np.ndarray, Y: np.ndarray):
 
 
 def _scan(X, Y, box, small, W):
-    """The pixel centres (pix (q,) int64) covered by counter-clockwise triangles (X, Y
-    (3, t) fixed point, pixel boxes ``box``, ``small`` (t,) bool: less than _SMALL pixels
-    across), with the triangle of each (own (q,) int64)."""
+    """The pixel centres covered by counter-clockwise triangles (X, Y (3, t) fixed point,
+    pixel boxes ``box``, ``small`` (t,) bool: less than _SMALL pixels across), as pieces
+    [(pix (q,) int64 pixels, own (q,) int64 the triangle of each), ...]."""
     found = []
     sel = np.flatnonzero(small)
     if sel.size:
@@ -429,11 +448,7 @@ def _scan(X, Y, box, small, W):
     sel = np.flatnonzero(~small)
     if sel.size:
         found += _spans(sel, X, Y, box, W)
-    if not found:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    pix = np.concatenate([f[0] for f in found])
-    own = np.concatenate([f[1] for f in found])
-    return pix, own
+    return found
 
 
 def _small_boxes(sel, X, Y, box, W):
@@ -513,7 +528,7 @@ def _spans(sel, X, Y, box, W):
     neg_sc = -sc
     lo_off = np.where(sc > 0.0, 0.0, -np.inf)
     hi_off = np.where(sc < 0.0, 0.0, np.inf)
-    tri = (e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows)
+    tri = (e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows, order)
 
     # the work: (box rows per pass, first, end, first row, rows), passes of about _CHUNK
     # box pixels (rows x columns)
@@ -527,14 +542,14 @@ def _spans(sel, X, Y, box, W):
         for c0, c1 in zip(bounds[:-1] + s0, bounds[1:] + s0, strict=True):
             band = ph if c1 - c0 > 1 else max(1, int(_CHUNK // cols[c0]))
             for r0 in range(0, ph, band):
-                pix, t = _span_pass(slice(int(c0), int(c1)), r0, min(band, ph - r0), tri, W)
-                out.append((pix, np.take(order, t)))
+                out.append(_span_pass(slice(int(c0), int(c1)), r0, min(band, ph - r0), tri, W))
     return out
 
 
 def _span_pass(g: slice, r0, ph, tri, W):
-    """Rows r0 .. r0 + ph of the boxes of the triangles g: exact spans, then their pixels."""
-    e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows = tri
+    """Rows r0 .. r0 + ph of the boxes of the triangles g: exact spans, then their pixels
+    (pix (q,) int64) and whose they are (own (q,) int64, from the ``own`` of ``tri``)."""
+    e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows, own = tri
     ii = np.arange(r0, r0 + ph, dtype=np.float64)[None, :]
     lo = np.zeros((g.stop - g.start, ph))
     hi = np.where(ii < rows[g, None], cols[g, None] - 1.0, -1.0)
@@ -557,19 +572,31 @@ def _span_pass(g: slice, r0, ph, tri, W):
     start -= np.cumsum(counts) - counts
     pix = np.repeat(start, counts)
     pix += np.arange(len(pix), dtype=np.int64)
-    return pix, np.repeat(t_of, counts)
+    return pix, np.repeat(own[t_of], counts)
 
 
 def _screen_planes(X, Y, A) -> np.ndarray:
     """(3 corners, 3, t) screen-linear barycentric planes (see ``Fragments``) of
     counter-clockwise triangles: b_k = E_k / A with the exact edge function
-    E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a) of edge k."""
-    Xa, Ya, dx, dy = _edges(X, Y)
+    E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a) of edge k (from corner
+    a = k + 1 to k + 2). X, Y: three (t,) rows each."""
     inv_a = 1.0 / A
     planes = np.empty((3, 3, len(A)))
-    planes[:, 0] = (dy * (_HALF - Xa) - dx * (_HALF - Ya)) * inv_a
-    planes[:, 1] = dy * (_ONE * inv_a)
-    planes[:, 2] = dx * (-_ONE * inv_a)
+    for k in range(3):
+        a, b = (k + 1) % 3, (k + 2) % 3
+        dx = X[b] - X[a]
+        dy = Y[b] - Y[a]
+        q = planes[k]
+        np.subtract(_HALF, X[a], out=q[0])
+        q[0] *= dy
+        np.subtract(_HALF, Y[a], out=q[1])
+        q[1] *= dx
+        q[0] -= q[1]
+        q[0] *= inv_a
+        np.multiply(dy, inv_a, out=q[1])
+        q[1] *= _ONE
+        np.multiply(dx, inv_a, out=q[2])
+        q[2] *= -_ONE
     return planes
 
 
@@ -608,7 +635,8 @@ def _visibility(pix, own, cs: _Corners, tri, A, back, W: int, H: int):
     def depth(sel):
         if not planes_of_all:
             T = _ccw(cs, tri, back)
-            planes_of_all.append(_depth_plane(cs.Z[T], _screen_planes(cs.X[T], cs.Y[T], A)))
+            screen = _screen_planes([cs.X[t] for t in T], [cs.Y[t] for t in T], A)
+            planes_of_all.append(_depth_plane([cs.Z[t] for t in T], screen))
         planes = np.take(planes_of_all[0], own[sel], axis=1)
         p = pix[sel]
         r = np.floor((p + 0.5) * (1.0 / W))
@@ -650,14 +678,17 @@ def _fragments(pix, own, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
     orig = tri[vis]
     A, back = A[vis], back[vis]
     T = _ccw(cs, orig, back)
-    screen = _screen_planes(cs.X[T], cs.Y[T], A)  # of the counter-clockwise corners
-    depth = _depth_plane(cs.Z[T], screen)
-    persp = screen * cs.IW[T][:, None]
+    # planes of the counter-clockwise corners, from 1-D gathers (little memory at a time)
+    screen = _screen_planes([cs.X[t] for t in T], [cs.Y[t] for t in T], A)
+    depth = _depth_plane([cs.Z[t] for t in T], screen)
+    persp = np.empty_like(screen)
+    for k in range(3):
+        np.multiply(screen[k], cs.IW[T[k]], out=persp[k])
     if back.any():  # back to the original corner order
         for q in (screen, persp):
             q[1, :, back], q[2, :, back] = q[2, :, back], q[1, :, back].copy()
         T[1, back], T[2, back] = T[2, back], T[1, back].copy()
-    face = cs.face[orig]
+    face = orig if cs.face is None else cs.face[orig]
     if cs.clipped.size:  # corners of clipped triangles: barycentrics in the original face
         pos = np.minimum(np.searchsorted(cs.clipped, orig), len(cs.clipped) - 1)
         is_c = np.flatnonzero(cs.clipped[pos] == orig)

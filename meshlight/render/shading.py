@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene import LightModel, Material
-from .interpolate import weights
+from .interpolate import at_pixels, corner_planes, weight_planes
 from .lighting import EyeLights, light
 from .raster import Fragments
 
@@ -74,42 +74,6 @@ def _lit(points, normals, lights, material, light_model, reflection, need_points
     return light(points, normals, lights, material, light_model, reflection)
 
 
-def _weight_planes(frags: Fragments, interpolation: str):
-    """The barycentric planes (3, 3, T) of ``interpolation`` and the plane to divide by
-    (3, T), or None (screen-linear weights sum to one)."""
-    if interpolation == "perspective":
-        return frags.tri_persp, frags.persp_denominator
-    if interpolation == "screen":
-        return frags.tri_screen, None
-    weights(frags, interpolation)  # raises the error naming the key
-    raise AssertionError
-
-
-def _corner_planes(planes: np.ndarray, table: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """sum_k table[:, rows[k]] planes[k]: (c, 3, T) planes of a per-corner quantity.
-
-    planes (3, 3, T) weight planes; table (c, n) channel-major (contiguous rows: 1-D gathers);
-    rows (3, T) int64 each triangle's corners as columns of the table."""
-    out = np.empty((len(table), 3, planes.shape[-1]))
-    for ch, col in enumerate(table):
-        o = out[ch]
-        np.multiply(planes[0], np.take(col, rows[0]), out=o)
-        for k in (1, 2):
-            o += planes[k] * np.take(col, rows[k])
-    return out
-
-
-def _at_pixels(frags: Fragments, planes: np.ndarray, denominator) -> np.ndarray:
-    """Planes (c, 3, T) at the covered pixels, divided by the ``denominator`` plane (3, T)
-    unless it is None: (P, c) float64, column-major (contiguous channels)."""
-    values = frags.evaluate(planes)
-    if denominator is not None:
-        inv = frags.evaluate(denominator)
-        np.reciprocal(inv, out=inv)
-        values *= inv
-    return values.T
-
-
 def shade_flat(
     frags: Fragments,
     mesh: EyeMesh,
@@ -154,7 +118,7 @@ def shade_gouraud(
     Each visible triangle's colours become three planes in the pixel coordinates (the
     interpolation weights are planes, see ``Fragments``), evaluated once per pixel.
     """
-    planes, denominator = _weight_planes(frags, interpolation)
+    planes, denominator = weight_planes(frags, interpolation)
     two = bool(light_model.two_side)
     need_p = _needs_points(lights, light_model)
     args = (lights, material, light_model, reflection, need_p)
@@ -189,7 +153,7 @@ def shade_gouraud(
         rows = inverse.reshape(pv.shape)
         if two:
             rows = rows + len(uniq) * back
-    out = _at_pixels(frags, _corner_planes(planes, table, rows), denominator)
+    out = frags.evaluate(corner_planes(planes, table, rows), denominator, np.float32).T
     return np.clip(out, 0.0, 1.0, out=out)  # weights sum to 1 up to rounding
 
 
@@ -203,29 +167,21 @@ def shade_phong(
     interpolation: str = "perspective",
 ) -> np.ndarray:
     """Interpolate normals (renormalised) and eye positions, light every covered pixel."""
-    planes, denominator = _weight_planes(frags, interpolation)
+    planes, denominator = weight_planes(frags, interpolation)
     if mesh.normal_faces is None:
         rows = frags.tri_corners
     else:
         rows = np.ascontiguousarray(mesh.normal_faces[frags.tri_face].T)
     # the normal's direction needs no division by the weights' sum (positive)
     table = np.ascontiguousarray(mesh.normals.T)
-    nrm = frags.evaluate(_corner_planes(planes, table, rows), np.float32)
+    nrm = frags.evaluate(corner_planes(planes, table, rows), dtype=np.float32)
     length = np.sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2])
     nrm /= np.where(length > 0, length, 1.0)
     if light_model.two_side:
         nrm *= np.where(frags.pixel_front, np.float32(1.0), np.float32(-1.0))
     if _needs_points(lights, light_model):
         table = np.ascontiguousarray(mesh.points.T)
-        pts = _at_pixels(frags, _corner_planes(planes, table, frags.tri_corners), denominator)
-        pts = pts.astype(np.float32)
+        pts = at_pixels(frags, table, frags.tri_corners, interpolation, np.float32)
     else:
         pts = np.zeros(nrm.shape[::-1], dtype=np.float32)
     return light(pts, nrm.T, lights, material, light_model, reflection)
-
-
-def eye_distance(frags: Fragments, mesh: EyeMesh) -> np.ndarray:
-    """|z_eye| (P,) float64 at the covered pixels (perspective-correct: the true distance to
-    the eye plane, as OpenGL's fog coordinate)."""
-    planes = _corner_planes(frags.tri_persp, np.abs(mesh.points[:, 2])[None], frags.tri_corners)
-    return _at_pixels(frags, planes, frags.persp_denominator)[:, 0]

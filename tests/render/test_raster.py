@@ -93,6 +93,26 @@ def test_random_triangles_match_the_reference_rasterizer():
         assert ((frags.face_id >= 0) == (ref >= 0)).all()
 
 
+def test_small_and_clamped_boxes_cover_exactly_the_reference_pixels():
+    """Triangles under 4 pixels across (every box centre tested, in float32) and big ones
+    whose box the image edge clamps to a few pixels: coverage equals the reference's."""
+    rng = np.random.default_rng(11)
+    W, H = 12, 10
+    n = 120
+    centre = rng.uniform(-2.0, 14.0, size=(n, 1, 2))
+    size = np.where(np.arange(n) < 100, rng.uniform(0.2, 3.9, n), rng.uniform(50, 400, n))
+    xy = centre + rng.uniform(-0.5, 0.5, size=(n, 3, 2)) * size[:, None, None]
+    xy[:30] = np.round(xy[:30] * 2.0) / 2.0  # corners and edges through pixel centres
+    xy = xy.reshape(-1, 2)
+    F = np.arange(3 * n).reshape(n, 3)
+    clip = window_clip(xy, W, H)
+    for f in F:
+        one = np.array([f])
+        frags = rasterize(clip, one, W, H, cull_backfaces=False)
+        ref = reference_raster(clip, one, W, H, cull=False)
+        assert (frags.mask == (ref >= 0)).all()
+
+
 @pytest.mark.parametrize("level", range(8))
 def test_icosphere_coverage_is_watertight_at_every_level(level):
     mesh = sphere("icosahedron", level=level)
@@ -327,11 +347,17 @@ def test_threads_change_nothing(monkeypatch):
     mesh = sphere("icosahedron", level=7)  # enough triangles and pixels to use threads
     cam = camera(600, 600, eye=(0.2, 0.1, 4.0))
     clip = clip_of(cam, mesh.vertices)
+    names = ("pixels", "pixel_face", "pixel_bary", "pixel_bary_screen", "pixel_depth")
+    monkeypatch.setattr(raster, "_THREADED_TRIANGLES", 100_000)  # use threads here
+    monkeypatch.setattr(raster, "_THREADED_PIXELS", 100_000)
+    monkeypatch.setattr(raster, "_PIXEL_CHUNK", 50_000)
     results = []
     for threads in (1, 2):
         monkeypatch.setattr(raster, "_THREADS", threads)
-        results.append(rasterize(clip, mesh.faces, 600, 600))
-    one, two = results
+        frags = rasterize(clip, mesh.faces, 600, 600)
+        results.append((frags, {name: getattr(frags, name) for name in names}))
+    (one, a), (_, b) = results
     assert one.pixels.size > raster._THREADED_PIXELS
-    for name in ("pixels", "pixel_face", "pixel_bary", "pixel_bary_screen", "pixel_depth"):
-        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    for name in names:
+        assert np.array_equal(a[name], b[name]), name
+    assert np.array_equal(np.sort(one.pixels), np.flatnonzero(one.mask))  # each pixel once
