@@ -1,13 +1,14 @@
 """``meshlight refine``: view-dependent silhouette refinement through a scene's camera.
 
     meshlight refine SCENE.toml [--max-error-px E] -o OUT
-    meshlight refine MESH [--original FINE] [--max-error-px E] -o OUT
+    meshlight refine MESH [--original FINE] [--scene SCENE.toml] [--max-error-px E] -o OUT
 
 With a scene, its mesh is built (sphere, or the file simplified if ``mesh.simplify`` asks)
 and refined through the scene's camera and image size; new vertices go onto the sphere, or
 onto the file's original mesh when it was simplified, else onto PN triangles. A bare mesh
-file uses the default scene's camera and image, and PN triangles unless ``--original`` names
-the fine mesh it was simplified from. ``--max-error-px`` defaults to the scene's
+file uses the camera and image of ``--scene`` (its mesh is ignored), else the default
+scene's (eye at (0, 0, 4), framing the unit sphere), and PN triangles unless ``--original``
+names the fine mesh it was simplified from. ``--max-error-px`` defaults to the scene's
 ``mesh.refine_silhouette.max_error_px``, else 0.5.
 
 Prints ``key: value`` lines on stdout: faces and vertices before and after, the bound, the
@@ -30,6 +31,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-error-px", type=float, metavar="E", help="outline bound in pixels (0.5)")
     p.add_argument(
         "--original", type=Path, metavar="FINE", help="mesh input: the fine mesh to refine onto"
+    )
+    p.add_argument(
+        "--scene",
+        type=Path,
+        metavar="SCENE",
+        help="mesh input: refine for this scene's camera and image size (default scene's)",
     )
     p.add_argument("-o", "--output", type=Path, required=True, help="output mesh file")
 
@@ -76,8 +83,9 @@ def run(args) -> int:
     from meshlight.scene import Scene
 
     if args.input.suffix.lower() == ".toml":
-        if args.original is not None:
-            raise MeshlightError("refine: --original only applies to a mesh input, not a scene")
+        for flag, value in (("--original", args.original), ("--scene", args.scene)):
+            if value is not None:
+                raise MeshlightError(f"refine: {flag} only applies to a mesh input, not a scene")
         scene = Scene.from_toml(args.input)
         mesh, original = _scene_mesh(scene)
         spec = scene.mesh.refine_silhouette
@@ -85,10 +93,11 @@ def run(args) -> int:
     else:
         from meshlight.io import load_mesh
 
-        scene = Scene()
+        scene = Scene.from_toml(args.scene) if args.scene is not None else Scene()
         mesh = load_mesh(args.input)
         original = load_mesh(args.original) if args.original is not None else None
-        bound = 0.5
+        spec = scene.mesh.refine_silhouette if args.scene is not None else None
+        bound = spec.max_error_px if spec is not None else 0.5
     if args.max_error_px is not None:
         bound = args.max_error_px
     if mesh.normal_faces is not None:  # file normals with creases: refine the smooth shape

@@ -2,26 +2,39 @@
 
     meshlight simplify MESH (--faces N | --ratio R) [--method fast|meshlab|igl]
                        [--preserve-border] [--hausdorff igl|meshlab|none] -o OUT
+    meshlight simplify --study DIR [--quick] [--jobs N] [--timeout S]
 
 Prints ``key: value`` lines on stdout: requested and achieved faces, the clean-up (welded
 vertices, dropped zero-area faces), Euler characteristic and boundary loops before and after,
 the backend's seconds, the two-sided Hausdorff distance against the input (max and mean, in
-scene units and in % of the input's bounding-box diagonal) and the output path. The output
+scene units and in % of the input's bounding-box diagonal), the normal deviation (degrees,
+the input's vertex normals against the result's faces) and the output path. The output
 format follows OUT's extension.
+
+``--study DIR`` runs the simplification and silhouette study instead
+(:mod:`meshlight.analysis.simplify_study`: backends x face ratios on pymeshlab's sample scans
+and a fine sphere, uniform against adaptive silhouettes), each row in a worker process under
+``--timeout`` seconds, and writes ``results.csv``, ``results.json``, ``charts/*.png`` and
+``report.md`` to DIR; ``--quick`` runs a small version of it. Progress goes to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+from meshlight.errors import MeshlightError
 
 COMMAND = "simplify"
 HELP = "simplify a mesh to a face count or ratio (fast | meshlab | igl) and report Hausdorff"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("mesh", type=Path, metavar="MESH", help="input mesh file (any trimesh format)")
-    target = p.add_mutually_exclusive_group(required=True)
+    p.add_argument(
+        "mesh", type=Path, nargs="?", metavar="MESH", help="input mesh file (any trimesh format)"
+    )
+    target = p.add_mutually_exclusive_group()
     target.add_argument("--faces", type=int, metavar="N", help="target face count")
     target.add_argument("--ratio", type=float, metavar="R", help="target fraction of the faces")
     p.add_argument(
@@ -36,11 +49,68 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="igl",
         help="how to measure the Hausdorff distance to the input (igl)",
     )
-    p.add_argument("-o", "--output", type=Path, required=True, help="output mesh file")
+    p.add_argument("-o", "--output", type=Path, help="output mesh file")
+    g = p.add_argument_group("study (instead of MESH)")
+    g.add_argument(
+        "--study", type=Path, metavar="DIR", help="run the simplification study into DIR"
+    )
+    g.add_argument("--quick", action="store_true", help="a small study (about 30 rows)")
+    g.add_argument(
+        "--jobs", type=int, default=1, metavar="N", help="rows in parallel processes (1)"
+    )
+    g.add_argument(
+        "--timeout", type=float, default=300.0, metavar="S", help="seconds a row may take (300)"
+    )
 
 
 def run(args) -> int:
-    from meshlight.geometry.hausdorff import hausdorff
+    if args.study is not None:
+        return _study(args)
+    for flag, given in (("--quick", args.quick), ("--jobs", args.jobs != 1)):
+        if given:
+            raise MeshlightError(f"simplify: {flag} applies to --study only")
+    if args.mesh is None or args.output is None:
+        raise MeshlightError("simplify: give MESH and -o OUT (or --study DIR)")
+    if args.faces is None and args.ratio is None:
+        raise MeshlightError("simplify: give a target, --faces N or --ratio R")
+    return _simplify(args)
+
+
+def _study(args) -> int:
+    from meshlight.analysis.simplify_study import quick_tasks, simplify_study
+
+    from ._progress import ProgressBar
+
+    given = (args.mesh, args.output, args.faces, args.ratio)
+    if any(v is not None for v in given):
+        raise MeshlightError(
+            "simplify: --study DIR runs the study; it takes no MESH, -o, --faces or --ratio"
+        )
+    if not (args.timeout > 0):
+        raise MeshlightError(f"simplify: --timeout must be > 0 seconds, got {args.timeout}")
+    tasks = quick_tasks() if args.quick else None
+    with ProgressBar("simplify study") as bar:
+        r = simplify_study(
+            args.study, tasks=tasks, jobs=args.jobs, timeout_s=args.timeout, progress=bar.update
+        )
+    failed = [row for row in r.rows if row["status"] != "ok"]
+    for row in failed:  # also in the report's Failures section
+        print(f"{row['id']}: {row['status']}: {row.get('error', '')}", file=sys.stderr)
+    rows = {
+        "rows": len(r.rows),
+        "failed": len(failed),
+        "report": r.report_path.resolve(),
+        "results_csv": r.csv_path.resolve(),
+        "results_json": r.json_path.resolve(),
+        **{f"chart_{name}": path.resolve() for name, path in r.charts.items()},
+    }
+    for key, value in rows.items():
+        print(f"{key}: {value}")
+    return 0
+
+
+def _simplify(args) -> int:
+    from meshlight.geometry.hausdorff import hausdorff, normal_deviation_deg
     from meshlight.geometry.simplify import simplify
     from meshlight.io import load_mesh, save_mesh
 
@@ -77,6 +147,9 @@ def run(args) -> int:
                 "hausdorff_mean_pct": f"{h.mean_pct:.6g}",
             }
         )
+    dev = normal_deviation_deg(r.mesh, mesh)
+    rows["normal_dev_mean_deg"] = f"{dev['mean_deg']:.4g}"
+    rows["normal_dev_max_deg"] = f"{dev['max_deg']:.4g}"
     rows["output"] = args.output.resolve()
     for key, value in rows.items():
         print(f"{key}: {value}")

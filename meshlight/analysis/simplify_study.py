@@ -62,7 +62,9 @@ def pymeshlab_sample(name: str) -> Path:
 
 
 def load_source(source: str):
-    """A study mesh: ``"sphere:BASE:LEVEL"`` (unit sphere) or a pymeshlab sample name."""
+    """A study mesh: ``"sphere:BASE:LEVEL"`` (unit sphere) or a pymeshlab sample name (its
+    vertices no face uses dropped: bone.ply has 359)."""
+    from ..geometry.simplify import compact
     from ..mesh import Mesh
 
     if source.startswith("sphere:"):
@@ -73,16 +75,18 @@ def load_source(source: str):
     import trimesh
 
     t = trimesh.load(pymeshlab_sample(source), force="mesh", process=False)
-    return Mesh(t.vertices, t.faces, name=Path(source).stem)
+    return Mesh(*compact(t.vertices, t.faces), name=Path(source).stem)
 
 
 def framing_scene(mesh, size: int = SIZE, shading: str = "gouraud"):
-    """The default scene with its camera aimed at ``mesh`` as it is at the unit sphere."""
+    """The default scene with its camera aimed at ``mesh`` as it is at the unit sphere
+    (vertices no face uses do not count)."""
     from ..scene import Scene
 
-    lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
+    V = mesh.vertices[np.unique(mesh.faces)]
+    lo, hi = V.min(axis=0), V.max(axis=0)
     centre = (lo + hi) / 2
-    radius = float(np.linalg.norm(mesh.vertices - centre, axis=1).max())
+    radius = float(np.linalg.norm(V - centre, axis=1).max())
     eye = centre + np.array([0.0, 0.0, 4.0 * radius])
     return Scene.from_dict(
         {
@@ -91,22 +95,6 @@ def framing_scene(mesh, size: int = SIZE, shading: str = "gouraud"):
             "render": {"shading": shading},
         }
     )
-
-
-def refinement_configurations(
-    bounds_px=(1.0, 0.5, 0.25), base_level: int = ADAPTIVE_BASE_LEVEL
-) -> list[dict[str, Any]]:
-    """``[mesh]`` tables (scene-format dicts) of adaptively refined spheres, for the
-    tessellation study to sweep beside its uniform levels: an icosahedron of ``base_level``
-    refined near the silhouette to each bound (px). Render them with the scene's camera
-    (``prepare_mesh`` calls ``refine_silhouette``); the face count comes from the mesh."""
-    return [
-        {
-            "sphere": {"base": "icosahedron", "level": int(base_level)},
-            "refine_silhouette": {"max_error_px": float(b)},
-        }
-        for b in bounds_px
-    ]
 
 
 # ---------------------------------------------------------------------------------- rows
@@ -237,15 +225,23 @@ _ROWS: dict[str, Callable[[dict[str, Any]], dict[str, Any]]] = {
 
 
 def study_tasks(
-    scans=SCANS, methods=METHODS, ratios=RATIOS, bounds_px=BOUNDS_PX, fine_sphere=FINE_SPHERE
+    scans=SCANS,
+    methods=METHODS,
+    ratios=RATIOS,
+    bounds_px=BOUNDS_PX,
+    fine_sphere=FINE_SPHERE,
+    sphere_levels=SPHERE_LEVELS,
 ) -> list[dict[str, Any]]:
-    """The rows of the study, as task dicts (each with a unique ``id``)."""
+    """The rows of the study, as task dicts (each with a unique ``id``): every mesh of
+    ``scans`` and ``fine_sphere`` x method x face ratio; the uniform ``sphere_levels`` and the
+    adaptive sphere at every bound (px); the refinement scan simplified to each ratio and, at
+    5 %, refined to each bound, per method."""
     tasks = []
     for source in (*scans, fine_sphere):
         for method in methods:
             for ratio in ratios:
                 tasks.append({"kind": "simplify", "mesh": source, "method": method, "ratio": ratio})
-    for level in SPHERE_LEVELS:
+    for level in sphere_levels:
         tasks.append({"kind": "uniform_sphere", "level": level})
     for b in bounds_px:
         tasks.append({"kind": "adaptive_sphere", "level": ADAPTIVE_BASE_LEVEL, "max_error_px": b})
@@ -267,6 +263,18 @@ def study_tasks(
     for i, t in enumerate(tasks):
         t["id"] = f"{i:03d}-{t['kind']}"
     return tasks
+
+
+def quick_tasks() -> list[dict[str, Any]]:
+    """A small version of the study (about 30 rows, a minute or two on one core): the bone
+    scan and an icosahedron level 4, two ratios, uniform levels 3 and 4, bounds 1 and 0.5 px."""
+    return study_tasks(
+        scans=("bone.ply",),
+        ratios=(REFINE_RATIO, 0.25),
+        bounds_px=(1.0, 0.5),
+        fine_sphere="sphere:icosahedron:4",
+        sphere_levels=(3, 4),
+    )
 
 
 # ---------------------------------------------------------------------------------- driver
@@ -427,6 +435,15 @@ def _tradeoff(rows):
                     label=method,
                     s=18,
                 )
+                for r in pts:  # which target each point is: the % of faces kept
+                    ax.annotate(
+                        f"{100 * r['ratio']:g}%",
+                        (r["seconds"], r[key]),
+                        xytext=(3, 2),
+                        textcoords="offset points",
+                        fontsize=6,
+                        color=color,
+                    )
             front = pareto_front(sub, "seconds", key)
             ax.plot(
                 [r["seconds"] for r in front],
@@ -435,23 +452,45 @@ def _tradeoff(rows):
                 lw=0.8,
                 label="Pareto front",
             )
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            _plain_minor_ticks(ax)
+            _log_axes(ax)
             ax.set_xlabel("backend time (s)")
             ax.set_ylabel(label)
-            ax.set_title(f"{source}", fontsize=9)
+            ax.set_title(f"{source} ({sub[0]['input_faces']} faces)", fontsize=9)
             if i == 0 and j == 0:
-                ax.legend(fontsize=7)
+                ax.legend(fontsize=7, title="labels: % of faces kept", title_fontsize=7)
     fig.tight_layout()
     return fig
 
 
-def _plain_minor_ticks(ax) -> None:
-    from matplotlib.ticker import NullFormatter
+def _log_axes(ax) -> None:
+    """Log scales on both axes (call after plotting), labelled in plain numbers; minor ticks
+    labelled too (all, or 2, 3, 5, or 2, 5) where an axis spans too few decades to read
+    otherwise."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
 
-    ax.xaxis.set_minor_formatter(NullFormatter())
-    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis, (lo, hi) in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+        axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+        decades = math.log10(hi / lo) if lo > 0 and hi > lo else math.inf
+        subs = (
+            tuple(range(2, 10))
+            if decades < 0.6
+            else (2, 3, 5)
+            if decades < 1.2
+            else (2, 5)
+            if decades < 2.2
+            else ()
+        )
+        if subs:
+            axis.set_minor_formatter(FuncFormatter(lambda x, _, subs=subs: _minor_label(x, subs)))
+        else:
+            axis.set_minor_formatter(NullFormatter())
+
+
+def _minor_label(x: float, subs) -> str:
+    mantissa = round(x / 10 ** math.floor(math.log10(x)), 6) if x > 0 else 0
+    return f"{x:g}" if mantissa in subs else ""
 
 
 def _silhouette_chart(rows):
@@ -461,24 +500,28 @@ def _silhouette_chart(rows):
         return None
     fig = _figure(11, 4.2)
     ax = fig.add_subplot(1, 2, 1)
-    for data, label, style in ((uni, "uniform levels", "o-"), (ada, "adaptive", "s-")):
+    for data, label, marker, color in (
+        (uni, "uniform levels", "o", "tab:blue"),
+        (ada, f"adaptive (level {ADAPTIVE_BASE_LEVEL} refined)", "s", "tab:orange"),
+    ):
         data = sorted(data, key=lambda r: r["faces"])
         ax.plot(
             [r["faces"] for r in data],
             [r["silhouette_max_px"] for r in data],
-            style,
-            label=f"{label} (max)",
+            marker + "-",
+            color=color,
+            label=f"{label}: max",
         )
         ax.plot(
             [r["faces"] for r in data],
             [r["silhouette_px"] for r in data],
-            style,
-            alpha=0.5,
-            label=f"{label} (mean)",
+            marker + ":",
+            color=color,
+            alpha=0.6,
+            label=f"{label}: mean",
         )
-    ax.axhline(0.5, color="grey", lw=0.8, ls=":")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    ax.axhline(0.5, color="grey", lw=0.8, ls="--", label="0.5 px")
+    _log_axes(ax)
     ax.set_xlabel("triangles")
     ax.set_ylabel("silhouette error (px)")
     ax.set_title("unit sphere vs exact outline", fontsize=9)
@@ -507,8 +550,7 @@ def _silhouette_chart(rows):
             color=color,
             label=f"{method}: {REFINE_RATIO:.0%} + refined",
         )
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    _log_axes(ax)
     ax.set_xlabel("triangles")
     ax.set_ylabel("silhouette error vs original (px)")
     ax.set_title(f"{REFINE_SCAN} vs its original render", fontsize=9)
@@ -588,9 +630,10 @@ def render_report(rows, charts: dict[str, Path], out: Path, timeout_s: float) ->
         f"- Scenes: the default scene's camera aimed at each mesh (target = bounding-box "
         f"centre, eye 4 bounding radii away, fovy 30 degrees), {SIZE} x {SIZE} px, Gouraud, "
         "area-weighted normals, the default headlight.",
-        "- Hausdorff: two-sided, igl point-to-mesh distances of every vertex and 2 samples "
-        "per face, % of the original's bounding-box diagonal. Normal deviation: the original "
-        "vertex normals against the simplified face normal at the closest point.",
+        "- Hausdorff: two-sided, igl point-to-mesh distances of every vertex a face uses and "
+        "of max(20000, 2 per face) area samples, % of the original's bounding-box diagonal. "
+        "Normal deviation: the original's vertex normals against the simplified face normal "
+        "at the closest point.",
         "- Image error: RMS colour difference (1/255) over pixels both cover; silhouette "
         "error: symmetric difference of the coverage masks over the outline length (px), "
         "against the original rendered in the same scene; for the sphere, against its exact "
@@ -665,16 +708,42 @@ def _scan_finding(ok) -> list[str]:
         )
         bounds = ", ".join(f"{r['max_error_px']:g}" for r in passing)
         verdict = (
-            "meets the target (>= 50 % less error, <= 3x faces, < 1/4 of the original) at "
+            "Meets the target (>= 50 % less error, <= 3x faces, < 1/4 of the original) at "
             f"{bounds} px"
             if passing
-            else "does not meet the target at any bound measured"
+            else "Does not meet the target at any bound measured"
         )
+        uniform = sorted(
+            (r for r in scan if r["method"] == method and r.get("max_error_px") is None),
+            key=lambda r: r["faces"],
+        )
+        same = _budget_comparison(min(refined, key=lambda r: abs(r["max_error_px"] - 0.5)), uniform)
         lines.append(
             f"- {method}: simplified {c['faces']} faces, {c['silhouette_px']:.3f} px; refined "
-            f"{cells}. {verdict}."
+            f"{cells}. {verdict}.{same}"
         )
     return lines if len(lines) > 2 else lines + ["Not measured."]
+
+
+def _budget_comparison(refined, uniform) -> str:
+    """' At the same budget, ...': the refined row against simplifying directly to its face
+    count (log-log interpolation between the simplified rows), or '' outside their range."""
+    faces = [r["faces"] for r in uniform]
+    if len(uniform) < 2 or not faces[0] <= refined["faces"] <= faces[-1]:
+        return ""
+    err = np.exp(
+        np.interp(
+            np.log(refined["faces"]),
+            np.log(faces),
+            np.log([r["silhouette_px"] for r in uniform]),
+        )
+    )
+    better = "better" if refined["silhouette_px"] < err else "no better"
+    return (
+        f" At the same budget, simplifying directly to {refined['faces']} faces would give "
+        f"about {err:.3f} px (interpolated): refining to {refined['max_error_px']:g} px "
+        f"({refined['silhouette_px']:.3f} px) is {better} than spending the triangles evenly."
+    )
 
 
 def _backend_finding(ok) -> list[str]:

@@ -5,7 +5,9 @@ over its area) and each sample's distance to the other mesh's surface is taken e
 with libigl (``method="igl"``: ``igl.point_mesh_squared_distance``) or with MeshLab
 (``method="meshlab"``: ``get_hausdorff_distance``, its own Monte Carlo face sampling). The
 two agree to within the sampling: a maximum can only be under-estimated, by about the
-spacing of the samples times the surface's slope.
+spacing of the samples times the surface's slope. Only vertices some face uses count (scans
+often carry unreferenced ones, which are no part of the surface), for the samples, the
+bounding-box diagonal and the normal deviation alike.
 """
 
 from __future__ import annotations
@@ -47,9 +49,15 @@ def bbox_diagonal(vertices: np.ndarray) -> float:
     return float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
 
 
+def used_vertices(mesh: Mesh) -> np.ndarray:
+    """(k,) int64 sorted indices of the vertices at least one face uses."""
+    return np.unique(mesh.faces)
+
+
 def sample_surface(mesh: Mesh, count: int, seed: int = 0) -> np.ndarray:
-    """(n + count, 3) points: the mesh's vertices plus ``count`` uniform area samples."""
+    """(k + count, 3) points: the mesh's k used vertices plus ``count`` uniform area samples."""
     V, F = mesh.vertices, mesh.faces
+    corners = V[used_vertices(mesh)]
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     u, w = b - a, c - a
     cross = np.stack(
@@ -62,14 +70,14 @@ def sample_surface(mesh: Mesh, count: int, seed: int = 0) -> np.ndarray:
     )
     area = np.linalg.norm(cross, axis=1)
     if count <= 0 or area.sum() <= 0.0:
-        return V.copy()
+        return corners
     rng = np.random.default_rng(seed)
     face = rng.choice(len(F), size=count, p=area / area.sum())
     r1, r2 = rng.random(count), rng.random(count)
     flip = r1 + r2 > 1.0
     r1, r2 = np.where(flip, 1.0 - r1, r1), np.where(flip, 1.0 - r2, r2)
     pts = a[face] + r1[:, None] * u[face] + r2[:, None] * w[face]
-    return np.concatenate([V, pts])
+    return np.concatenate([corners, pts])
 
 
 def _igl_one_way(src: Mesh, dst: Mesh, samples: int, seed: int) -> tuple[float, float, int]:
@@ -84,12 +92,15 @@ def _igl_one_way(src: Mesh, dst: Mesh, samples: int, seed: int) -> tuple[float, 
 def _meshlab_pair(mesh: Mesh, original: Mesh, samples: int) -> list[tuple[float, float, int]]:
     import pymeshlab
 
+    from .simplify import compact
+
     ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(mesh.vertices, mesh.faces.astype(np.int32)))
-    ms.add_mesh(pymeshlab.Mesh(original.vertices, original.faces.astype(np.int32)))
-    big = pymeshlab.PureValue(
-        4.0 * max(bbox_diagonal(mesh.vertices), bbox_diagonal(original.vertices)) + 1.0
-    )
+    diagonals = []
+    for m in (mesh, original):  # MeshLab samples every vertex: pass only the used ones
+        V, F = compact(m.vertices, m.faces)
+        ms.add_mesh(pymeshlab.Mesh(V, F.astype(np.int32)))
+        diagonals.append(bbox_diagonal(V))
+    big = pymeshlab.PureValue(4.0 * max(diagonals) + 1.0)
     out = []
     for src, dst in ((0, 1), (1, 0)):
         r = ms.get_hausdorff_distance(
@@ -111,7 +122,7 @@ def hausdorff(
 
     samples: area samples per direction (default max(20000, 2 x the larger face count)),
     besides the vertices; seed fixes the igl sampling. Percentages are of ``original``'s
-    bounding-box diagonal.
+    bounding-box diagonal (of its used vertices).
     """
     if method not in METHODS:
         raise MeshlightError(f"hausdorff method must be one of {METHODS}, got {method!r}")
@@ -124,7 +135,7 @@ def hausdorff(
         bwd = _igl_one_way(original, mesh, n, seed + 1)
     else:
         fwd, bwd = _meshlab_pair(mesh, original, n)
-    diag = bbox_diagonal(original.vertices)
+    diag = bbox_diagonal(original.vertices[used_vertices(original)])
     mx = max(fwd[0], bwd[0])
     mean = (fwd[1] * fwd[2] + bwd[1] * bwd[2]) / (fwd[2] + bwd[2])
     scale = 100.0 / diag if diag > 0 else float("nan")
@@ -145,17 +156,23 @@ def hausdorff(
 
 def normal_deviation_deg(mesh: Mesh, original: Mesh) -> dict[str, float]:
     """Angle (degrees) between ``original``'s vertex normals and the face normal of ``mesh``
-    at each original vertex's closest point: {"mean_deg", "p99_deg", "max_deg"}.
+    at the closest point of each original vertex a face uses: {"mean_deg", "p99_deg",
+    "max_deg"}.
 
-    ``original`` must carry per-vertex or per-corner normals, or gets area-weighted ones.
+    Uses ``original``'s per-vertex normals if it carries them, else area-weighted ones
+    (per-corner crease normals are not one normal per vertex).
     """
     import igl
 
+    from .simplify import compact
+
+    used = used_vertices(original)
     if original.normals is not None and original.normal_faces is None:
-        n_orig = original.normals
+        V, n_orig = original.vertices[used], original.normals[used]
     else:
-        n_orig = vertex_normals(original.vertices, original.faces, "area")
-    _, face, _ = igl.point_mesh_squared_distance(original.vertices, mesh.vertices, mesh.faces)
+        V, F = compact(original.vertices, original.faces)
+        n_orig = vertex_normals(V, F, "area")
+    _, face, _ = igl.point_mesh_squared_distance(V, mesh.vertices, mesh.faces)
     n_mesh = face_normals(mesh.vertices, mesh.faces)[face]
     cos = np.clip(np.einsum("ij,ij->i", n_orig, n_mesh), -1.0, 1.0)
     ang = np.degrees(np.arccos(cos))

@@ -10,7 +10,10 @@ image distance in pixels between the edge's chord midpoint and the point of the 
 surface it stands for -- exceeds ``max_error_px``, pass by pass (each pass vectorised over
 all edges) until none does. The faces near the silhouette are those it crosses, those on a
 silhouette or boundary edge, and, for edges the silhouette crosses between two same-side
-vertices, their edge neighbours. Splits use longest-edge bisection with per-edge decisions:
+vertices, their edge neighbours. Only the outline the image shows counts: an edge whose chord
+midpoint and surface point both lie outside the view volume (``VIEW_MARGIN`` beyond the image
+sides, or before the near plane, where the projection magnifies without bound) is left alone.
+Splits use longest-edge bisection with per-edge decisions:
 an edge is split for both of its faces at once (one new vertex per edge, so no T-junction
 can arise), and a face with any split edge also splits its longest edge (repeated to a fixed
 point), so every face falls into one of the bisection patterns below and angles stay
@@ -202,13 +205,24 @@ def _resolve_surface(mesh: Mesh, surface) -> _Surface:
 # ----------------------------------------------------------------------------- refinement
 
 
-def projected_distance_px(camera, p: np.ndarray, q: np.ndarray, behind: float) -> np.ndarray:
-    """(k,) image distance in pixels between world points p and q (k, 3); ``behind`` where
-    either lies behind the eye (w <= 0), where the image cannot judge it."""
+#: how far outside the image (fraction of its half-size) a point still counts as in view
+VIEW_MARGIN = 0.1
+
+
+def projected_distance_px(camera, p: np.ndarray, q: np.ndarray, hidden: float) -> np.ndarray:
+    """(k,) image distance in pixels between world points p and q (k, 3); ``hidden`` where
+    either lies behind the eye (w <= 0) or neither lies in the view volume (between the near
+    and far planes, within ``VIEW_MARGIN`` of the image): the image cannot show the
+    difference there, and a point just past the eye would magnify it without bound."""
     clip = camera.eye_to_clip(camera.to_eye(np.concatenate([p, q])))
     k = len(p)
-    ok = (clip[:, 3] > 0).reshape(2, k).all(axis=0)
-    out = np.full(k, float(behind))
+    w = clip[:, 3]
+    reach = (1.0 + VIEW_MARGIN) * w
+    inside = (
+        (np.abs(clip[:, 0]) <= reach) & (np.abs(clip[:, 1]) <= reach) & (np.abs(clip[:, 2]) <= w)
+    )
+    ok = (w > 0).reshape(2, k).all(axis=0) & inside.reshape(2, k).any(axis=0)
+    out = np.full(k, float(hidden))
     if ok.any():
         win = camera.clip_to_window(clip[np.tile(ok, 2)])[:, :2].reshape(2, -1, 2)
         out[ok] = np.hypot(*(win[1] - win[0]).T)
@@ -272,6 +286,13 @@ def refine_silhouette(
     called before every pass. Raises MeshlightError when the error does not fall below the
     bound in ``max_passes`` passes or the mesh would exceed ``max_faces``.
     """
+    from ..render.camera import CameraMatrices
+
+    if not isinstance(camera, CameraMatrices):
+        raise MeshlightError(
+            "refine_silhouette: camera must be a CameraMatrices (it needs the image size): "
+            f"CameraMatrices.from_camera(scene.camera, width, height); got {type(camera).__name__}"
+        )
     err_px = float(max_error_px)
     if not (np.isfinite(err_px) and err_px > 0):
         raise MeshlightError(f"refine_silhouette: max_error_px must be > 0, got {max_error_px}")

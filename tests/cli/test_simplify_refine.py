@@ -39,6 +39,8 @@ def test_simplify_prints_the_report_and_writes_the_mesh(tmp_path, capsys, ball_f
     assert (rows["boundary_loops_before"], rows["boundary_loops_after"]) == ("0", "0")
     assert 0.0 < float(rows["hausdorff_max_pct"]) < 5.0
     assert float(rows["hausdorff_mean"]) <= float(rows["hausdorff_max"])
+    dev_mean, dev_max = float(rows["normal_dev_mean_deg"]), float(rows["normal_dev_max_deg"])
+    assert 0.0 < dev_mean <= dev_max < 45.0
     assert rows["output"] == str(out.resolve())
     loaded = io.load_mesh(out)
     assert loaded.n_faces == achieved
@@ -109,3 +111,136 @@ def test_refine_a_mesh_file_onto_its_original_or_pn(tmp_path, capsys):
 
 def _vf(mesh: Mesh):
     return mesh.vertices, mesh.faces
+
+
+def test_refine_a_mesh_file_for_a_scenes_camera(tmp_path, capsys):
+    coarse = tmp_path / "coarse.ply"
+    io.save_mesh(Mesh(*_vf(sphere("icosahedron", level=1))), coarse)
+    scene = tmp_path / "side.toml"
+    scene.write_text(
+        "[camera]\neye = [4.0, 0.0, 0.0]\n[image]\nwidth = 300\nheight = 200\n"
+        "[mesh]\nrefine_silhouette = { max_error_px = 2.0 }\n"
+    )
+    out = tmp_path / "out.ply"
+    code, rows, err = run(capsys, "refine", coarse, "--scene", scene, "-o", out)
+    assert code == 0, err
+    assert (rows["image"], rows["max_error_px"], rows["surface"]) == ("300x200", "2.0", "pn")
+    # the refined band is the outline seen from +x: new vertices near its plane of tangency
+    # x = 1/4 (median 0.18 off it), not the default camera's z = 1/4 (median 0.61 off that)
+    V = io.load_mesh(out).vertices[42:]
+    assert len(V) > 0
+    here, default = np.median(np.abs(V[:, 0] - 0.25)), np.median(np.abs(V[:, 2] - 0.25))
+    assert here < 0.5 * default
+    code, _, err = run(capsys, "refine", scene, "--scene", scene, "-o", out)
+    assert code == 2 and "--scene only applies to a mesh input" in err
+
+
+# ------------------------------------------------- `meshlight shade` runs these scenes
+
+
+def _shade(capsys, path, tmp_path):
+    from meshlight.render.image import Image
+
+    out = tmp_path / f"{path.stem}.npy"
+    code = main(["shade", str(path), "-o", str(out)])
+    assert code == 0, capsys.readouterr().err
+    return Image.load(out)
+
+
+def test_shade_refines_a_sphere_scene_for_its_own_camera(tmp_path, capsys):
+    from meshlight.analysis.metrics import silhouette_error
+    from meshlight.render.camera import CameraMatrices
+    from meshlight.render.pipeline import prepare_mesh
+    from meshlight.render.reference import SphereOutline
+    from meshlight.scene import Scene
+
+    body = '[camera]\neye = [4.0, 1.0, 0.0]\n[mesh]\nsphere = { base = "icosahedron", level = 1 }\n'
+    plain, refined = tmp_path / "plain.toml", tmp_path / "refined.toml"
+    plain.write_text(body)
+    refined.write_text(body + "refine_silhouette = { max_error_px = 0.5 }\n")
+    scene = Scene.from_toml(refined)
+    cam = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
+    outline = SphereOutline(camera=cam, center=np.zeros(3), radius=1.0)
+    before = silhouette_error(_shade(capsys, plain, tmp_path).mask, outline)
+    after = silhouette_error(_shade(capsys, refined, tmp_path).mask, outline)
+    assert before["silhouette_max_px"] > 5.0  # icosahedron level 1: 13 px at 512 x 512
+    assert after["silhouette_max_px"] <= 0.5
+    # refined for this camera only: seen from the default camera the outline is still coarse
+    from meshlight.render.pipeline import render
+
+    mesh = prepare_mesh(scene)
+    front = Scene()
+    cam0 = CameraMatrices.from_camera(front.camera, front.image.width, front.image.height)
+    other = silhouette_error(
+        render(front, mesh).mask, SphereOutline(camera=cam0, center=np.zeros(3), radius=1.0)
+    )
+    assert other["silhouette_max_px"] > 2.0
+
+
+def test_shade_a_simplified_scan_refined_onto_its_original(tmp_path, capsys):
+    """Issue 5's scan target through the user's path: a scene file with mesh.simplify (5 %)
+    and mesh.refine_silhouette, rendered by `meshlight shade`."""
+    from meshlight.analysis.metrics import coverage_difference
+    from meshlight.analysis.simplify_study import framing_scene, pymeshlab_sample
+
+    bunny = pymeshlab_sample("bunny.obj")
+    cam = framing_scene(io.load_mesh(bunny)).camera
+    head = (
+        f"[camera]\neye = {list(cam.eye)}\ntarget = {list(cam.target)}\n"
+        f'[mesh]\npath = "{bunny.as_posix()}"\nnormals = "area"\n'
+    )
+    scenes = {
+        "original": head,
+        "coarse": head + "simplify = { ratio = 0.05 }\n",
+        "refined": head
+        + "simplify = { ratio = 0.05 }\nrefine_silhouette = { max_error_px = 0.5 }\n",
+    }
+    masks = {}
+    for name, text in scenes.items():
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        masks[name] = _shade(capsys, path, tmp_path).mask
+    before = coverage_difference(masks["coarse"], masks["original"])["silhouette_mean_px"]
+    after = coverage_difference(masks["refined"], masks["original"])["silhouette_mean_px"]
+    assert after <= 0.5 * before
+
+
+# ----------------------------------------------------------------- the study from the CLI
+
+
+def test_simplify_study_flag_checks_its_arguments(tmp_path, capsys, ball_file):
+    code, _, err = run(capsys, "simplify", "--study", tmp_path / "s", "--faces", 10)
+    assert code == 2 and "--study DIR runs the study; it takes no MESH" in err
+    code, _, err = run(capsys, "simplify", ball_file, "--ratio", 0.5, "--quick", "-o", "x.ply")
+    assert code == 2 and "--quick applies to --study only" in err
+    code, _, err = run(capsys, "simplify", ball_file, "-o", tmp_path / "x.ply")
+    assert code == 2 and "give a target, --faces N or --ratio R" in err
+    code, _, err = run(capsys, "simplify")
+    assert code == 2 and "give MESH and -o OUT (or --study DIR)" in err
+    code, _, err = run(capsys, "simplify", "--study", tmp_path / "s", "--timeout", 0)
+    assert code == 2 and "--timeout must be > 0" in err
+
+
+def test_simplify_study_runs_rows_under_a_time_limit(tmp_path, capsys, monkeypatch):
+    import meshlight.analysis.simplify_study as study
+
+    # --quick, cut to one row that takes seconds (meshlab on 82k faces), under 0.2 s
+    row = {"kind": "simplify", "mesh": "sphere:icosahedron:6", "method": "meshlab", "ratio": 0.1}
+    monkeypatch.setattr(study, "quick_tasks", lambda: [{**row, "id": "000-simplify"}])
+    out = tmp_path / "study"
+    code, rows, err = run(capsys, "simplify", "--study", out, "--quick", "--timeout", 0.2)
+    assert code == 0, err
+    assert (rows["rows"], rows["failed"]) == ("1", "1")
+    assert rows["report"] == str((out / "report.md").resolve())
+    assert "000-simplify: timeout: passed its time limit of 0.2 s" in err
+    report = (out / "report.md").read_text()
+    assert "0 rows measured, 1 failed" in report and "`000-simplify`: timeout" in report
+    import csv
+
+    with open(out / "results.csv", newline="") as f:
+        (stored,) = csv.DictReader(f)
+    assert (stored["id"], stored["status"], stored["method"]) == (
+        "000-simplify",
+        "timeout",
+        "meshlab",
+    )

@@ -132,6 +132,52 @@ def test_refined_silhouette_is_within_the_bound_in_the_render(camera):
         assert (mask <= exact).all()  # inscribed: never outside the true outline
 
 
+def _uncovered_inside(mask: np.ndarray, exact: np.ndarray, margin_px: int) -> int:
+    """Pixels farther than ``margin_px`` inside the exact outline that the render leaves
+    uncovered: cracks (back faces are culled, so a gap shows the background)."""
+    from scipy.ndimage import binary_erosion
+
+    inside = binary_erosion(exact > 0, iterations=margin_px)
+    return int((inside & (mask == 0)).sum())
+
+
+def test_refined_coverage_is_watertight(camera):
+    from meshlight.render.reference import SphereOutline
+
+    exact = SphereOutline(camera=camera, center=np.zeros(3), radius=1.0).coverage(1)
+    scene = Scene()
+    for bound in (1.0, 0.5, 0.25):
+        r = refine_silhouette(sphere("icosahedron", level=1), camera, max_error_px=bound)
+        mask = _mask(scene, r)
+        assert _uncovered_inside(mask, exact, 2) == 0
+        assert set(np.unique(mask)) == {0.0, 1.0}
+    # the check sees a crack: drop the refined faces nearest the eye
+    front = np.argsort(-r.vertices[r.faces].mean(axis=1)[:, 2])[:4]
+    cracked = Mesh(r.vertices, np.delete(r.faces, front, axis=0), normals=r.normals)
+    assert _uncovered_inside(_mask(scene, cracked), exact, 2) > 100
+
+
+def _camera_at(eye, target=(0.0, 0.0, 0.0)) -> CameraMatrices:
+    s = Scene.from_dict({"camera": {"eye": list(eye), "target": list(target)}})
+    return CameraMatrices.from_camera(s.camera, s.image.width, s.image.height)
+
+
+def test_only_the_outline_in_view_is_refined(camera):
+    m = sphere("icosahedron", level=2)
+    # eye 1.15 from the centre: the outline (60 degrees off the axis) lies outside the 30
+    # degree view, and parts of it just past the eye; nothing in the image to refine
+    # (3016 faces before the view test, refining the invisible outline at huge magnification)
+    assert refine_silhouette(m, _camera_at((0.0, 0.0, 1.15)), max_error_px=0.5).n_faces == 320
+    # the sphere half out of the image on the left: only the part in view (and its margin)
+    full = refine_silhouette(m, camera, max_error_px=0.5)
+    r = refine_silhouette(m, _camera_at((0.0, 0.0, 4.0), (0.55, 0.0, 0.0)), max_error_px=0.5)
+    _assert_crack_free(r)
+    assert m.n_faces < r.n_faces < full.n_faces
+    cam = _camera_at((0.0, 0.0, 4.0), (0.55, 0.0, 0.0))
+    x = cam.clip_to_window(cam.eye_to_clip(cam.to_eye(r.vertices[m.n_vertices :])))[:, 0]
+    assert x.min() > -0.2 * cam.width  # the view margin (0.1 of the half-width) plus an edge
+
+
 def test_refinement_onto_a_fine_mesh_puts_new_vertices_on_it(camera):
     import igl
 
@@ -144,6 +190,13 @@ def test_refinement_onto_a_fine_mesh_puts_new_vertices_on_it(camera):
     new = np.arange(r.n_vertices) >= coarse.n_vertices
     assert new.sum() > 0
     assert np.sqrt(d2[new | moved]).max() < 1e-12
+    # normals follow the fine mesh: its area-weighted vertex normals interpolated at the
+    # closest point, within 1.5 degrees of the radial direction there (measured 0.98; the
+    # refined mesh's own area normals are off by up to 8.9 degrees)
+    on = new | moved
+    cos = np.einsum("ij,ij->i", r.normals[on], r.vertices[on] / 1.0)
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 1.5
+    np.testing.assert_allclose(np.linalg.norm(r.normals, axis=1), 1.0, atol=1e-12)
 
 
 def test_pn_edge_point_reproduces_circles_closely_and_lines_exactly():
@@ -182,12 +235,19 @@ def test_pn_refinement_is_crack_free_and_rounder_than_the_chords(camera):
     # the PN curve stays much closer to the sphere than the level-1 chord sagitta
     sag = 1.0 - np.linalg.norm(base.vertices[base.faces[:, :2]].mean(axis=1), axis=1).min()
     assert np.abs(np.linalg.norm(new, axis=1) - 1.0).max() < 0.1 * sag
+    # PN normals at the new vertices: the quadratic normal field, close to radial
+    n_new = r.normals[m.n_vertices :]
+    cos = np.einsum("ij,ij->i", n_new, new / np.linalg.norm(new, axis=1, keepdims=True))
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 2.0
+    np.testing.assert_allclose(r.normals[: m.n_vertices], m.normals)  # old ones kept
 
 
 def test_refinement_errors_name_the_problem(camera):
     m = sphere("icosahedron", level=1)
     with pytest.raises(MeshlightError, match="max_error_px must be > 0"):
         refine_silhouette(m, camera, max_error_px=0.0)
+    with pytest.raises(MeshlightError, match="camera must be a CameraMatrices.*got Camera"):
+        refine_silhouette(m, Scene().camera)
     with pytest.raises(MeshlightError, match="surface must be"):
         refine_silhouette(m, camera, surface="bezier")
     creased = m.with_normals(np.tile([[0.0, 0.0, 1.0]], (m.n_faces * 3, 1)), m.faces * 0 + 0)
@@ -266,10 +326,47 @@ def test_study_rows_and_report_state_the_sphere_finding():
     assert f"{ratio:.2f}x fewer triangles" in text
 
 
-def test_refinement_configurations_render_through_the_pipeline():
-    from meshlight.analysis.simplify_study import refinement_configurations
+def test_sphere_scenes_with_refine_silhouette_prepare_refined_meshes():
     from meshlight.render.pipeline import prepare_mesh
 
-    configs = refinement_configurations(bounds_px=(1.0, 0.5))
-    faces = [prepare_mesh(Scene.from_dict({"mesh": c})).n_faces for c in configs]
-    assert 80 < faces[0] < faces[1]
+    def faces(bound):
+        table = {"sphere": {"base": "icosahedron", "level": 1}}
+        if bound is not None:
+            table["refine_silhouette"] = {"max_error_px": bound}
+        return prepare_mesh(Scene.from_dict({"mesh": table})).n_faces
+
+    assert faces(None) == 80 < faces(1.0) < faces(0.5)
+
+
+# bone.ply has 359 vertices no face uses: their area normals fall back, with a warning
+@pytest.mark.filterwarnings("ignore::meshlight.geometry.normals.NormalFallbackWarning")
+def test_scene_with_simplified_file_refines_onto_the_loaded_original():
+    """prepare_mesh (what `meshlight shade` runs) refines a simplified file onto the file's
+    mesh, not onto PN triangles."""
+    import igl
+
+    from meshlight.analysis.simplify_study import framing_scene, pymeshlab_sample
+    from meshlight.geometry.simplify import simplify
+    from meshlight.io import load_mesh
+    from meshlight.render.pipeline import prepare_mesh
+
+    path = pymeshlab_sample("bone.ply")
+    original = load_mesh(path)
+    cam = framing_scene(original).camera
+    scene = Scene.from_dict(
+        {
+            "mesh": {
+                "path": str(path),
+                "normals": "area",
+                "simplify": {"ratio": 0.05},
+                "refine_silhouette": {"max_error_px": 0.5},
+            },
+            "camera": {"eye": list(cam.eye), "target": list(cam.target)},
+        }
+    )
+    coarse = simplify(original, ratio=0.05).mesh
+    refined = prepare_mesh(scene)
+    new = refined.vertices[coarse.n_vertices :]
+    assert len(new) > 0
+    d2, _, _ = igl.point_mesh_squared_distance(new, original.vertices, original.faces)
+    assert np.sqrt(d2).max() < 1e-9

@@ -6,6 +6,7 @@ from meshlight.analysis.simplify_study import pymeshlab_sample
 from meshlight.errors import MeshlightError
 from meshlight.geometry import topology as topo
 from meshlight.geometry.hausdorff import bbox_diagonal, hausdorff, normal_deviation_deg
+from meshlight.geometry.normals import vertex_normals
 from meshlight.geometry.simplify import METHODS, simplify
 from meshlight.geometry.sphere import sphere
 from meshlight.mesh import Mesh
@@ -56,9 +57,10 @@ def test_each_backend_hits_its_face_target(ball, method, target):
     assert topo.is_closed_manifold(r.mesh.faces)
     assert (r.euler_before, r.euler_after) == (2, 2)
     assert (r.boundary_loops_before, r.boundary_loops_after) == (0, 0)
-    n = r.mesh.normals
-    assert n.shape == r.mesh.vertices.shape
-    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
+    # normals recomputed on the result (area-weighted), not carried over
+    np.testing.assert_allclose(
+        r.mesh.normals, vertex_normals(r.mesh.vertices, r.mesh.faces, "area"), atol=1e-12
+    )
     assert r.mesh.surface == ball.surface  # a simplified sphere still stands for the sphere
 
 
@@ -110,7 +112,14 @@ def test_preserve_border_keeps_the_border_vertices(cup):
     assert len(after_loops) == 1
     assert {tuple(p) for p in r.mesh.vertices[after_loops[0]]} == before
     r = simplify(cup, ratio=0.2, method="meshlab", preserve_border=True)
-    assert r.boundary_loops_after == 1
+    after_loops = topo.boundary_loops(r.mesh.faces)
+    assert len(after_loops) == 1
+    assert {tuple(p) for p in r.mesh.vertices[after_loops[0]]} == before
+    # without the flag both backends move the border (so the assertions above can fail)
+    for method in ("fast", "meshlab"):
+        r = simplify(cup, ratio=0.2, method=method)
+        loop = topo.boundary_loops(r.mesh.faces)[0]
+        assert {tuple(p) for p in r.mesh.vertices[loop]} != before
     with pytest.raises(MeshlightError, match="igl.*cannot preserve borders.*cup"):
         simplify(cup, ratio=0.2, method="igl", preserve_border=True)
 
@@ -177,6 +186,35 @@ def test_hausdorff_against_a_scaled_cube_is_known(method):
     assert h.forward_mean == pytest.approx(exact, rel=0.02)
     assert h.diagonal == pytest.approx(2 * np.sqrt(3))
     assert h.max_pct == pytest.approx(100 * h.max / h.diagonal)
+
+
+@pytest.mark.parametrize("method", ["igl", "meshlab"])
+def test_hausdorff_ignores_vertices_no_face_uses(method):
+    # scans carry them (pymeshlab's bone.ply: 359 of 1872); they are no part of the surface
+    s = 1.25
+    cube, scaled = _cube(1.0), _cube(s)
+    stray = Mesh(np.concatenate([cube.vertices, [[9.0, 9.0, 9.0]]]), cube.faces, name="stray")
+    h = hausdorff(scaled, stray, method=method, samples=20000)
+    assert h.backward_max == pytest.approx(s - 1, rel=1e-6)
+    assert h.forward_max == pytest.approx((s - 1) * np.sqrt(3), rel=1e-6)
+    assert h.diagonal == pytest.approx(2 * np.sqrt(3))
+    h = hausdorff(stray, scaled, method=method, samples=20000)
+    assert h.forward_max == pytest.approx(s - 1, rel=1e-6)
+
+
+def test_normal_deviation_ignores_vertices_no_face_uses(ball, recwarn):
+    stray = Mesh(
+        np.concatenate([ball.vertices, [[5.0, 0.0, 0.0]]]),
+        ball.faces,
+        normals=np.concatenate([ball.vertices, [[0.0, 1.0, 0.0]]]),  # exact, and a wild one
+        name="stray",
+    )
+    dev = normal_deviation_deg(ball, stray)
+    plain = normal_deviation_deg(ball, ball.with_normals(ball.vertices.copy()))
+    assert dev == plain
+    assert plain["max_deg"] < 10.0  # level 4 flat faces against the exact normals
+    without = normal_deviation_deg(ball, Mesh(stray.vertices, stray.faces))  # area normals
+    assert without["max_deg"] < 10.0 and not recwarn.list
 
 
 def test_hausdorff_igl_and_meshlab_agree_within_sampling(cow):
