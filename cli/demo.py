@@ -31,10 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def default_study_path():
-    """data/studies/default.toml of the source tree meshlight runs from."""
-    from pathlib import Path
+    """The shipped default study, data/studies/default.toml (installed as meshlight.data)."""
+    from meshlight.data import example_path
 
-    return Path(__file__).resolve().parent.parent / "data" / "studies" / "default.toml"
+    return example_path("studies/default.toml")
 
 
 def run(args) -> int:
@@ -49,10 +49,7 @@ def run(args) -> int:
 
     path = Path(args.study) if args.study else default_study_path()
     if not path.exists():
-        raise MeshlightError(
-            f"the default study {path} is not there (it ships with the source tree); "
-            "run from a meshlight checkout or pass --study FILE"
-        )
+        raise MeshlightError(f"{path}: no such study file; pass --study FILE")
     spec = StudySpec.from_toml(path)
     out = Path(args.out)
     resume = args.resume and (out / "study.json").exists()

@@ -21,12 +21,13 @@ import argparse
 import re
 from pathlib import Path
 
+from meshlight.data import example_path
 from meshlight.errors import MeshlightError
 
 COMMAND = "shade"
 HELP = "render a scene (TOML) to a PNG or .npy image"
 
-_DEFAULT_SCENE = Path(__file__).resolve().parents[1] / "data" / "scenes" / "default.toml"
+_DEFAULT_SCENE = example_path("scenes/default.toml")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -166,10 +167,8 @@ def run(args) -> int:
         raise MeshlightError(f"{args.output}: the folder {folder} does not exist; create it first")
     if args.scene is not None:
         scene = Scene.from_toml(args.scene)
-    elif _DEFAULT_SCENE.is_file():
-        scene = Scene.from_toml(_DEFAULT_SCENE)
     else:
-        scene = Scene()
+        scene = Scene.from_toml(_DEFAULT_SCENE)
     overrides = _overrides(args, scene)
     if overrides:
         scene = scene.with_overrides(overrides, origin="command line")
