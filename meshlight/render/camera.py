@@ -57,6 +57,22 @@ def perspective(fovy_deg: float, aspect: float, near: float, far: float) -> np.n
     return m
 
 
+def _affine(m: np.ndarray, points: np.ndarray, translate: bool = True) -> np.ndarray:
+    """Rows of m (r, 4) applied to points (..., 3) as [x, y, z, 1] ([x, y, z, 0] when not
+    translate): (..., r). Written out as column multiply-adds rather than a matrix product,
+    which goes through BLAS and stalls on a busy machine."""
+    p = np.asarray(points, dtype=np.float64)
+    out = np.empty((*p.shape[:-1], len(m)))
+    for i, row in enumerate(m):
+        o = out[..., i]
+        np.multiply(p[..., 0], row[0], out=o)
+        o += p[..., 1] * row[1]
+        o += p[..., 2] * row[2]
+        if translate:
+            o += row[3]
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class CameraMatrices:
     """The matrices of one view: ``view`` and ``projection`` (4, 4), image size in pixels."""
@@ -83,16 +99,15 @@ class CameraMatrices:
 
     def to_eye(self, points: np.ndarray) -> np.ndarray:
         """World points (k, 3) -> eye-space points (k, 3)."""
-        return points @ self.view[:3, :3].T + self.view[:3, 3]
+        return _affine(self.view[:3], points)
 
     def normals_to_eye(self, normals: np.ndarray) -> np.ndarray:
         """World normals (k, 3) -> eye-space normals (k, 3) (the view is a rigid motion)."""
-        return normals @ self.view[:3, :3].T
+        return _affine(self.view[:3], normals, translate=False)
 
     def eye_to_clip(self, points_eye: np.ndarray) -> np.ndarray:
         """Eye-space points (k, 3) -> clip coordinates (k, 4)."""
-        p = self.projection
-        return points_eye @ p[:, :3].T + p[:, 3]
+        return _affine(self.projection, points_eye)
 
     def clip_to_window(self, clip: np.ndarray) -> np.ndarray:
         """Clip coordinates (k, 4) with w > 0 -> (k, 3) image x, image y (row down), depth."""

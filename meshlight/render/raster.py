@@ -53,7 +53,7 @@ _HALF = _ONE >> 1
 _DEPTH_BITS = 30
 _DEPTH_SCALE = float(1 << _DEPTH_BITS)
 _EMPTY = np.iinfo(np.int64).max
-_SMALL = 4  # boxes of up to _SMALL x _SMALL pixel centres get every centre tested
+_SMALL = 4  # triangles less than _SMALL pixels across get every centre of their box tested
 _CHUNK = 1 << 16  # box pixels (rows x columns) per span pass, to bound temporary memory
 # window coordinates stay within the guard band, at most 2^16 pixels from the image (clip.py),
 # so fixed-point coordinates, their differences and edge functions are integers below 2^53
@@ -84,10 +84,13 @@ class Fragments:
     q[0] + c q[1] + r q[2]:
     - ``tri_face`` (T,) int64 the mesh face, ``tri_corners`` (3, T) int64 its corners
       (faces[tri_face].T), ``tri_back`` (T,) bool clockwise in GL's window;
-    - ``tri_screen`` (3, 3, T) float64: corner k's screen-linear barycentric, a plane, with
-      respect to the original face's corners (clipping and winding undone);
     - ``tri_persp`` (3, 3, T) float64: perspective-correct barycentrics are
-      tri_persp[k] / sum_j tri_persp[j] (the numerators carry the corners' 1 / w_clip);
+      tri_persp[k] / sum_j tri_persp[j] (the numerators carry the corners' 1 / w_clip), with
+      respect to the original face's corners (clipping and winding undone);
+    - ``tri_screen`` (3, 3, T) float64 (built on first use): corner k's screen-linear
+      barycentric plane, tri_persp[k] / tri_iw[k], except for the triangles ``clip_rows``
+      (c,) that came out of clipping, whose planes are ``clip_screen`` (3, 3, c);
+    - ``tri_iw`` (3, T) float64 the corners' 1 / w_clip;
     - ``tri_depth`` (3, T) float64: GL window z, linear in window space.
 
     Derived per pixel (on first use): ``pixel_face`` (P,) int64, ``pixel_bary`` (3, P)
@@ -106,9 +109,18 @@ class Fragments:
     tri_face: np.ndarray
     tri_corners: np.ndarray
     tri_back: np.ndarray
-    tri_screen: np.ndarray
     tri_persp: np.ndarray
+    tri_iw: np.ndarray
     tri_depth: np.ndarray
+    clip_rows: np.ndarray
+    clip_screen: np.ndarray
+
+    @cached_property
+    def tri_screen(self) -> np.ndarray:
+        """(3, 3, T) float64: corner k's screen-linear barycentric plane (see above)."""
+        screen = self.tri_persp / self.tri_iw[:, None]
+        screen[:, :, self.clip_rows] = self.clip_screen
+        return screen
 
     def evaluate(
         self, planes: np.ndarray, denominator: np.ndarray | None = None, dtype=np.float64
@@ -406,18 +418,13 @@ def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, 
     rmin = np.maximum(np.ceil((y0 - _HALF) * inv), 0.0)
     rmax = np.minimum(np.floor((y1 - _HALF) * inv), H - 1)
     box = (cmin, cmax, rmin, rmax)
-    ok = (cmin <= cmax) & (rmin <= rmax)
-    if not ok.all():  # no pixel centre in the box
-        sel = np.flatnonzero(ok)
-        tri, X, Y, A = (np.take(v, sel, axis=-1) for v in (tri, X, Y, A))
-        box = tuple(np.take(v, sel) for v in box)
-        small = small[sel]
+    ok = (cmin <= cmax) & (rmin <= rmax)  # else no pixel centre in the box: nothing to scan
     back = A < 0
     if back.any():  # make every kept triangle counter-clockwise: swap corners 1 and 2
         for v in (X, Y):
             v[1, back], v[2, back] = v[2, back], v[1, back].copy()
         A = np.abs(A)
-    return tri + lo, A, back, _scan(X, Y, box, small, W)
+    return tri + lo, A, back, _scan(X, Y, box, small, ok, W)
 
 
 def _edges(X: np.ndarray, Y: np.ndarray):
@@ -437,15 +444,16 @@ def _edges(X: np.ndarray, Y: np.ndarray):
     return Xa, Ya, dx, dy
 
 
-def _scan(X, Y, box, small, W):
+def _scan(X, Y, box, small, ok, W):
     """The pixel centres covered by counter-clockwise triangles (X, Y (3, t) fixed point,
-    pixel boxes ``box``, ``small`` (t,) bool: less than _SMALL pixels across), as pieces
-    [(pix (q,) int64 pixels, own (q,) int64 the triangle of each), ...]."""
+    pixel boxes ``box``, ``small`` (t,) bool: less than _SMALL pixels across, ``ok`` (t,)
+    bool: the box holds a centre), as pieces [(pix (q,) int64 pixels, own (q,) int64 the
+    triangle of each), ...]."""
     found = []
-    sel = np.flatnonzero(small)
+    sel = np.flatnonzero(small & ok)
     if sel.size:
         found += _small_boxes(sel, X, Y, box, W)
-    sel = np.flatnonzero(~small)
+    sel = np.flatnonzero(~small & ok)
     if sel.size:
         found += _spans(sel, X, Y, box, W)
     return found
@@ -678,25 +686,40 @@ def _fragments(pix, own, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
     orig = tri[vis]
     A, back = A[vis], back[vis]
     T = _ccw(cs, orig, back)
-    # planes of the counter-clockwise corners, from 1-D gathers (little memory at a time)
-    screen = _screen_planes([cs.X[t] for t in T], [cs.Y[t] for t in T], A)
-    depth = _depth_plane([cs.Z[t] for t in T], screen)
-    persp = np.empty_like(screen)
-    for k in range(3):
-        np.multiply(screen[k], cs.IW[T[k]], out=persp[k])
-    if back.any():  # back to the original corner order
-        for q in (screen, persp):
-            q[1, :, back], q[2, :, back] = q[2, :, back], q[1, :, back].copy()
-        T[1, back], T[2, back] = T[2, back], T[1, back].copy()
-    face = orig if cs.face is None else cs.face[orig]
-    if cs.clipped.size:  # corners of clipped triangles: barycentrics in the original face
+    # planes of the counter-clockwise corners, from 1-D gathers, a range of triangles at a
+    # time (little temporary memory)
+    n = len(vis)
+    persp = np.empty((3, 3, n))
+    depth = np.empty((3, n))
+    iw = cs.IW[T]
+    for s0 in range(0, n, _RANGE):
+        sl = slice(s0, s0 + _RANGE)
+        Tc = T[:, sl]
+        screen = _screen_planes([cs.X[t] for t in Tc], [cs.Y[t] for t in Tc], A[sl])
+        depth[:, sl] = _depth_plane([cs.Z[t] for t in Tc], screen)
+        np.multiply(screen, iw[:, None, sl], out=persp[:, :, sl])
+    clip_rows = np.zeros(0, dtype=np.int64)
+    clip_screen = np.zeros((3, 3, 0))
+    if cs.clipped.size:  # triangles that came out of clipping keep their screen planes
         pos = np.minimum(np.searchsorted(cs.clipped, orig), len(cs.clipped) - 1)
-        is_c = np.flatnonzero(cs.clipped[pos] == orig)
-        if is_c.size:
-            M = cs.clip_bary[pos[is_c]]  # (c, 3 new corners, 3 original corners)
-            for q in (screen, persp):
-                q[:, :, is_c] = np.einsum("jqc,cjk->kqc", q[:, :, is_c], M)
-            T[:, is_c] = faces[face[is_c]].T
+        clip_rows = np.flatnonzero(cs.clipped[pos] == orig)
+        Tc = T[:, clip_rows]
+        clip_screen = _screen_planes([cs.X[t] for t in Tc], [cs.Y[t] for t in Tc], A[clip_rows])
+        b = back[clip_rows]
+        clip_screen[1, :, b], clip_screen[2, :, b] = (
+            clip_screen[2, :, b],
+            clip_screen[1, :, b].copy(),
+        )
+    if back.any():  # back to the original corner order
+        for q in (persp, iw, T):
+            q[1, ..., back], q[2, ..., back] = q[2, ..., back], q[1, ..., back].copy()
+    face = orig if cs.face is None else cs.face[orig]
+    if clip_rows.size:  # corners of clipped triangles: barycentrics in the original face
+        M = cs.clip_bary[pos[clip_rows]]  # (c, 3 new corners, 3 original corners)
+        clip_screen = np.einsum("jqc,cjk->kqc", clip_screen, M)
+        persp[:, :, clip_rows] = np.einsum("jqc,cjk->kqc", persp[:, :, clip_rows], M)
+        iw[:, clip_rows] = 1.0  # (unused: their screen planes are kept as they are)
+        T[:, clip_rows] = faces[face[clip_rows]].T
     return Fragments(
         width=W,
         height=H,
@@ -705,7 +728,9 @@ def _fragments(pix, own, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
         tri_face=face,
         tri_corners=T,
         tri_back=back,
-        tri_screen=screen,
         tri_persp=persp,
+        tri_iw=iw,
         tri_depth=depth,
+        clip_rows=clip_rows,
+        clip_screen=clip_screen,
     )
