@@ -3,9 +3,10 @@
     meshlight refine SCENE.toml [--max-error-px E] -o OUT
     meshlight refine MESH [--original FINE] [--scene SCENE.toml] [--max-error-px E] -o OUT
 
-With a scene, its mesh is built (sphere, or the file simplified if ``mesh.simplify`` asks)
-and refined through the scene's camera and image size; new vertices go onto the sphere, or
-onto the file's original mesh when it was simplified, else onto PN triangles. A bare mesh
+With a scene, its mesh is prepared exactly as ``meshlight shade`` prepares it (sphere, or the
+file simplified if ``mesh.simplify`` asks, the scene's normals) and refined through the
+scene's camera and image size; new vertices go onto the sphere, or onto the file's original
+mesh when it was simplified, else onto PN triangles. A bare mesh
 file uses the camera and image of ``--scene`` (its mesh is ignored), else the default
 scene's (eye at (0, 0, 4), framing the unit sphere), and PN triangles unless ``--original``
 names the fine mesh it was simplified from. ``--max-error-px`` defaults to the scene's
@@ -41,45 +42,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", type=Path, required=True, help="output mesh file")
 
 
-def _scene_mesh(scene):
-    """(mesh to refine, surface) for a scene: the sphere, or the (simplified) file."""
-    if scene.mesh.sphere is not None:
-        from meshlight.geometry.sphere import sphere
-
-        s = scene.mesh.sphere
-        mesh = sphere(
-            s.base,
-            level=s.level,
-            frequency=s.frequency,
-            stacks=s.stacks,
-            slices=s.slices,
-            radius=s.radius,
-        )
-        original = None
-    else:
-        from meshlight.io import load_mesh
-
-        mesh = original = load_mesh(scene.mesh.path)
-    spec = scene.mesh.simplify
-    if spec is not None:
-        from meshlight.geometry.simplify import simplify
-
-        mesh = simplify(
-            mesh,
-            faces=spec.faces,
-            ratio=spec.ratio,
-            method=spec.method,
-            preserve_border=spec.preserve_border,
-        ).mesh
-    else:
-        original = None
-    return mesh, original
-
-
 def run(args) -> int:
     from meshlight.geometry.silhouette import refine_silhouette
     from meshlight.io import save_mesh
     from meshlight.render.camera import CameraMatrices
+    from meshlight.render.pipeline import build_mesh, prepare_mesh
     from meshlight.scene import Scene
 
     if args.input.suffix.lower() == ".toml":
@@ -87,9 +54,15 @@ def run(args) -> int:
             if value is not None:
                 raise MeshlightError(f"refine: {flag} only applies to a mesh input, not a scene")
         scene = Scene.from_toml(args.input)
-        mesh, original = _scene_mesh(scene)
         spec = scene.mesh.refine_silhouette
         bound = spec.max_error_px if spec is not None else 0.5
+        if args.max_error_px is not None:
+            bound = args.max_error_px
+        mesh, original = build_mesh(scene)
+        key = "mesh.refine_silhouette.max_error_px"
+        refined = prepare_mesh(
+            scene.with_overrides({key: bound}, origin="refine"), built=(mesh, original)
+        )
     else:
         from meshlight.io import load_mesh
 
@@ -98,12 +71,12 @@ def run(args) -> int:
         original = load_mesh(args.original) if args.original is not None else None
         spec = scene.mesh.refine_silhouette if args.scene is not None else None
         bound = spec.max_error_px if spec is not None else 0.5
-    if args.max_error_px is not None:
-        bound = args.max_error_px
-    if mesh.normal_faces is not None:  # file normals with creases: refine the smooth shape
-        mesh = mesh.with_normals(None)
-    camera = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
-    refined = refine_silhouette(mesh, camera, max_error_px=bound, surface=original)
+        if args.max_error_px is not None:
+            bound = args.max_error_px
+        if mesh.normal_faces is not None:  # file normals with creases: refine the smooth shape
+            mesh = mesh.with_normals(None)
+        camera = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
+        refined = refine_silhouette(mesh, camera, max_error_px=bound, surface=original)
     save_mesh(refined, args.output)
     if original is not None:
         surface = f"original mesh ({original.n_faces} faces)"
@@ -119,7 +92,7 @@ def run(args) -> int:
         "vertices_after": refined.n_vertices,
         "max_error_px": bound,
         "surface": surface,
-        "image": f"{camera.width}x{camera.height}",
+        "image": f"{scene.image.width}x{scene.image.height}",
         "output": args.output.resolve(),
     }
     for key, value in rows.items():

@@ -71,8 +71,14 @@ def interpolate(
         raise MeshlightError(f"attribute_faces must have shape (m, 3), got {af.shape}")
     if af.size and (af.min() < 0 or af.max() >= len(a)):
         raise MeshlightError(f"attribute_faces index rows outside the {len(a)} attributes given")
+    if frags.tri_face.size and frags.tri_face.max() >= len(af):
+        raise MeshlightError(
+            f"attribute_faces has {len(af)} rows but the fragments come from face "
+            f"{int(frags.tri_face.max())}: give one row per face of the rasterized mesh"
+        )
     weight_planes(frags, mode)  # a bad mode is an error even with nothing to interpolate
-    table = np.ascontiguousarray(a.reshape(len(a), -1).T)
+    channels = int(np.prod(a.shape[1:]))  # explicit: reshape(-1) fails on 0 attributes
+    table = np.ascontiguousarray(a.reshape(len(a), channels).T)
     rows = np.ascontiguousarray(np.take(af, frags.tri_face, axis=0).T)
     out = at_pixels(frags, table, rows, mode, np.result_type(a.dtype, np.float32))
     return out[:, 0] if a.ndim == 1 else out

@@ -35,10 +35,11 @@ def _lazy(module: str, name: str, what: str):
         ) from None
 
 
-def _build(scene: Scene, timings: dict[str, float]) -> tuple[Mesh, Mesh | None]:
-    """(mesh, original): the sphere built or the file loaded, simplified if asked; original
-    is the loaded file's mesh before simplifying (None for spheres and unsimplified files).
-    Records "build" seconds."""
+def build_mesh(scene: Scene, timings: dict[str, float] | None = None) -> tuple[Mesh, Mesh | None]:
+    """(mesh, original): the sphere built or the file loaded, simplified if asked, without
+    normals; original is the loaded file's mesh before simplifying (None for spheres and
+    unsimplified files). Records "build" seconds in ``timings``."""
+    timings = {} if timings is None else timings
     spec = scene.mesh
     if spec.path is not None:
         load_mesh = _lazy("meshlight.io", "load_mesh", "mesh.path")
@@ -71,7 +72,11 @@ def _add(timings: dict[str, float], stage: str, seconds: float) -> None:
     timings[stage] = timings.get(stage, 0.0) + seconds
 
 
-def prepare_mesh(scene: Scene, timings: dict[str, float] | None = None) -> Mesh:
+def prepare_mesh(
+    scene: Scene,
+    timings: dict[str, float] | None = None,
+    built: tuple[Mesh, Mesh | None] | None = None,
+) -> Mesh:
     """The scene's mesh with normals, ready to render.
 
     Builds the sphere or loads ``mesh.path``, simplifies it if ``mesh.simplify`` asks,
@@ -87,11 +92,11 @@ def prepare_mesh(scene: Scene, timings: dict[str, float] | None = None) -> Mesh:
     (crease_angle < 180, per-corner normals, which refinement cannot carry) the smooth
     normals of the same weighting guide the refinement and the crease normals are computed
     on the refined mesh. Records seconds in ``timings`` (module imports excluded): "build"
-    (build, simplify, refine) and "normals".
+    (build, simplify, refine) and "normals". built: ``build_mesh(scene)`` already done.
     """
     timings = {} if timings is None else timings
     spec = scene.mesh
-    mesh, original = _build(scene, timings)
+    mesh, original = build_mesh(scene, timings) if built is None else built
     compute_normals = _lazy("meshlight.geometry.normals", "compute_normals", "mesh.normals")
     creased = spec.crease_angle < 180.0 and spec.normals not in ("exact", "file")
     t0 = time.perf_counter()

@@ -259,7 +259,8 @@ class _Corners:
     Triangles that came out of clipping get vertices of their own, appended after the
     mesh's. ``face`` (t,) is each triangle's original face (ascending; None: the identity);
     ``clipped`` (c,) the triangles (ascending) that came out of clipping and ``clip_bary``
-    (c, 3, 3) their corners' barycentrics in the original face."""
+    (c, 3, 3) their corners' barycentrics in the original face (clip-space linear), and
+    ``clip_w`` (c, 3) the clip w of the original face's corners."""
 
     X: np.ndarray
     Y: np.ndarray
@@ -269,6 +270,7 @@ class _Corners:
     face: np.ndarray | None
     clipped: np.ndarray
     clip_bary: np.ndarray
+    clip_w: np.ndarray
 
 
 def _window(clip4: np.ndarray, width: int, height: int):
@@ -293,7 +295,7 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     if (z >= -w).all() and (z <= w).all() and (np.abs(x) <= gw).all() and (np.abs(y) <= gw).all():
         # nothing to cut; triangles off the sides are dropped by their empty pixel boxes
         X, Y, Z, IW = _window(rows, width, height)
-        return _Corners(X, Y, Z, IW, FT, None, empty, np.zeros((0, 3, 3)))
+        return _Corners(X, Y, Z, IW, FT, None, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
     oc = outcodes(clip, g)
     ok = (oc & NEEDS_CLIP) == 0
     # vertices that need clipping get harmless window coordinates; only cut triangles use them
@@ -305,7 +307,7 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     to_clip = np.flatnonzero(live & cut)
     tris = FT[:, simple]
     if to_clip.size == 0:
-        return _Corners(X, Y, Z, IW, tris, simple, empty, np.zeros((0, 3, 3)))
+        return _Corners(X, Y, Z, IW, tris, simple, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
 
     new, parent, bary = clip_triangles(clip[faces[to_clip]], cutting_planes(g))
     cX, cY, cZ, cIW = _window(new.reshape(-1, 4).T, width, height)
@@ -316,6 +318,7 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     rank_of = np.empty_like(order)
     rank_of[order] = np.arange(len(order))
     new_rank = rank_of[len(simple) :]
+    by_rank = np.argsort(new_rank)
     return _Corners(
         X,
         Y,
@@ -324,7 +327,8 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
         np.concatenate([tris, new_tris], axis=1)[:, order],
         face[order],
         np.sort(new_rank),
-        bary[np.argsort(new_rank)],
+        bary[by_rank],
+        w[faces[to_clip[parent[by_rank]]]],
     )
 
 
@@ -716,7 +720,12 @@ def _fragments(pix, own, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
     face = orig if cs.face is None else cs.face[orig]
     if clip_rows.size:  # corners of clipped triangles: barycentrics in the original face
         M = cs.clip_bary[pos[clip_rows]]  # (c, 3 new corners, 3 original corners)
-        clip_screen = np.einsum("jqc,cjk->kqc", clip_screen, M)
+        # screen-linear barycentrics stay linear in the original face's window coordinates
+        # (GL's noperspective): new corner j has M[j, k] w_k / w_j there, w_j = sum_k M w_k
+        w_orig = cs.clip_w[pos[clip_rows]]
+        Ms = M * w_orig[:, None, :]
+        Ms /= Ms.sum(axis=2, keepdims=True)
+        clip_screen = np.einsum("jqc,cjk->kqc", clip_screen, Ms)
         persp[:, :, clip_rows] = np.einsum("jqc,cjk->kqc", persp[:, :, clip_rows], M)
         iw[:, clip_rows] = 1.0  # (unused: their screen planes are kept as they are)
         T[:, clip_rows] = faces[face[clip_rows]].T

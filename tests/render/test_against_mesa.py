@@ -24,28 +24,11 @@ from meshlight.render import gl_replay
 from meshlight.render.camera import CameraMatrices
 from meshlight.render.gl_replay import (
     OpenGLRenderer,
-    opengl_available,
-    opengl_required,
     render_opengl,
 )
 from meshlight.scene import Scene
 
 TOL = 2.0 / 255.0 + 1e-6
-
-
-def require_osmesa(available=opengl_available) -> None:
-    """Return if OSMesa works; else fail where it is required (CI), skip elsewhere."""
-    ok, why = available()
-    if ok:
-        return
-    if opengl_required():
-        pytest.fail(f"MESHLIGHT_REQUIRE_OSMESA is set but Mesa's OSMesa is not usable: {why}")
-    pytest.skip(f"Mesa's OSMesa is not available: {why}")
-
-
-@pytest.fixture(scope="module")
-def osmesa():
-    require_osmesa()
 
 
 needs_osmesa = pytest.mark.usefixtures("osmesa")
@@ -56,7 +39,7 @@ needs_osmesa = pytest.mark.usefixtures("osmesa")
     [("1", pytest.fail.Exception), ("0", pytest.skip.Exception), (None, pytest.skip.Exception)],
 )
 def test_missing_osmesa_fails_on_ci_and_skips_with_an_install_hint_elsewhere(
-    monkeypatch, env, outcome
+    monkeypatch, osmesa_check, env, outcome
 ):
     if env is None:
         monkeypatch.delenv("MESHLIGHT_REQUIRE_OSMESA", raising=False)
@@ -68,7 +51,7 @@ def test_missing_osmesa_fails_on_ci_and_skips_with_an_install_hint_elsewhere(
 
     monkeypatch.setattr(gl_replay, "_import_gl", no_library)
     with pytest.raises(outcome) as info:
-        require_osmesa(gl_replay.opengl_available.__wrapped__)  # uncached: the real probe
+        osmesa_check(gl_replay.opengl_available.__wrapped__)  # uncached: the real probe
     assert "apt-get install libosmesa6" in str(info.value)
     assert "ImportError: Unable to load OpenGL library OSMesa" in str(info.value)
 
@@ -294,12 +277,6 @@ def test_two_sided_and_culling_by_hand(shading, reflection):
 
 
 @needs_osmesa
-@pytest.mark.xfail(
-    strict=True,
-    reason="raster.py maps a clipped triangle's screen-linear planes with the clip-space "
-    "barycentrics of the new corners (right for perspective-correct ones only); GL and Mesa "
-    "keep noperspective values linear in the original triangle's window coordinates",
-)
 @pytest.mark.parametrize("shading", ["gouraud", "phong"])
 def test_screen_interpolation_on_a_face_cut_by_the_near_plane(shading):
     # one corner between the eye and the near plane (w > 0): screen-linear interpolation is

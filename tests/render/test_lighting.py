@@ -308,12 +308,10 @@ def _vertex_pixel_grid(cam, depth, step=4):
     ("local_viewer", "fog"),
     [(False, None), (True, None), (False, "linear"), (True, "exp"), (False, "exp2")],
 )
+@pytest.mark.usefixtures("osmesa")
 def test_vertex_colours_agree_with_mesa_fixed_function(local_viewer, fog):
-    gl_replay = pytest.importorskip("meshlight.render.gl_replay")
-    ok, why = gl_replay.opengl_available()
-    if not ok:
-        pytest.skip(why)
     from meshlight.mesh import Mesh
+    from meshlight.render import gl_replay
     from meshlight.render.camera import CameraMatrices
     from meshlight.scene import Scene
 

@@ -232,6 +232,19 @@ def test_perspective_and_screen_interpolation_on_a_slanted_quad():
     assert np.allclose(frags.pixel_bary_screen.sum(axis=0), 1.0, atol=1e-6)
 
 
+def test_interpolating_no_channels_or_too_few_attribute_faces():
+    W = H = 16
+    F = np.array([[0, 1, 2]])
+    frags = rasterize(window_clip([[2, 2], [8, 14], [14, 2]], W, H), F, W, H)
+    assert frags.pixels.size > 0
+    assert interpolate(frags, np.zeros((3, 0)), F).shape == (frags.pixels.size, 0)
+    with pytest.raises(MeshlightError, match="attribute_faces has 0 rows .* face 0"):
+        interpolate(frags, np.zeros(0), np.zeros((0, 3), dtype=np.int64))
+    nothing = rasterize(window_clip([[20, 2], [30, 2], [25, 14]], W, H), F, W, H)
+    assert nothing.pixels.size == 0
+    assert interpolate(nothing, np.ones((3, 2)), F).shape == (0, 2)
+
+
 def ray_hits(cam, V, F):
     """Per pixel: (hit mask (H, W), barycentrics (H, W, 3), eye distance t) of the ray through
     the pixel centre with triangle F[0] (Moller-Trumbore), in front of the near plane."""
