@@ -69,40 +69,40 @@ def make_charts(rows: list[dict[str, Any]], charts_dir: Path, images_dir: Path) 
         ("silhouette", _silhouette),
         ("contact_sheet", lambda fig, r: _contact_sheet(fig, r, images_dir)),
     ):
-        fig = _figure()
+        fig = figure()
         if draw(fig, rows):
             fig.text(0.995, 0.005, conditions, ha="right", va="bottom", fontsize=7, color="0.4")
             path = charts_dir / f"{name}.png"
-            _save(fig, path)
+            save_png(fig, path)
             out[name] = path
     return out
 
 
-def _figure():
+def figure(width_in: float = 11.0, height_in: float = 4.2):
+    """A matplotlib Figure of width x height inches at 100 dpi, drawn off screen (Agg)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(11, 4.2), dpi=100)
+    fig = Figure(figsize=(width_in, height_in), dpi=100)
     FigureCanvasAgg(fig)
     return fig
 
 
-def _save(fig, path: Path) -> None:
+def save_png(fig, path: Path) -> Path:
+    """Write fig to path as PNG, atomically; returns path."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     atomic_write_bytes(path, buf.getvalue())
+    return path
 
 
-def _bases(rows) -> list[str]:
-    out: list[str] = []
-    for r in rows:
-        if r["base"] not in out:
-            out.append(r["base"])
-    return out
+def bases_in_order(rows) -> list[str]:
+    """The rows' distinct "base" values, in order of first appearance."""
+    return list(dict.fromkeys(r["base"] for r in rows))
 
 
 def _panels(fig, rows):
-    bases = _bases(rows)
+    bases = bases_in_order(rows)
     axes = fig.subplots(1, len(bases), squeeze=False)[0]
     return list(zip(bases, axes, strict=True))
 

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..io import atomic_write_bytes
-from .charts import SBC_VISIBLE, primary_rows
+from .charts import SBC_VISIBLE, bases_in_order, primary_rows
 from .convergence import (
     VARIANT_KEYS,
     fineness,
@@ -64,16 +64,23 @@ def render_report(spec, rows, missing, charts, recommendations, out: Path) -> st
         parts += [f"### {title}", "", *fn(plain if fn is not _reflection else ok), ""]
     parts += ["### Refined silhouettes and simplified meshes", ""]
     parts += [*_variants(prim, spec.thresholds), ""]
+    failures = [f"- `{r['id']}` ({_params(r)}): {r['status']}: {r['error']}" for r in failed]
+    parts += appendix(out, charts, _table(rows), failures)
+    return "\n".join(parts)
+
+
+def appendix(out: Path, charts: dict[str, Path], table: list[str], failures: list[str]):
+    """A report's closing sections as Markdown lines: the charts (linked relative to the
+    report's folder ``out``), the table of rows, and the failures if there are any."""
+    parts = []
     if charts:
         parts += ["## Charts", ""]
         for name, path in charts.items():
             parts += [f"![{name}]({path.relative_to(out).as_posix()})", ""]
-    parts += ["## Rows", "", *_table(rows), ""]
-    if failed:
-        parts += ["## Failures", ""]
-        parts += [f"- `{r['id']}` ({_params(r)}): {r['status']}: {r['error']}" for r in failed]
-        parts += [""]
-    return "\n".join(parts)
+    parts += ["## Rows", "", *table, ""]
+    if failures:
+        parts += ["## Failures", "", *failures, ""]
+    return parts
 
 
 def _timing_noise(rows) -> list[str]:
@@ -171,7 +178,7 @@ _THEORY = {
 def _orders_reading(groups) -> list[str]:
     """The measured RMS orders of the best-normals series against metrics.md's theory."""
     out = []
-    for base in _bases([g[0] for g in groups.values()]):
+    for base in bases_in_order([g[0] for g in groups.values()]):
         for normals in ("exact", "max"):
             gs = {
                 g[0]["shading"]: g
@@ -272,7 +279,7 @@ def _highlight(rows, spec) -> list[str]:
     if key is None or not any(_finite(r.get(key)) for r in rows):
         return ["Not measured: the rows carry no highlight metric."]
     out = []
-    for base in _bases(rows):
+    for base in bases_in_order(rows):
         normals = _first(rows, base, "normals")
         g = {
             s: sorted(
@@ -326,7 +333,7 @@ def _highlight_saturates(spec) -> bool:
 
 def _uv_poles(rows, spec) -> list[str]:
     uv = [r for r in rows if r["base"] == "uv"]
-    others = [b for b in _bases(rows) if b != "uv"]
+    others = [b for b in bases_in_order(rows) if b != "uv"]
     if not uv or not others:
         return ['Not measured: sweep base = ["uv", "icosahedron", ...] to compare.']
     peer = "icosahedron" if "icosahedron" in others else others[0]
@@ -454,7 +461,7 @@ def _reflection(rows) -> list[str]:
 def _averaged_normals(rows) -> list[str]:
     out = []
     groups = series(rows)
-    for base in _bases(rows):
+    for base in bases_in_order(rows):
         if base == "uv":
             continue
         for shading in ("phong", "gouraud"):
@@ -493,7 +500,7 @@ def _averaged_normals(rows) -> list[str]:
 def _silhouette(rows) -> list[str]:
     metric = METRICS["silhouette"]
     out = []
-    for base in _bases(rows):
+    for base in bases_in_order(rows):
         normals = _first(rows, base, "normals")
         by_level: dict[float, dict[str, float]] = {}
         for r in rows:
@@ -636,14 +643,6 @@ def _table(rows) -> list[str]:
 
 
 # ---- small helpers ------------------------------------------------------------------------------
-def _bases(rows) -> list[str]:
-    out: list[str] = []
-    for r in rows:
-        if r["base"] not in out:
-            out.append(r["base"])
-    return out
-
-
 def _base_normals(rows) -> list[tuple[str, str]]:
     """(base, normals weighting) pairs in row order."""
     out: list[tuple[str, str]] = []

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MeshlightError
+from .charts import figure, save_png
 
 ROW_FN = "meshlight.analysis.simplify_study:run_row"
 SCANS = ("bunny.obj", "bone.ply")
@@ -379,22 +380,6 @@ def _ok(rows, kind: str, **match) -> list[dict[str, Any]]:
     ]
 
 
-def _figure(w: float, h: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(w, h), dpi=100)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _save(fig, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    _write(path, buf.getvalue())
-    return path
-
-
 def make_charts(rows: list[dict[str, Any]], charts_dir: Path) -> dict[str, Path]:
     """Draw the charts the rows allow; returns name -> PNG path."""
     charts_dir.mkdir(parents=True, exist_ok=True)
@@ -406,7 +391,7 @@ def make_charts(rows: list[dict[str, Any]], charts_dir: Path) -> dict[str, Path]
     ):
         fig = draw(rows)
         if fig is not None:
-            out[name] = _save(fig, charts_dir / f"{name}.png")
+            out[name] = save_png(fig, charts_dir / f"{name}.png")
     return out
 
 
@@ -416,7 +401,7 @@ def _tradeoff(rows):
     sources = sorted({r["mesh"] for r in _ok(rows, "simplify")})
     if not sources:
         return None
-    fig = _figure(11, 3.6 * len(sources))
+    fig = figure(11, 3.6 * len(sources))
     panels = (
         ("hausdorff_max_pct", "Hausdorff max (% of diagonal)"),
         ("image_rms_255", "image RMS error (1/255)"),
@@ -498,7 +483,7 @@ def _silhouette_chart(rows):
     scan = _ok(rows, "scan_silhouette")
     if not (uni or ada or scan):
         return None
-    fig = _figure(11, 4.2)
+    fig = figure(11, 4.2)
     ax = fig.add_subplot(1, 2, 1)
     for data, label, marker, color in (
         (uni, "uniform levels", "o", "tab:blue"),
@@ -582,7 +567,7 @@ def _refined_meshes(rows):
     if not (_ok(rows, "adaptive_sphere") or _ok(rows, "scan_silhouette")):
         return None
     examples = _refined_examples()
-    fig = _figure(11, 5.5 * len(examples))
+    fig = figure(11, 5.5 * len(examples))
     for i, (title, scene, mesh) in enumerate(examples):
         cam = _camera(scene)
         win = cam.clip_to_window(cam.eye_to_clip(cam.to_eye(mesh.vertices)))
@@ -649,15 +634,10 @@ def render_report(rows, charts: dict[str, Path], out: Path, timeout_s: float) ->
         *_backend_finding(ok),
         "",
     ]
-    if charts:
-        parts += ["## Charts", ""]
-        for name, path in charts.items():
-            parts += [f"![{name}]({path.relative_to(out).as_posix()})", ""]
-    parts += ["## Rows", "", *_table(rows), ""]
-    if failed:
-        parts += ["## Failures", ""]
-        parts += [f"- `{r['id']}`: {r['status']}: {r.get('error', '')}" for r in failed]
-        parts += [""]
+    from .report import appendix
+
+    failures = [f"- `{r['id']}`: {r['status']}: {r.get('error', '')}" for r in failed]
+    parts += appendix(out, charts, _table(rows), failures)
     return "\n".join(parts)
 
 
