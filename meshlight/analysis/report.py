@@ -207,6 +207,22 @@ def _orders_reading(groups) -> list[str]:
     return out
 
 
+def _measured_series(rows, base: str, normals: str, shading: str, metric: str) -> list:
+    """The rows of one base, normals weighting and shading mode where ``metric`` was
+    measured, coarse to fine."""
+    return sorted(
+        (
+            r
+            for r in rows
+            if r["base"] == base
+            and r["normals"] == normals
+            and r["shading"] == shading
+            and _finite(r.get(metric))
+        ),
+        key=fineness,
+    )
+
+
 def _reading(sbc: float) -> str:
     if sbc < SBC_VISIBLE:
         return "invisible"
@@ -219,20 +235,8 @@ def _mach_bands(rows) -> list[str]:
     metric = METRICS["sbc"]
     out = []
     for base, normals in _base_normals(rows):
-        by_shading = {
-            s: sorted(
-                (
-                    r
-                    for r in rows
-                    if r["base"] == base
-                    and r["normals"] == normals
-                    and r["shading"] == s
-                    and _finite(r.get(metric))
-                ),
-                key=fineness,
-            )
-            for s in ("flat", "gouraud", "phong")
-        }
+        shadings = ("flat", "gouraud", "phong")
+        by_shading = {s: _measured_series(rows, base, normals, s, metric) for s in shadings}
         if not by_shading["flat"]:
             continue
         bits = []
@@ -281,20 +285,7 @@ def _highlight(rows, spec) -> list[str]:
     out = []
     for base in bases_in_order(rows):
         normals = _first(rows, base, "normals")
-        g = {
-            s: sorted(
-                (
-                    r
-                    for r in rows
-                    if r["base"] == base
-                    and r["normals"] == normals
-                    and r["shading"] == s
-                    and _finite(r.get(key))
-                ),
-                key=fineness,
-            )
-            for s in ("gouraud", "phong")
-        }
+        g = {s: _measured_series(rows, base, normals, s, key) for s in ("gouraud", "phong")}
         if not (g["gouraud"] and g["phong"]):
             continue
         pos = METRICS["highlight_position"]
