@@ -102,6 +102,11 @@ def test_dotted_free_axis_sets_the_scene_key(tmp_path):
         ("[scene.material]\nshininess = 500.0", "material.shininess"),
         ("[axes]\n'material.shininess' = [1.0, 200.0]", "row parameters"),
         ("[axes]\n'camera' = [1]", "unknown key 'axes.camera'"),
+        ("[axes]\nrefine_silhouette = [0.0]", "axes.refine_silhouette"),
+        ("[axes]\nrefine_silhouette = ['off']", "axes.refine_silhouette"),
+        ("[axes]\nsimplify = [1.5]", "axes.simplify"),
+        ("[axes]\nsimplify = ['none', 'none']", "repeats a value"),
+        ("[scene.mesh]\nsimplify = { faces = 100 }", "as a ratio"),
     ],
 )
 def test_bad_study_files_name_the_key_and_file(tmp_path, text, words):
@@ -306,24 +311,6 @@ def test_a_scene_with_refinement_sweeps_its_own_bound_by_default(tmp_path):
     assert {r.params["refine_silhouette"] for r in rows} == {0.25}
     assert rows[0].scene["mesh"]["refine_silhouette"] == {"max_error_px": 0.25}
     assert all(r.params["simplify"] is None and "simplify" not in r.scene["mesh"] for r in rows)
-
-
-@pytest.mark.parametrize(
-    "text, words",
-    [
-        ("[axes]\nrefine_silhouette = [0.0]", "axes.refine_silhouette"),
-        ("[axes]\nrefine_silhouette = ['off']", "axes.refine_silhouette"),
-        ("[axes]\nsimplify = [1.5]", "axes.simplify"),
-        ("[axes]\nsimplify = ['none', 'none']", "repeats a value"),
-        ("[scene.mesh]\nsimplify = { faces = 100 }", "as a ratio"),
-    ],
-)
-def test_bad_variant_axes_name_the_axis_and_file(tmp_path, text, words):
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    with pytest.raises(MeshlightError) as info:
-        StudySpec.from_toml(path)
-    assert words in str(info.value) and "bad.toml" in str(info.value)
 
 
 def _row(i, t, sil, faces, refine=None, level=1, shading="phong"):
