@@ -22,7 +22,9 @@ MB), so each meshlight frame page-faults its working set (tens of MB) in again; 
 machine that is up to half of a frame's time. --keep-heap sets M_TRIM_THRESHOLD = 256 MB
 and M_MMAP_THRESHOLD = 32 MB through mallopt (as a long-running renderer would, or
 MALLOC_TRIM_THRESHOLD_ / MALLOC_MMAP_THRESHOLD_ in the environment); the setting in force is
-printed.
+printed. meshlight keeps its big per-frame arrays in a bounded pool of its own
+(``meshlight.render.buffers.BUFFERS``), so its frames should need few page faults either way:
+the "faults" column is the median number of minor page faults per meshlight frame.
 
 Run: .venv/bin/python benchmarks/render.py [--repeats 7] [--no-memory] [--keep-heap]
 [--strict] (--strict: exit status 1 if a target is missed).
@@ -34,6 +36,7 @@ import argparse
 import ctypes
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -83,14 +86,19 @@ def _time(fn, repeats: int) -> tuple[float, float]:
 def _time_meshlight(scene, mesh, repeats: int) -> tuple[tuple[float, float], dict[str, float]]:
     stage_times: dict[str, list[float]] = {s: [] for s in STAGES}
 
+    faults: list[int] = []
+
     def run():
+        f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         img = render(scene, mesh)
+        faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
         for s in STAGES:
             if s in img.timings:
                 stage_times[s].append(img.timings[s])
 
     total = _time(run, repeats)
-    return total, {s: statistics.median(v) for s, v in stage_times.items() if v}
+    stages = {s: statistics.median(v) for s, v in stage_times.items() if v}
+    return total, {**stages, "faults": statistics.median(faults[1:])}
 
 
 def _time_mesa(scene, mesh, repeats: int) -> tuple[float, float]:
@@ -152,7 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     ratios = {}
     for level, faces, shading, t_ml, t_gl, stages in rows:
         ratios[level, shading] = t_ml[0] / t_gl[0]
-        stage_txt = " ".join(f"{k}={v:.4f}" for k, v in stages.items())
+        stage_txt = " ".join(
+            f"{k}={v:.0f}" if k == "faults" else f"{k}={v:.4f}" for k, v in stages.items()
+        )
         print(
             f"{f'512^2 level {level} {shading}':<26}{faces:>8}"
             f"{t_ml[0]:>10.4f} ({t_ml[1]:.4f}){t_gl[0]:>10.4f} ({t_gl[1]:.4f})"

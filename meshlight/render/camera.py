@@ -73,6 +73,24 @@ def _affine(m: np.ndarray, points: np.ndarray, translate: bool = True) -> np.nda
     return out
 
 
+def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = False):
+    """The first ``rows`` rows of m (4, 4) applied to points given as rows xyz (3, n):
+    (rows, n). rotate_only: directions (the upper 3 x 3 only). Written out per row rather
+    than as a matrix product, so it never waits on BLAS threads (which stall badly when the
+    machine is busy); strided rows (``points.T``) are read as they are, without a copy."""
+    out = np.empty((rows, xyz.shape[1]))
+    tmp = np.empty(xyz.shape[1])
+    for i in range(rows):
+        o = out[i]
+        np.multiply(xyz[0], m[i, 0], out=o)
+        for j in (1, 2):
+            np.multiply(xyz[j], m[i, j], out=tmp)
+            o += tmp
+        if not rotate_only:
+            o += m[i, 3]
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class CameraMatrices:
     """The matrices of one view: ``view`` and ``projection`` (4, 4), image size in pixels."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import MeshlightError
+from .buffers import empty_buffer
 from .raster import Fragments
 
 MODES = ("perspective", "screen")
@@ -33,13 +34,18 @@ def corner_planes(planes: np.ndarray, table: np.ndarray, rows: np.ndarray) -> np
     """sum_k table[:, rows[k]] planes[k]: (c, 3, T) planes of a per-corner quantity.
 
     planes (3, 3, T) weight planes; table (c, n) channel-major (contiguous rows: 1-D gathers);
-    rows (3, T) int64 each triangle's corners as columns of the table."""
-    out = np.empty((len(table), 3, planes.shape[-1]))
+    rows (3, T) int64 each triangle's corners as columns of the table (valid columns)."""
+    T = planes.shape[-1]
+    out = empty_buffer((len(table), 3, T))
+    g = empty_buffer(T, table.dtype)
+    tmp = empty_buffer((3, T))
     for ch, col in enumerate(table):
         o = out[ch]
-        np.multiply(planes[0], np.take(col, rows[0]), out=o)
-        for k in (1, 2):
-            o += planes[k] * np.take(col, rows[k])
+        for k in range(3):
+            np.take(col, rows[k], out=g, mode="clip")  # unbuffered (rows are valid)
+            np.multiply(planes[k], g, out=o if k == 0 else tmp)
+            if k:
+                o += tmp
     return out
 
 

@@ -5,6 +5,11 @@ shaded once. Supersampling renders s x s samples per pixel (at the sample positi
 ``CameraMatrices.pixel_rays``) and box-filters them down; the coverage mask is the fraction
 of covered samples. Fog applies to the surface only, never to the background, at each
 pixel's own distance |z_eye| (exact, even on faces clipped at the near plane).
+
+Memory: the big per-frame arrays (the image's rgb and mask included) come from the bounded
+buffer pool ``buffers.BUFFERS`` (at most 64 MB kept), so a stream of renders of one scene
+reuses the same memory instead of page-faulting it in every frame; an image the caller
+keeps is never touched by later renders.
 """
 
 from __future__ import annotations
@@ -17,7 +22,8 @@ import numpy as np
 from ..errors import MeshlightError
 from ..mesh import Mesh
 from ..scene import Scene
-from .camera import CameraMatrices
+from .buffers import empty_buffer, iota
+from .camera import CameraMatrices, transform_rows
 from .fog import apply_fog
 from .image import Image
 from .interpolate import interpolate
@@ -150,7 +156,7 @@ def render(
     t0 = time.perf_counter()
     cam = CameraMatrices.from_camera(scene.camera, W * s, H * s)
     xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
-    clip = _transform(cam.projection @ cam.view, xyz, 4)
+    clip = transform_rows(cam.projection @ cam.view, xyz, 4)
     frags = rasterize(
         clip.T,
         mesh.faces,
@@ -160,9 +166,7 @@ def render(
     )
     t1 = time.perf_counter()
 
-    points = np.ascontiguousarray(_transform(cam.view, xyz, 3).T)
-    normals = np.ascontiguousarray(_transform(cam.view, mesh.normals.T, 3, rotate_only=True).T)
-    eye = EyeMesh(points, mesh.faces, normals, mesh.normal_faces)
+    eye = EyeMesh(mesh.vertices, mesh.faces, mesh.normals, mesh.normal_faces, cam.view)
     lights = eye_space_lights(scene.lights, cam.view)
     args = (frags, eye, lights, scene.material, scene.light_model, scene.render.reflection)
     shading = scene.render.shading
@@ -192,39 +196,33 @@ def _fog_distance(frags, eye: EyeMesh) -> np.ndarray:
     return np.abs(interpolate(frags, eye.points[:, 2], eye.faces, "perspective"))
 
 
-def _transform(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = False):
-    """The first ``rows`` rows of m (4, 4) applied to points given as rows xyz (3, n):
-    (rows, n). rotate_only: directions (the upper 3 x 3 only). Written out per row rather
-    than as a matrix product, so it never waits on BLAS threads (which stall badly when the
-    machine is busy)."""
-    out = np.empty((rows, xyz.shape[1]))
-    for i in range(rows):
-        o = out[i]
-        np.multiply(xyz[0], m[i, 0], out=o)
-        o += m[i, 1] * xyz[1]
-        o += m[i, 2] * xyz[2]
-        if not rotate_only:
-            o += m[i, 3]
-    return out
-
-
 def _compose(pixels, colours, background, W: int, H: int, s: int):
     """Scatter sample colours (P, 3) at flat sample indices ``pixels`` (P,) of the
     (H s, W s) sample grid over the background and box-filter s x s samples per pixel:
     rgb (H, W, 3) float64 and mask (H, W), the covered fraction of each pixel's samples.
-    Supersampled, the covered samples are summed straight into their pixels (bincount), so
-    no full-size sample buffer is made."""
+
+    Without supersampling, one gather: every pixel's row in a palette of the P colours and
+    the background (row P), so rgb is written once, in order. Supersampled, the covered
+    samples are summed straight into their pixels (bincount), so no full-size sample buffer
+    is made. The images come from the buffer pool (``buffers.empty_buffer``)."""
     bg = np.asarray(background, dtype=np.float64)
+    n = H * W
     if s == 1:
-        rgb = np.empty((H * W, 3))
-        rgb[:] = bg
-        rgb[pixels] = colours
-        mask = np.zeros(H * W)
-        mask[pixels] = 1.0
+        P = len(pixels)
+        row = empty_buffer(n, np.intp)  # (take converts other index types in a temporary)
+        row.fill(P)
+        row[pixels] = iota(P)
+        palette = empty_buffer((P + 1, 3))
+        for c in range(3):
+            palette[:P, c] = colours[:, c]
+        palette[P] = bg
+        rgb = empty_buffer((n, 3))
+        np.take(palette, row, axis=0, out=rgb, mode="clip")  # ("clip": rows are valid)
+        mask = empty_buffer(n)
+        np.not_equal(row, P, out=mask, casting="unsafe")
         return rgb.reshape(H, W, 3), mask.reshape(H, W)
     row, col = np.divmod(pixels, W * s)
     pixel = (row // s) * W + col // s
-    n = H * W
     mask = np.bincount(pixel, minlength=n) / float(s * s)
     rgb = np.empty((n, 3))
     for c in range(3):

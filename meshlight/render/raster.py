@@ -40,11 +40,12 @@ from __future__ import annotations
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
 from ..errors import MeshlightError
+from .buffers import empty_buffer
 from .clip import FRUSTUM, NEEDS_CLIP, clip_triangles, cutting_planes, guard_band, outcodes
 
 SUBPIXEL_BITS = 8
@@ -91,7 +92,9 @@ class Fragments:
       barycentric plane, tri_persp[k] / tri_iw[k], except for the triangles ``clip_rows``
       (c,) that came out of clipping, whose planes are ``clip_screen`` (3, 3, c);
     - ``tri_iw`` (3, T) float64 the corners' 1 / w_clip;
-    - ``tri_depth`` (3, T) float64: GL window z, linear in window space.
+    - ``tri_depth`` (3, T) float64 (built on first use): GL window z, linear in window
+      space, from ``vertex_z`` (n,) the vertices' window z and the screen planes, except for
+      the ``clip_rows``, whose planes are ``clip_depth`` (3, c).
 
     Derived per pixel (on first use): ``pixel_face`` (P,) int64, ``pixel_bary`` (3, P)
     float32 perspective-correct barycentrics (row k = corner k of the original face, even
@@ -111,9 +114,18 @@ class Fragments:
     tri_back: np.ndarray
     tri_persp: np.ndarray
     tri_iw: np.ndarray
-    tri_depth: np.ndarray
+    vertex_z: np.ndarray
     clip_rows: np.ndarray
     clip_screen: np.ndarray
+    clip_depth: np.ndarray
+
+    @cached_property
+    def tri_depth(self) -> np.ndarray:
+        """(3, T) float64: the window-z planes (see above)."""
+        z = np.take(self.vertex_z, self.tri_corners)
+        depth = _depth_plane(z, self.tri_screen)
+        depth[:, self.clip_rows] = self.clip_depth
+        return depth
 
     @cached_property
     def tri_screen(self) -> np.ndarray:
@@ -137,17 +149,18 @@ class Fragments:
         lead = planes.shape[:-2]
         flat = planes.reshape(int(np.prod(lead)), 3, planes.shape[-1])
         P = len(self.pixels)
-        out = np.empty((len(flat), P), dtype=dtype)
+        out = empty_buffer((len(flat), P), dtype)
         W = self.width
 
         def run(sl: slice) -> None:
             t = self.pixel_tri[sl]
-            r = self.pixels[sl] + 0.5
+            p = self.pixels[sl]
+            r, c, v, g = (empty_buffer(len(t)) for _ in range(4))
+            np.add(p, 0.5, out=r)
             r *= 1.0 / W  # floor is exact: the fraction lies in [0.5 / W, 1 - 0.5 / W]
             np.floor(r, out=r)
-            c = self.pixels[sl] - r * W
-            v = np.empty(len(t))
-            g = np.empty(len(t))
+            np.multiply(r, W, out=c)
+            np.subtract(p, c, out=c)
 
             def plane(q, o):
                 # mode "clip" (the rows are valid): an unbuffered gather into o
@@ -159,7 +172,7 @@ class Fragments:
 
             inv = None
             if denominator is not None:
-                inv = np.empty(len(t))
+                inv = empty_buffer(len(t))
                 plane(denominator, inv)
                 np.reciprocal(inv, out=inv)
             for i, q in enumerate(flat):
@@ -260,10 +273,10 @@ class _Corners:
     mesh's. ``face`` (t,) is each triangle's original face (ascending; None: the identity);
     ``clipped`` (c,) the triangles (ascending) that came out of clipping and ``clip_bary``
     (c, 3, 3) their corners' barycentrics in the original face (clip-space linear), and
-    ``clip_w`` (c, 3) the clip w of the original face's corners."""
+    ``clip_w`` (c, 3) the clip w of the original face's corners. ``XY`` (n, 2) holds the
+    fixed-point X and Y side by side (one gather fetches both); X and Y are views of it."""
 
-    X: np.ndarray
-    Y: np.ndarray
+    XY: np.ndarray
     Z: np.ndarray
     IW: np.ndarray
     tris: np.ndarray
@@ -272,14 +285,26 @@ class _Corners:
     clip_bary: np.ndarray
     clip_w: np.ndarray
 
+    @property
+    def X(self) -> np.ndarray:
+        return self.XY[:, 0]
+
+    @property
+    def Y(self) -> np.ndarray:
+        return self.XY[:, 1]
+
 
 def _window(clip4: np.ndarray, width: int, height: int):
-    """Clip coordinates as 4 rows (x, y, z, w), w > 0 -> (X, Y fixed point, z window, 1/w)."""
+    """Clip coordinates as 4 rows (x, y, z, w), w > 0 -> (XY (n, 2) fixed point, z window,
+    1/w)."""
     inv_w = 1.0 / clip4[3]
+    xy = np.empty((len(inv_w), 2))
     x = (clip4[0] * inv_w + 1.0) * (0.5 * width)
+    xy[:, 0] = _snap(x)
     y = (1.0 - clip4[1] * inv_w) * (0.5 * height)
+    xy[:, 1] = _snap(y)
     z = (clip4[2] * inv_w + 1.0) * 0.5
-    return _snap(x), _snap(y), z, inv_w
+    return xy, z, inv_w
 
 
 def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _Corners:
@@ -294,12 +319,12 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     gw = g * w
     if (z >= -w).all() and (z <= w).all() and (np.abs(x) <= gw).all() and (np.abs(y) <= gw).all():
         # nothing to cut; triangles off the sides are dropped by their empty pixel boxes
-        X, Y, Z, IW = _window(rows, width, height)
-        return _Corners(X, Y, Z, IW, FT, None, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
+        XY, Z, IW = _window(rows, width, height)
+        return _Corners(XY, Z, IW, FT, None, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
     oc = outcodes(clip, g)
     ok = (oc & NEEDS_CLIP) == 0
     # vertices that need clipping get harmless window coordinates; only cut triangles use them
-    X, Y, Z, IW = _window(np.where(ok, rows, np.array([[0.0], [0.0], [0.0], [1.0]])), width, height)
+    XY, Z, IW = _window(np.where(ok, rows, np.array([[0.0], [0.0], [0.0], [1.0]])), width, height)
     o0, o1, o2 = oc[FT]
     live = ((o0 & o1 & o2) & FRUSTUM) == 0
     cut = ((o0 | o1 | o2) & NEEDS_CLIP) != 0
@@ -307,11 +332,11 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     to_clip = np.flatnonzero(live & cut)
     tris = FT[:, simple]
     if to_clip.size == 0:
-        return _Corners(X, Y, Z, IW, tris, simple, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
+        return _Corners(XY, Z, IW, tris, simple, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
 
     new, parent, bary = clip_triangles(clip[faces[to_clip]], cutting_planes(g))
-    cX, cY, cZ, cIW = _window(new.reshape(-1, 4).T, width, height)
-    X, Y, Z, IW = (np.concatenate(p) for p in ((X, cX), (Y, cY), (Z, cZ), (IW, cIW)))
+    cXY, cZ, cIW = _window(new.reshape(-1, 4).T, width, height)
+    XY, Z, IW = (np.concatenate(p) for p in ((XY, cXY), (Z, cZ), (IW, cIW)))
     new_tris = n + np.arange(3 * len(new)).reshape(-1, 3).T
     face = np.concatenate([simple, to_clip[parent]])
     order = np.argsort(face, kind="stable")
@@ -320,8 +345,7 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     new_rank = rank_of[len(simple) :]
     by_rank = np.argsort(new_rank)
     return _Corners(
-        X,
-        Y,
+        XY,
         Z,
         IW,
         np.concatenate([tris, new_tris], axis=1)[:, order],
@@ -357,7 +381,8 @@ def rasterize(
         raise MeshlightError(f"clip coordinates must have shape (n, 4), got {clip.shape}")
     if not np.isfinite(clip).all():
         raise MeshlightError("vertex positions contain NaN or infinite values")
-    if faces.size and (faces.min() < 0 or faces.max() >= len(clip)):
+    # (one pass: negative indices are huge as unsigned)
+    if faces.size and faces.view(np.uint64).max() >= len(clip):
         raise MeshlightError(f"face indices must lie in [0, {len(clip) - 1}]")
 
     cs = _corners(clip, faces, W, H)
@@ -380,17 +405,24 @@ def rasterize(
             done = list(pool.map(work, ranges))
     # kept triangles of all ranges, ascending in face order (their index is the GL_LESS rank)
     tri, A, back = (np.concatenate([d[i] for d in done]) for i in range(3))
-    # the candidates of all ranges, written once into their final arrays
+    # the candidates of all ranges, written once into their final arrays: first the pixel
+    # pieces of all ranges, then the spans of all ranges
     offsets = np.cumsum([0] + [len(d[0]) for d in done]).tolist()
-    n = sum(len(f[0]) for d in done for f in d[3])
-    pix = np.empty(n, dtype=np.int64)
-    own = np.empty(n, dtype=np.int64)
+    pieces = [(f, off) for d, off in zip(done, offsets, strict=False) for f in d[3]]
+    found = [(f, off) for f, off in pieces if f[2] is None]
+    spans = [(f, off) for f, off in pieces if f[2] is not None]
+    n_found = sum(len(f[0]) for f, _ in found)
+    n = n_found + sum(f[3] for f, _ in spans)
+    pix = empty_buffer(n, np.int64)
+    own = empty_buffer(n, np.int64)
     at = 0
-    for d, offset in zip(done, offsets, strict=False):
-        for p, o in d[3]:
-            pix[at : at + len(p)] = p
-            np.add(o, offset, out=own[at : at + len(p)])
-            at += len(p)
+    for (p, o, _), offset in found:
+        pix[at : at + len(p)] = p
+        np.add(o, offset, out=own[at : at + len(p)])
+        at += len(p)
+    for (start, rows_own, counts, total), offset in spans:
+        _expand_spans(start, rows_own, counts, pix[at : at + total], own[at : at + total], offset)
+        at += total
     pix, own = _visibility(pix, own, cs, tri, A, back, W, H)
     return _fragments(pix, own, tri, A, back, cs, faces, W, H)
 
@@ -400,11 +432,12 @@ def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, 
 
     Returns (tri (k,) the kept triangles (ascending, indices into cs.tris), A (k,) twice
     their fixed-point area (> 0), back (k,) bool: clockwise, scanned with corners 1 and 2
-    swapped (see ``_ccw``), and the candidates as a list of pieces (pix (q,) int64 pixels
-    whose centre a triangle covers, own (q,) int64 that triangle (row of tri))).
+    swapped (see ``_ccw``), and the candidates as a list of pieces (see ``_scan``: pixels
+    whose centre a triangle covers and that triangle as a row of tri, or spans of them)).
     """
     T = cs.tris[:, lo:hi]
-    X, Y = cs.X[T], cs.Y[T]
+    XY = np.take(cs.XY, T, axis=0, out=empty_buffer((*T.shape, 2)), mode="clip")  # (3, t, 2)
+    X, Y = XY[..., 0], XY[..., 1]
     # orientation: A > 0 <=> counter-clockwise in GL's window (y up) <=> front facing
     A = (Y[1] - Y[0]) * (X[2] - X[0]) - (X[1] - X[0]) * (Y[2] - Y[0])
     tri = np.flatnonzero(A > 0 if cull_backfaces else A != 0)
@@ -431,15 +464,15 @@ def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, 
     return tri + lo, A, back, _scan(X, Y, box, small, ok, W)
 
 
-def _edges(X: np.ndarray, Y: np.ndarray):
+def _edges(X: np.ndarray, Y: np.ndarray, out=None):
     """Edge k runs from corner k+1 to corner k+2 (opposite corner k).
 
-    Returns (Xa, Ya, dx, dy), all (3, t): the start corner of each edge and the edge vector.
+    Returns (Xa, Ya, dx, dy), all (3, t): the start corner of each edge and the edge vector
+    (the rows of out (4, 3, t), if given).
     """
-    Xa = np.empty_like(X)
-    Ya = np.empty_like(Y)
-    dx = np.empty_like(X)
-    dy = np.empty_like(Y)
+    if out is None:
+        out = np.empty((4, *X.shape), dtype=X.dtype)
+    Xa, Ya, dx, dy = out
     for k in range(3):
         a, b = (k + 1) % 3, (k + 2) % 3
         Xa[k], Ya[k] = X[a], Y[a]
@@ -451,8 +484,9 @@ def _edges(X: np.ndarray, Y: np.ndarray):
 def _scan(X, Y, box, small, ok, W):
     """The pixel centres covered by counter-clockwise triangles (X, Y (3, t) fixed point,
     pixel boxes ``box``, ``small`` (t,) bool: less than _SMALL pixels across, ``ok`` (t,)
-    bool: the box holds a centre), as pieces [(pix (q,) int64 pixels, own (q,) int64 the
-    triangle of each), ...]."""
+    bool: the box holds a centre), as pieces: (pix (q,) int64 pixels, own (q,) int64 the
+    triangle of each, None) from small boxes, (start, own, counts, total) spans from bigger
+    triangles (see ``_span_pass``)."""
     found = []
     sel = np.flatnonzero(small & ok)
     if sel.size:
@@ -468,7 +502,7 @@ def _small_boxes(sel, X, Y, box, W):
 
     Grouped by box shape, all of a group's centres at once, with the corners relative to the
     box's first centre: coordinates and edge functions are then integers below 2^23, which
-    float32 holds exactly. Returns [(pix, own), ...] per group."""
+    float32 holds exactly. Returns [(pix, own, None), ...] per group."""
     cmin, cmax, rmin, rmax = (np.take(v, sel) for v in box)
     shape = ((cmax - cmin) * _SMALL + (rmax - rmin)).astype(np.int8)
     perm = np.argsort(shape, kind="stable")  # a radix sort
@@ -492,54 +526,95 @@ def _small_boxes(sel, X, Y, box, W):
     for g, (s0, s1) in enumerate(zip([0, *bounds[:-1]], bounds, strict=True)):
         if s0 == s1:
             continue
-        nc, nr = g // _SMALL + 1, g % _SMALL + 1
-        jj = np.tile(np.arange(nc), nr)  # the box's centres, row by row
-        ii = np.repeat(np.arange(nr), nc)
-        jf, if_ = jj.astype(np.float32)[:, None], ii.astype(np.float32)[:, None]
-        inside = None
+        jf, if_, offset = _box_centres(g, W)
+        inside = e = tmp = None
         for k in range(3):  # (centres, triangles): the long axis last
-            e = jf * dy[k, s0:s1]
-            e += if_ * dx[k, s0:s1]
+            if e is None:
+                e = jf * dy[k, s0:s1]
+                tmp = if_ * dx[k, s0:s1]
+            else:
+                np.multiply(jf, dy[k, s0:s1], out=e)
+                np.multiply(if_, dx[k, s0:s1], out=tmp)
+            e += tmp
             e += base[k, s0:s1]
             inside = e >= 0.0 if inside is None else np.logical_and(inside, e >= 0.0, out=inside)
         pos, t = np.divmod(np.flatnonzero(inside), s1 - s0)
         t += s0
         pix = np.take(start, t)
-        pix += np.take(jj + ii * W, pos)
-        out.append((pix, np.take(order, t)))
+        pix += np.take(offset, pos)
+        out.append((pix, np.take(order, t), None))
+    return out
+
+
+@lru_cache(maxsize=64)
+def _box_centres(shape: int, W: int):
+    """The centres of a small box of shape code (columns - 1) * _SMALL + rows - 1, row by
+    row: columns and rows (c, 1) float32 relative to the first, and their pixel offsets
+    (c,) int64 in an image W wide (read-only, cached: the same few shapes every frame)."""
+    nc, nr = shape // _SMALL + 1, shape % _SMALL + 1
+    jj = np.tile(np.arange(nc), nr)
+    ii = np.repeat(np.arange(nr), nc)
+    out = jj.astype(np.float32)[:, None], ii.astype(np.float32)[:, None], jj + ii * W
+    for a in out:
+        a.flags.writeable = False
     return out
 
 
 def _spans(sel, X, Y, box, W):
     """Triangles sel, bigger ones: every row of the box gets its exact span of covered
     centres, for all triangles of a size class (box height, see _size_class) at once.
-    Returns [(pix, own), ...] per pass."""
-    cmin, cmax, rmin, rmax = (np.take(v, sel) for v in box)
-    cols = cmax - cmin + 1.0
+    Returns [(start, own, counts, total), ...] per pass (see ``_span_pass``)."""
+    # per-triangle set-up in two pooled blocks (it lives through all the passes)
+    n = len(sel)
+    per = empty_buffer((4, n))
+    rmax = np.take(box[3], sel)
+    rmin = np.take(box[2], sel)
     cls = _size_class(rmax - rmin + 1.0)
     perm = np.argsort(cls, kind="stable")  # the triangles grouped by class
     order, cls = sel[perm], cls[perm]
-    cmin, cols, rmin, rmax = cmin[perm], cols[perm], rmin[perm], rmax[perm]
-    rows = rmax - rmin + 1.0
-    first = rmin * W + cmin  # the box's first pixel
-    Xa, Ya, dx, dy = _edges(np.take(X, order, axis=1), np.take(Y, order, axis=1))
+    cmin, cols, rows, first = per
+    np.take(box[0], order, out=cmin)
+    np.take(box[1], order, out=cols)
+    cols -= cmin
+    cols += 1.0
+    np.take(box[3], order, out=rows)
+    rmin = np.take(box[2], order)
+    rows -= rmin
+    rows += 1.0
+    np.multiply(rmin, W, out=first)
+    first += cmin  # the box's first pixel
+    work = empty_buffer((4, 3, n))
+    np.take(X, order, axis=1, out=work[2])
+    np.take(Y, order, axis=1, out=work[3])
+    edges = _edges(work[2].copy(), work[3].copy(), out=work)
+    Xa, Ya, dx, dy = edges
     # top-left edges of a counter-clockwise (GL window) triangle, in image coordinates: a
     # centre exactly on any other edge is outside (a bias of one unit)
     bias = ~((dy > 0) | ((dy == 0) & (dx < 0)))
     # edge functions at the first candidate centre (cmin, rmin), exact (integers < 2^53):
     # E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a)
-    e0 = dy * (cmin * _ONE + _HALF - Xa) - dx * (rmin * _ONE + _HALF - Ya)
+    setup = empty_buffer((5, 3, n))
+    e0, step_r, neg_sc, lo_off, hi_off = setup
+    np.subtract(cmin * _ONE + _HALF, Xa, out=e0)
+    e0 *= dy
+    np.subtract(rmin * _ONE + _HALF, Ya, out=Xa)
+    Xa *= dx
+    e0 -= Xa
     e0 -= bias
-    step_c = dy * _ONE
-    step_r = -dx * _ONE
+    np.multiply(dx, -_ONE, out=step_r)
     # Span form of edge k in a box row: base + j sc >= 0 <=> j >= t (sc > 0) or j <= t
-    # (sc < 0) for t = base / -sc, the division correctly rounded, so ceil / floor are exact
-    # wherever |t| < 2^27 (beyond, the box clamps anyway). A horizontal edge (sc = 0) acts as a
-    # lower bound with sc = 2^-40: t <= 0 (no bound) when base >= 0, t >= 2^40 (empty) else.
-    sc = np.where(step_c == 0.0, 2.0**-40, step_c)
-    neg_sc = -sc
-    lo_off = np.where(sc > 0.0, 0.0, -np.inf)
-    hi_off = np.where(sc < 0.0, 0.0, np.inf)
+    # (sc < 0) for t = base / -sc (sc = 256 dy, the step along a row), the division correctly
+    # rounded, so ceil / floor are exact wherever |t| < 2^27 (beyond, the box clamps anyway).
+    # A horizontal edge (sc = 0) acts as a lower bound with sc = 2^-40: t <= 0 (no bound)
+    # when base >= 0, t >= 2^40 (empty) else.
+    sc = dy
+    sc *= _ONE
+    np.putmask(sc, sc == 0.0, 2.0**-40)
+    np.negative(sc, out=neg_sc)
+    lo_off.fill(0.0)
+    np.putmask(lo_off, sc < 0.0, -np.inf)
+    hi_off.fill(np.inf)
+    np.putmask(hi_off, sc < 0.0, 0.0)
     tri = (e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows, order)
 
     # the work: (box rows per pass, first, end, first row, rows), passes of about _CHUNK
@@ -558,42 +633,69 @@ def _spans(sel, X, Y, box, W):
     return out
 
 
+def _expand_spans(start, own, counts, pix_out, own_out, offset: int = 0) -> None:
+    """Spans (start (s,) int64 first pixel, own (s,) int32 triangle, counts (s,) int32 > 0
+    pixels) -> their pixels start_q, start_q + 1, ... in pix_out (sum counts,) int64 and the
+    triangle of each plus ``offset`` in own_out (int64), in place: running sums of the steps
+    (1 within a span, a jump at each span's start), so no temporary of the pixels' size is
+    made."""
+    if len(start) == 0:
+        return
+    at = np.cumsum(counts, dtype=np.int64)
+    at -= counts  # where each span starts in the output
+    pix_out.fill(1)
+    jump = np.empty_like(start)
+    jump[0] = start[0]
+    np.subtract(start[1:], start[:-1], out=jump[1:])
+    jump[1:] -= counts[:-1]
+    jump[1:] += 1
+    pix_out[at] = jump
+    np.cumsum(pix_out, out=pix_out)
+    own_out.fill(0)
+    jump[0] = own[0] + offset
+    np.subtract(own[1:], own[:-1], out=jump[1:])
+    own_out[at] = jump
+    np.cumsum(own_out, out=own_out)
+
+
 def _span_pass(g: slice, r0, ph, tri, W):
-    """Rows r0 .. r0 + ph of the boxes of the triangles g: exact spans, then their pixels
-    (pix (q,) int64) and whose they are (own (q,) int64, from the ``own`` of ``tri``)."""
+    """Rows r0 .. r0 + ph of the boxes of the triangles g: exact spans, as (start (s,) int64
+    each span's first pixel, own (s,) int32 its triangle, from the ``own`` of ``tri``,
+    counts (s,) int32 > 0 its pixels, their sum) (see ``_expand_spans``), triangle by
+    triangle. The work arrays are (rows, triangles): the long axis last."""
     e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows, own = tri
-    ii = np.arange(r0, r0 + ph, dtype=np.float64)[None, :]
-    lo = np.zeros((g.stop - g.start, ph))
-    hi = np.where(ii < rows[g, None], cols[g, None] - 1.0, -1.0)
+    ii = np.arange(r0, r0 + ph, dtype=np.float64)[:, None]
+    lo = np.zeros((ph, g.stop - g.start))
+    hi = np.where(ii < rows[g], cols[g] - 1.0, -1.0)
+    t = np.empty_like(lo)
+    bound = np.empty_like(lo)
     for k in range(3):
-        t = ii * step_r[k, g, None]
-        t += e0[k, g, None]  # E_k at column 0 of each row
-        t /= neg_sc[k, g, None]
-        bound = np.ceil(t)
-        bound += lo_off[k, g, None]
+        np.multiply(ii, step_r[k, g], out=t)
+        t += e0[k, g]  # E_k at column 0 of each row
+        t /= neg_sc[k, g]
+        np.ceil(t, out=bound)
+        bound += lo_off[k, g]
         np.maximum(lo, bound, out=lo)
         np.floor(t, out=t)
-        t += hi_off[k, g, None]
+        t += hi_off[k, g]
         np.minimum(hi, t, out=hi)
-    counts = np.maximum(hi - lo + 1.0, 0.0).astype(np.int64).ravel()
-    row = np.flatnonzero(counts)
-    counts = counts[row]
-    t_of = row // ph + g.start
-    # pixel p of the output belongs to row q at column lo_q + (p - start_q)
-    start = (first[t_of] + (row % ph + r0) * W + lo.ravel()[row]).astype(np.int64)
-    start -= np.cumsum(counts) - counts
-    pix = np.repeat(start, counts)
-    pix += np.arange(len(pix), dtype=np.int64)
-    return pix, np.repeat(own[t_of], counts)
+    hi -= lo
+    hi += 1.0  # the covered centres of each row (<= 0: none)
+    tl, i_of = np.nonzero(hi.T > 0.0)  # triangle by triangle
+    counts = hi[i_of, tl].astype(np.int32)
+    t_of = tl + g.start
+    start = first[t_of] + lo[i_of, tl]
+    start += (i_of + r0) * W
+    return start.astype(np.int64), own[t_of].astype(np.int32), counts, int(counts.sum())
 
 
-def _screen_planes(X, Y, A) -> np.ndarray:
+def _screen_planes(X, Y, A, out=None) -> np.ndarray:
     """(3 corners, 3, t) screen-linear barycentric planes (see ``Fragments``) of
     counter-clockwise triangles: b_k = E_k / A with the exact edge function
     E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a) of edge k (from corner
-    a = k + 1 to k + 2). X, Y: three (t,) rows each."""
+    a = k + 1 to k + 2). X, Y: three (t,) rows each; out: a (3, 3, t) array to fill."""
     inv_a = 1.0 / A
-    planes = np.empty((3, 3, len(A)))
+    planes = np.empty((3, 3, len(A))) if out is None else out
     for k in range(3):
         a, b = (k + 1) % 3, (k + 2) % 3
         dx = X[b] - X[a]
@@ -612,11 +714,14 @@ def _screen_planes(X, Y, A) -> np.ndarray:
     return planes
 
 
-def _depth_plane(Z, screen) -> np.ndarray:
+def _depth_plane(Z, screen, out=None) -> np.ndarray:
     """(3, t) window-z plane: z_0 + (z_1 - z_0) b_1 + (z_2 - z_0) b_2 (exactly z_0 where the
-    corners' depths are equal, so equal-depth triangles tie exactly)."""
+    corners' depths are equal, so equal-depth triangles tie exactly). out: (3, t) to fill."""
     dz1, dz2 = Z[1] - Z[0], Z[2] - Z[0]
-    plane = screen[1] * dz1 + screen[2] * dz2
+    plane = np.empty(screen.shape[1:]) if out is None else out
+    for i in range(3):
+        np.multiply(screen[1, i], dz1, out=plane[i])
+        plane[i] += screen[2, i] * dz2
     plane[0] += Z[0]
     return plane
 
@@ -624,7 +729,11 @@ def _depth_plane(Z, screen) -> np.ndarray:
 def _ccw(cs: _Corners, tri, back) -> np.ndarray:
     """(3, k) the vertex rows of triangles tri, counter-clockwise: back faces with corners 1
     and 2 swapped."""
-    T = cs.tris[:, tri]
+    rows = cs.tris.T  # usually the faces (m, 3) themselves: whole rows gather fastest
+    if rows.flags.c_contiguous:
+        T = np.ascontiguousarray(np.take(rows, tri, axis=0).T)
+    else:
+        T = cs.tris[:, tri]
     if back.any():
         T[1, back], T[2, back] = T[2, back], T[1, back].copy()
     return T
@@ -686,29 +795,32 @@ def _fragments(pix, own, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
     seen[own] = True
     vis = np.flatnonzero(seen)
     local = np.cumsum(seen) - 1
-    pixel_tri = np.take(local, own)
+    pixel_tri = np.take(local, own, out=empty_buffer(len(own), np.int64), mode="clip")
     orig = tri[vis]
     A, back = A[vis], back[vis]
     T = _ccw(cs, orig, back)
     # planes of the counter-clockwise corners, from 1-D gathers, a range of triangles at a
     # time (little temporary memory)
     n = len(vis)
-    persp = np.empty((3, 3, n))
-    depth = np.empty((3, n))
-    iw = cs.IW[T]
+    persp = empty_buffer((3, 3, n))
+    iw = np.take(cs.IW, T, out=empty_buffer(T.shape), mode="clip")
     for s0 in range(0, n, _RANGE):
         sl = slice(s0, s0 + _RANGE)
         Tc = T[:, sl]
-        screen = _screen_planes([cs.X[t] for t in Tc], [cs.Y[t] for t in Tc], A[sl])
-        depth[:, sl] = _depth_plane([cs.Z[t] for t in Tc], screen)
-        np.multiply(screen, iw[:, None, sl], out=persp[:, :, sl])
+        # the screen planes, written where the perspective ones go, then weighted there
+        screen = persp[:, :, sl]
+        XY = np.take(cs.XY, Tc, axis=0)  # (3, t, 2)
+        _screen_planes(XY[..., 0], XY[..., 1], A[sl], out=screen)
+        screen *= iw[:, None, sl]
     clip_rows = np.zeros(0, dtype=np.int64)
     clip_screen = np.zeros((3, 3, 0))
+    clip_depth = np.zeros((3, 0))
     if cs.clipped.size:  # triangles that came out of clipping keep their screen planes
         pos = np.minimum(np.searchsorted(cs.clipped, orig), len(cs.clipped) - 1)
         clip_rows = np.flatnonzero(cs.clipped[pos] == orig)
         Tc = T[:, clip_rows]
         clip_screen = _screen_planes([cs.X[t] for t in Tc], [cs.Y[t] for t in Tc], A[clip_rows])
+        clip_depth = _depth_plane([cs.Z[t] for t in Tc], clip_screen)
         b = back[clip_rows]
         clip_screen[1, :, b], clip_screen[2, :, b] = (
             clip_screen[2, :, b],
@@ -739,7 +851,8 @@ def _fragments(pix, own, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
         tri_back=back,
         tri_persp=persp,
         tri_iw=iw,
-        tri_depth=depth,
+        vertex_z=cs.Z,
         clip_rows=clip_rows,
         clip_screen=clip_screen,
+        clip_depth=clip_depth,
     )

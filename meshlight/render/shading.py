@@ -17,11 +17,14 @@ All functions return (P, 3) colours in [0, 1] for the covered pixels, in the ord
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from ..scene import LightModel, Material
+from .buffers import empty_buffer
+from .camera import transform_rows
 from .interpolate import at_pixels, corner_planes, weight_planes
 from .lighting import EyeLights, light
 from .raster import Fragments
@@ -29,18 +32,47 @@ from .raster import Fragments
 
 @dataclass(frozen=True, eq=False)
 class EyeMesh:
-    """A mesh in eye space: ``points`` (n, 3) float64, ``faces`` (m, 3) int64, unit
-    ``normals`` (k, 3) float64 or None, and ``normal_faces`` (m, 3) int64 (for each corner
-    its row of ``normals``) or None when the normals are per vertex (k == n)."""
+    """A mesh seen from a camera: world-space ``vertices`` (n, 3) float64, ``faces`` (m, 3)
+    int64, unit ``world_normals`` (k, 3) float64 or None, ``normal_faces`` (m, 3) int64 (for
+    each corner its row of the normals) or None when the normals are per vertex (k == n),
+    and ``view`` (4, 4) the world -> eye matrix (a rigid motion, as gluLookAt's: normals
+    turn with its upper 3 x 3).
 
-    points: np.ndarray
+    Eye space on demand, so only what is lit is transformed: ``points`` (n, 3) and
+    ``normals`` (k, 3) all rows (cached), ``points_at(rows)`` and ``normals_at(rows)``
+    (r, 3) some rows (column-major, as the lighting kernel likes them)."""
+
+    vertices: np.ndarray
     faces: np.ndarray
-    normals: np.ndarray | None = None
+    world_normals: np.ndarray | None = None
     normal_faces: np.ndarray | None = None
+    view: np.ndarray = field(default_factory=lambda: np.eye(4))
 
     @property
     def corner_normals(self) -> np.ndarray:
         return self.faces if self.normal_faces is None else self.normal_faces
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(3, 3) the view's rotation: eye-space direction = rotation @ world direction."""
+        return self.view[:3, :3]
+
+    def points_at(self, rows: np.ndarray | None = None) -> np.ndarray:
+        v = self.vertices if rows is None else np.take(self.vertices, rows, axis=0)
+        return transform_rows(self.view, v.T, 3).T
+
+    def normals_at(self, rows: np.ndarray | None = None) -> np.ndarray:
+        nrm = self.world_normals
+        v = nrm if rows is None else np.take(nrm, rows, axis=0)
+        return transform_rows(self.view, v.T, 3, rotate_only=True).T
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        return np.ascontiguousarray(self.points_at())
+
+    @cached_property
+    def normals(self) -> np.ndarray:
+        return np.ascontiguousarray(self.normals_at())
 
 
 def _needs_points(lights: EyeLights, light_model: LightModel) -> bool:
@@ -124,7 +156,7 @@ def shade_gouraud(
     args = (lights, material, light_model, reflection, need_p)
     back = frags.tri_back
     if mesh.normal_faces is None:  # per-vertex normals: light the vertices in use
-        n = len(mesh.points)
+        n = len(mesh.vertices)
         corners = frags.tri_corners  # (3, T)
         table = np.zeros((3, 2 * n if two else n), dtype=np.float32)
         sides = [(back, -1.0, n), (~back, 1.0, 0)] if two else [(None, 1.0, 0)]
@@ -135,17 +167,18 @@ def shade_gouraud(
             used = np.zeros(n, dtype=bool)
             used[c] = True
             idx = np.flatnonzero(used)
-            nrm = mesh.normals[idx]
+            nrm = mesh.normals_at(idx)
             if sign < 0:
                 nrm = -nrm
-            table[:, offset + idx] = _lit(mesh.points[idx] if need_p else None, nrm, *args).T
+            table[:, offset + idx] = _lit(mesh.points_at(idx) if need_p else None, nrm, *args).T
         rows = corners + n * back if two else corners
     else:  # per-corner normals: light each distinct (position, normal) pair in use
         pv, pn = frags.tri_corners, mesh.normal_faces[frags.tri_face].T
-        code = pv * np.int64(len(mesh.normals)) + pn
+        k = len(mesh.world_normals)
+        code = pv * np.int64(k) + pn
         uniq, inverse = np.unique(code, return_inverse=True)
-        pts = mesh.points[uniq // len(mesh.normals)] if need_p else None
-        nrm = mesh.normals[uniq % len(mesh.normals)]
+        pts = mesh.points_at(uniq // k) if need_p else None
+        nrm = mesh.normals_at(uniq % k)
         table = _lit(pts, nrm, *args)
         if two:
             table = np.concatenate([table, _lit(pts, -nrm, *args)])
@@ -155,6 +188,18 @@ def shade_gouraud(
             rows = rows + len(uniq) * back
     out = frags.evaluate(corner_planes(planes, table, rows), denominator, np.float32).T
     return np.clip(out, 0.0, 1.0, out=out)  # weights sum to 1 up to rounding
+
+
+def _rotate_planes(R: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """Planes (3, 3, T) of a vector's x, y, z -> those of R (3, 3) @ the vector."""
+    out = empty_buffer(planes.shape)
+    tmp = empty_buffer(planes.shape[1:])
+    for i in range(3):
+        np.multiply(planes[0], R[i, 0], out=out[i])
+        for j in (1, 2):
+            np.multiply(planes[j], R[i, j], out=tmp)
+            out[i] += tmp
+    return out
 
 
 def shade_phong(
@@ -172,9 +217,10 @@ def shade_phong(
         rows = frags.tri_corners
     else:
         rows = np.ascontiguousarray(mesh.normal_faces[frags.tri_face].T)
-    # the normal's direction needs no division by the weights' sum (positive)
-    table = np.ascontiguousarray(mesh.normals.T)
-    nrm = frags.evaluate(corner_planes(planes, table, rows), dtype=np.float32)
+    # the normal's direction needs no division by the weights' sum (positive); the planes
+    # of the world-space normals are turned into eye space (T of them, not every vertex)
+    world = corner_planes(planes, np.ascontiguousarray(mesh.world_normals.T), rows)
+    nrm = frags.evaluate(_rotate_planes(mesh.rotation, world), dtype=np.float32)
     length = np.sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2])
     nrm /= np.where(length > 0, length, 1.0)
     if light_model.two_side:

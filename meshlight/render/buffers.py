@@ -1,0 +1,133 @@
+"""Recycled memory for the renderer's big per-frame arrays (images, per-pixel fragment arrays,
+scratch): ``empty_buffer`` hands them out from a bounded pool (``BufferPool``, at most 64 MB),
+and ``iota`` gives a per-frame arange without per-frame memory.
+
+This is the one piece of module-level state the renderer keeps, and it holds memory, not
+results: what it hands out is uninitialised, as from ``np.empty``, so no output depends on
+it. It exists because glibc returns freed heap memory to the OS after each frame, and
+page-faulting it back in cost up to a third of a small frame (benchmarks/render.py prints
+the faults per frame).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+
+import numpy as np
+
+
+class BufferPool:
+    """Recycled memory for big arrays that every frame makes again.
+
+    glibc gives freed heap memory back to the OS after a frame, so the next frame's arrays
+    page-fault their memory in again (about 2.5 us per 4 kB page here: a third of a small
+    frame). ``empty`` hands out arrays (views) of buffers the pool keeps, and a buffer is
+    handed out again only when no array refers to it any more: its reference count (CPython)
+    is back to the pool's own, so nobody can see its memory change. Arrays are therefore
+    safe to keep (an Image, a Fragments record): a kept buffer is simply not reused.
+
+    Bounds: only requests of ``min_bytes`` to ``max_bytes // 4`` are pooled (others are plain
+    ``np.empty``); the pool refers to at most ``max_bytes`` of buffers (in use or idle),
+    dropping the least recently used idle ones first and forgetting in-use ones (their owners
+    keep them) when a new buffer would not fit. A buffer serves requests from 4/5 of its
+    size up to its size. Thread-safe (one lock around the search).
+    """
+
+    def __init__(self, max_bytes: int = 64 << 20, min_bytes: int = 128 << 10):
+        self.max_bytes = max_bytes
+        self.min_bytes = min_bytes
+        self._lock = threading.Lock()
+        self._buffers: list[np.ndarray] = []  # flat uint8, least recently used first
+        # the count of a buffer only the list refers to, as ``_free`` sees it (2 on CPython
+        # 3.11: the list's and the argument's), measured rather than assumed, and checked to
+        # grow by one for each further reference
+        probe = np.empty(1, np.uint8)
+        self._buffers.append(probe)
+        held = self._count(0)
+        del probe
+        self._idle = self._count(0)
+        self._buffers.pop()
+        if held != self._idle + 1:
+            raise RuntimeError("BufferPool: reference counts do not behave as expected")
+
+    def _count(self, i: int) -> int:
+        return sys.getrefcount(self._buffers[i])
+
+    def _free(self, i: int) -> bool:
+        return self._count(i) == self._idle
+
+    def empty(self, shape, dtype=np.float64) -> np.ndarray:
+        """An uninitialised C-contiguous array of ``shape`` and ``dtype`` (as ``np.empty``)."""
+        shape = (shape,) if isinstance(shape, int | np.integer) else tuple(shape)
+        dtype = np.dtype(dtype)
+        nbytes = math.prod(shape) * dtype.itemsize
+        if not self.min_bytes <= nbytes <= self.max_bytes // 4:
+            return np.empty(shape, dtype)
+        with self._lock:
+            best, best_size = -1, 0
+            for i in range(len(self._buffers)):  # (no loop variable may refer to a buffer)
+                size = self._buffers[i].nbytes
+                fits = nbytes <= size <= nbytes + nbytes // 4 + 4096
+                if fits and (best < 0 or size < best_size) and self._free(i):
+                    best, best_size = i, size
+            if best < 0:
+                buf = np.empty(-(-nbytes // 4096) * 4096, np.uint8)
+                self._make_room(buf.nbytes)
+            else:
+                buf = self._buffers.pop(best)
+            self._buffers.append(buf)
+            return buf[:nbytes].view(dtype).reshape(shape)
+
+    def _make_room(self, nbytes: int) -> None:
+        """Forget buffers (idle ones first, least recently used first) until ``nbytes``
+        more fit under ``max_bytes``."""
+        total = sum(b.nbytes for b in self._buffers) + nbytes
+        if total <= self.max_bytes:
+            return
+        n = len(self._buffers)
+        idle = [i for i in range(n) if self._free(i)]
+        drop = set()
+        for i in idle + [i for i in range(n) if i not in set(idle)]:
+            if total <= self.max_bytes:
+                break
+            total -= self._buffers[i].nbytes
+            drop.add(i)
+        self._buffers[:] = [b for i, b in enumerate(self._buffers) if i not in drop]
+
+    def held_bytes(self) -> int:
+        """Bytes of the buffers the pool refers to (in use or idle)."""
+        with self._lock:
+            return sum(b.nbytes for b in self._buffers)
+
+    def clear(self) -> None:
+        """Forget every buffer (in-use ones stay with their owners)."""
+        with self._lock:
+            self._buffers.clear()
+
+
+BUFFERS = BufferPool()
+"""The renderer's pool (at most 64 MB; see ``BufferPool``)."""
+
+
+_IOTA = [np.arange(0)]
+_IOTA_MAX = 1 << 21  # elements (16 MB)
+
+
+def iota(n: int) -> np.ndarray:
+    """``np.arange(n)`` (intp), read-only, from a cached arange of up to 2^21 elements
+    (longer ones are made afresh): a per-frame index array without per-frame memory."""
+    if n > _IOTA_MAX:
+        return np.arange(n)
+    a = _IOTA[0]
+    if len(a) < n:
+        a = np.arange(max(n, 2 * len(a)) if 2 * len(a) <= _IOTA_MAX else n)
+        a.flags.writeable = False
+        _IOTA[0] = a  # (a plain swap: readers keep whichever array they took)
+    return a[:n]
+
+
+def empty_buffer(shape, dtype=np.float64) -> np.ndarray:
+    """``np.empty(shape, dtype)`` with the memory recycled across frames (``BUFFERS``)."""
+    return BUFFERS.empty(shape, dtype)
