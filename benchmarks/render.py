@@ -16,24 +16,19 @@ minimum of the runs is printed beside the median: on a shared machine it is the 
 estimate. Peak memory is measured in a fresh subprocess (resource.getrusage maxrss), after
 building the mesh and after rendering.
 
-Memory churn: glibc returns freed heap memory to the OS after every frame by default (heap
-top above M_TRIM_THRESHOLD, which it keeps at twice the largest array freed so far: a few
-MB), so each meshlight frame page-faults its working set (tens of MB) in again; on this
-machine that is up to half of a frame's time. --keep-heap sets M_TRIM_THRESHOLD = 256 MB
-and M_MMAP_THRESHOLD = 32 MB through mallopt (as a long-running renderer would, or
-MALLOC_TRIM_THRESHOLD_ / MALLOC_MMAP_THRESHOLD_ in the environment); the setting in force is
-printed. meshlight keeps its big per-frame arrays in a bounded pool of its own
-(``meshlight.render.buffers.BUFFERS``), so its frames should need few page faults either way:
-the "faults" column is the median number of minor page faults per meshlight frame.
+Memory churn: glibc returns freed heap memory to the OS after every frame, so a renderer that
+allocates its per-frame arrays afresh page-faults its working set (tens of MB) in again each
+frame; on this machine that was up to half of a frame's time. meshlight keeps its big
+per-frame arrays in a bounded pool of its own (``meshlight.render.buffers.BUFFERS``); the
+"faults" column is the median number of minor page faults per meshlight frame.
 
-Run: .venv/bin/python benchmarks/render.py [--repeats 7] [--no-memory] [--keep-heap]
-[--strict] (--strict: exit status 1 if a target is missed).
+Run: .venv/bin/python benchmarks/render.py [--repeats 7] [--no-memory] [--strict]
+(--strict: exit status 1 if a target is missed).
 """
 
 from __future__ import annotations
 
 import argparse
-import ctypes
 import json
 import os
 import resource
@@ -114,34 +109,17 @@ def _peak_memory(scene: Scene) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _keep_heap() -> str:
-    """mallopt(M_TRIM_THRESHOLD, 256 MB), mallopt(M_MMAP_THRESHOLD, 32 MB): what was done."""
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError as e:
-        return f"not set ({e})"
-    ok = libc.mallopt(-1, 256 << 20) == 1 and libc.mallopt(-3, 32 << 20) == 1
-    return "M_TRIM_THRESHOLD=256MB M_MMAP_THRESHOLD=32MB" if ok else "mallopt failed: not set"
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7, help="timed runs per case (median)")
     ap.add_argument("--no-memory", action="store_true", help="skip the level-8 memory run")
-    ap.add_argument(
-        "--keep-heap",
-        action="store_true",
-        help="keep freed memory in the process between frames (mallopt; see above)",
-    )
     ap.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
     args = ap.parse_args(argv)
-    heap = _keep_heap() if args.keep_heap else "glibc defaults"
     ok, why = opengl_available()
     if not ok:
         print(f"error: {why}", file=sys.stderr)
         return 2
     print(f"Mesa: {why}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', '(default)')}")
-    print(f"malloc: {heap}")
     print(f"median of {args.repeats} runs after one warm-up\n")
 
     rows, missed = [], []
