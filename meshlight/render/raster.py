@@ -14,14 +14,16 @@ How (the way GPUs and Mesa's llvmpipe do it):
   sub-pixel triangles included.
 - Front faces are counter-clockwise in GL's window (y up), as glFrontFace(GL_CCW).
 - Triangles less than ``_SMALL`` (4) pixels across (most of a fine mesh) are grouped by the
-  shape of their pixel box and every centre of the box is tested, all of a group at once;
-  with the corners taken relative to the box the edge functions are small integers, exact
-  in float32. Bigger triangles are binned by the size class of their box's height (1, 2, 3,
-  4, 6, 8, 12, ...) and every row of the box gets its exact span of covered centres from the
-  three edge functions (a centre is covered iff it lies in all three half-rows), for all
-  triangles of a class at once by broadcasting, and only the covered pixels are enumerated.
-  Triangles whose bounding box holds no pixel centre, back faces (when culled) and zero-area
-  triangles are dropped before any per-pixel work.
+  shape of their pixel box (one counting sort) and every centre of the box is tested, all
+  of a group at once; with the corners taken relative to the box the edge functions are
+  small integers, exact in float32. Bigger triangles are binned by the size class of their
+  box's height (1, 2, 3, 4, 6, 8, 12, ...; small classes merged into the next when that
+  saves a pass) and every row of the box gets its exact span of covered centres from the
+  three edge functions (a centre is covered iff it lies in all three half-rows: one edge
+  bounds the span on the left, one on the right, the third either), for all triangles of a
+  class at once by broadcasting, in passes of up to ``_CELLS`` box rows, and only the
+  covered pixels are enumerated. Triangles whose bounding box holds no pixel centre, back
+  faces (when culled) and zero-area triangles are dropped before any per-pixel work.
 - Depth (GL_LESS): only pixels with more than one candidate need a test (on a closed mesh
   with culled back faces, none). There window z is interpolated linearly in window space (as
   GL), packed into one int64 key per candidate, (depth quantised to 30 bits) << 32 |
@@ -45,7 +47,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from ..errors import MeshlightError
-from .buffers import empty_buffer
+from .buffers import empty_buffer, iota
 from .clip import FRUSTUM, NEEDS_CLIP, clip_triangles, cutting_planes, guard_band, outcodes
 
 SUBPIXEL_BITS = 8
@@ -55,7 +57,8 @@ _DEPTH_BITS = 30
 _DEPTH_SCALE = float(1 << _DEPTH_BITS)
 _EMPTY = np.iinfo(np.int64).max
 _SMALL = 4  # triangles less than _SMALL pixels across get every centre of their box tested
-_CHUNK = 1 << 16  # box pixels (rows x columns) per span pass, to bound temporary memory
+_CELLS = 1 << 16  # box rows (rows x triangles) per span pass, to bound its temporaries
+_MERGE = 4096  # box rows a small size class may be padded by to save a span pass
 # window coordinates stay within the guard band, at most 2^16 pixels from the image (clip.py),
 # so fixed-point coordinates, their differences and edge functions are integers below 2^53
 MAX_SIZE = 1 << 16
@@ -74,9 +77,9 @@ _PIXEL_CHUNK = 1 << 16  # pixels per pass of per-pixel work, to bound its tempor
 class Fragments:
     """What the rasterizer saw at the pixel centres of a ``height`` x ``width`` image.
 
-    Stored per covered pixel (P of them, in the rasterizer's order: grouped by triangle, the
-    same for any number of threads; all per-pixel results of interpolation and shading come
-    in this order):
+    Stored per covered pixel (P of them, in the rasterizer's order: by pass, small-box
+    centres then spans triangle by triangle, the same for any number of threads; all
+    per-pixel results of interpolation and shading come in this order):
     - ``pixels`` (P,) int64 flat indices r * width + c, each covered pixel once;
     - ``pixel_tri`` (P,) int64 the visible triangle: a row of the triangle tables below.
 
@@ -253,11 +256,6 @@ def _in_chunks(run, n: int) -> None:
             run(sl)
 
 
-def _snap(v: np.ndarray) -> np.ndarray:
-    """Window coordinates in pixels -> fixed point (integers held in float64)."""
-    return np.rint(v * _ONE)
-
-
 def _size_class(extent: np.ndarray) -> np.ndarray:
     """The smallest of 1, 2, 3, 4, 6, 8, 12, 16, 24, ... (powers of two and 3/4 of them)
     >= extent (extent >= 1, float), as int32: boxes are padded by less than half."""
@@ -295,15 +293,23 @@ class _Corners:
 
 
 def _window(clip4: np.ndarray, width: int, height: int):
-    """Clip coordinates as 4 rows (x, y, z, w), w > 0 -> (XY (n, 2) fixed point, z window,
-    1/w)."""
+    """Clip coordinates as 4 rows (x, y, z, w), w > 0 -> (XY (n, 2) fixed point (pixels
+    times 2^SUBPIXEL_BITS, rounded to integers held in float64), z window, 1/w)."""
     inv_w = 1.0 / clip4[3]
     xy = np.empty((len(inv_w), 2))
-    x = (clip4[0] * inv_w + 1.0) * (0.5 * width)
-    xy[:, 0] = _snap(x)
-    y = (1.0 - clip4[1] * inv_w) * (0.5 * height)
-    xy[:, 1] = _snap(y)
-    z = (clip4[2] * inv_w + 1.0) * 0.5
+    # snapped to fixed point: x 256 = (x_ndc + 1) (0.5 width 256), exactly as (x_ndc + 1)
+    # (0.5 width) then 256 (scaling by 2^8 is exact), rounded to the nearest integer
+    t = np.multiply(clip4[0], inv_w)
+    t += 1.0
+    t *= 0.5 * width * _ONE
+    np.rint(t, out=xy[:, 0])
+    np.multiply(clip4[1], inv_w, out=t)
+    np.subtract(1.0, t, out=t)
+    t *= 0.5 * height * _ONE
+    np.rint(t, out=xy[:, 1])
+    z = np.multiply(clip4[2], inv_w)
+    z += 1.0
+    z *= 0.5
     return xy, z, inv_w
 
 
@@ -409,22 +415,33 @@ def rasterize(
     # pieces of all ranges, then the spans of all ranges
     offsets = np.cumsum([0] + [len(d[0]) for d in done]).tolist()
     pieces = [(f, off) for d, off in zip(done, offsets, strict=False) for f in d[3]]
-    found = [(f, off) for f, off in pieces if f[2] is None]
-    spans = [(f, off) for f, off in pieces if f[2] is not None]
-    n_found = sum(len(f[0]) for f, _ in found)
-    n = n_found + sum(f[3] for f, _ in spans)
+    found = [(f, off) for f, off in pieces if len(f) == 5]
+    spans = [(f, off) for f, off in pieces if len(f) == 4]
+    n = sum(len(f[0]) for f, _ in found) + sum(f[3] for f, _ in spans)
     pix = empty_buffer(n, np.int64)
     own = empty_buffer(n, np.int64)
     at = 0
-    for (p, o, _), offset in found:
-        pix[at : at + len(p)] = p
-        np.add(o, offset, out=own[at : at + len(p)])
-        at += len(p)
-    for (start, rows_own, counts, total), offset in spans:
-        _expand_spans(start, rows_own, counts, pix[at : at + total], own[at : at + total], offset)
+    for f, offset in found:
+        q = len(f[0])
+        _write_boxes(f, pix[at : at + q], own[at : at + q], offset)
+        at += q
+    # the triangles with a candidate (usually the visible ones), marked from the spans
+    # rather than their pixels; own then becomes their rows among them
+    seen = np.zeros(len(tri), dtype=bool)
+    seen[own[:at]] = True
+    spans = [
+        (start, rows_own + offset, counts, total)
+        for (start, rows_own, counts, total), offset in spans
+    ]
+    for _, rows_own, _, _ in spans:
+        seen[rows_own] = True
+    local = np.cumsum(seen) - 1
+    np.take(local, own[:at], out=own[:at], mode="clip")
+    for start, rows_own, counts, total in spans:
+        _expand_spans(start, local[rows_own], counts, pix[at : at + total], own[at : at + total])
         at += total
-    pix, own = _visibility(pix, own, cs, tri, A, back, W, H)
-    return _fragments(pix, own, tri, A, back, cs, faces, W, H)
+    pix, own, vis = _visibility(pix, own, np.flatnonzero(seen), cs, tri, A, back, W, H)
+    return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H)
 
 
 def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, H: int):
@@ -432,36 +449,50 @@ def _raster_range(cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, 
 
     Returns (tri (k,) the kept triangles (ascending, indices into cs.tris), A (k,) twice
     their fixed-point area (> 0), back (k,) bool: clockwise, scanned with corners 1 and 2
-    swapped (see ``_ccw``), and the candidates as a list of pieces (see ``_scan``: pixels
-    whose centre a triangle covers and that triangle as a row of tri, or spans of them)).
+    swapped (see ``_ccw``), and the candidates as a list of pieces (see ``_scan``: the
+    covered pixel centres, each with its triangle as a row of tri, or spans of them)).
+    The corners stay as (3, k, 2) arrays of x, y pairs (whole pairs gather fastest).
     """
     T = cs.tris[:, lo:hi]
     XY = np.take(cs.XY, T, axis=0, out=empty_buffer((*T.shape, 2)), mode="clip")  # (3, t, 2)
-    X, Y = XY[..., 0], XY[..., 1]
-    # orientation: A > 0 <=> counter-clockwise in GL's window (y up) <=> front facing
-    A = (Y[1] - Y[0]) * (X[2] - X[0]) - (X[1] - X[0]) * (Y[2] - Y[0])
+    # orientation: A > 0 <=> counter-clockwise in GL's window (y up) <=> front facing, for
+    # A = (Y1 - Y0)(X2 - X0) - (X1 - X0)(Y2 - Y0) = -Im(conj(u) v), u = Z1 - Z0, v = Z2 - Z0
+    # with Z = X + iY (exact: integer products below 2^53); pooled temporaries (the big
+    # per-range arrays below too): no page faults
+    Z = XY.view(np.complex128)[..., 0]
+    u, v = empty_buffer((2, T.shape[1]), np.complex128)
+    np.subtract(Z[1], Z[0], out=u)
+    np.subtract(Z[2], Z[0], out=v)
+    np.conjugate(u, out=u)
+    u *= v
+    A = np.negative(u.imag, out=empty_buffer(T.shape[1]))
     tri = np.flatnonzero(A > 0 if cull_backfaces else A != 0)
-    X, Y, A = (np.take(v, tri, axis=-1) for v in (X, Y, A))
-    # pixel bounding box of the candidate centres, clamped to the image
-    x0 = np.minimum(np.minimum(X[0], X[1]), X[2])
-    x1 = np.maximum(np.maximum(X[0], X[1]), X[2])
-    y0 = np.minimum(np.minimum(Y[0], Y[1]), Y[2])
-    y1 = np.maximum(np.maximum(Y[0], Y[1]), Y[2])
-    # small: less than _SMALL pixels across, so at most _SMALL x _SMALL centres in the box
-    small = (x1 - x0 < _SMALL * _ONE) & (y1 - y0 < _SMALL * _ONE)
-    inv = 1.0 / _ONE
-    cmin = np.maximum(np.ceil((x0 - _HALF) * inv), 0.0)
-    cmax = np.minimum(np.floor((x1 - _HALF) * inv), W - 1)
-    rmin = np.maximum(np.ceil((y0 - _HALF) * inv), 0.0)
-    rmax = np.minimum(np.floor((y1 - _HALF) * inv), H - 1)
-    box = (cmin, cmax, rmin, rmax)
-    ok = (cmin <= cmax) & (rmin <= rmax)  # else no pixel centre in the box: nothing to scan
+    XY = np.take(XY, tri, axis=1, out=empty_buffer((3, len(tri), 2)), mode="clip")
+    A = np.take(A, tri)
     back = A < 0
     if back.any():  # make every kept triangle counter-clockwise: swap corners 1 and 2
-        for v in (X, Y):
-            v[1, back], v[2, back] = v[2, back], v[1, back].copy()
+        XY[1, back], XY[2, back] = XY[2, back], XY[1, back].copy()
         A = np.abs(A)
-    return tri + lo, A, back, _scan(X, Y, box, small, ok, W)
+    # pixel bounding box (k, 2) of the candidate centres, (column, row) pairs, clamped to
+    # the image; small: less than _SMALL pixels across (at most _SMALL x _SMALL centres)
+    bmin, bmax = empty_buffer((2, len(tri), 2))
+    np.minimum(np.minimum(XY[0], XY[1], out=bmin), XY[2], out=bmin)
+    np.maximum(np.maximum(XY[0], XY[1], out=bmax), XY[2], out=bmax)
+    small = np.subtract(bmax, bmin) < _SMALL * _ONE
+    small = small[:, 0] & small[:, 1]
+    inv = 1.0 / _ONE
+    bmin -= _HALF
+    bmin *= inv
+    np.ceil(bmin, out=bmin)
+    np.maximum(bmin, 0.0, out=bmin)
+    bmax -= _HALF
+    bmax *= inv
+    np.floor(bmax, out=bmax)
+    for i, end in enumerate((W - 1, H - 1)):  # (a last axis of 2 broadcasts slowly)
+        np.minimum(bmax[:, i], end, out=bmax[:, i])
+    ok = bmin <= bmax  # else no pixel centre in the box: nothing to scan
+    ok = ok[:, 0] & ok[:, 1]
+    return tri + lo, A, back, _scan(XY, bmin, bmax, small, ok, W, H)
 
 
 def _edges(X: np.ndarray, Y: np.ndarray, out=None):
@@ -481,160 +512,194 @@ def _edges(X: np.ndarray, Y: np.ndarray, out=None):
     return Xa, Ya, dx, dy
 
 
-def _scan(X, Y, box, small, ok, W):
-    """The pixel centres covered by counter-clockwise triangles (X, Y (3, t) fixed point,
-    pixel boxes ``box``, ``small`` (t,) bool: less than _SMALL pixels across, ``ok`` (t,)
-    bool: the box holds a centre), as pieces: (pix (q,) int64 pixels, own (q,) int64 the
-    triangle of each, None) from small boxes, (start, own, counts, total) spans from bigger
-    triangles (see ``_span_pass``)."""
+def _scan(XY, bmin, bmax, small, ok, W, H):
+    """The pixel centres covered by counter-clockwise triangles (XY (3, t, 2) fixed point,
+    pixel boxes from bmin to bmax (t, 2) (column, row), ``small`` (t,) bool: less than
+    _SMALL pixels across, ``ok`` (t,) bool: the box holds a centre), as pieces: covered
+    centres of small boxes (5-tuples, see ``_write_boxes``) and spans of bigger triangles
+    (4-tuples, see ``_span_pass``), the triangles as rows of the t.
+
+    One stable counting sort groups the triangles: small boxes by shape (code
+    (columns - 1) * _SMALL + rows - 1), then the bigger ones (in order), then the empty."""
+    n_shapes = _SMALL * _SMALL
+    code = np.subtract(bmax, bmin)
+    key = code[:, 0] * _SMALL
+    key += code[:, 1]
+    np.putmask(key, ~small, n_shapes)
+    np.putmask(key, ~ok, n_shapes + 1)
+    key = key.astype(np.int8)
+    perm = np.argsort(key, kind="stable")  # a radix sort
+    bounds = np.cumsum(np.bincount(key, minlength=n_shapes + 2)).tolist()
     found = []
-    sel = np.flatnonzero(small & ok)
-    if sel.size:
-        found += _small_boxes(sel, X, Y, box, W)
-    sel = np.flatnonzero(~small & ok)
-    if sel.size:
-        found += _spans(sel, X, Y, box, W)
+    if bounds[n_shapes - 1]:
+        found += _small_boxes(perm[: bounds[n_shapes - 1]], bounds[:n_shapes], XY, bmin, W)
+    if bounds[n_shapes] > bounds[n_shapes - 1]:
+        found += _spans(perm[bounds[n_shapes - 1] : bounds[n_shapes]], XY, bmin, bmax, W, H)
     return found
 
 
-def _small_boxes(sel, X, Y, box, W):
-    """Triangles sel, less than _SMALL pixels across: test every centre of their boxes.
+def _small_boxes(order, bounds, XY, bmin, W):
+    """Triangles ``order``, less than _SMALL pixels across, grouped by box shape (group g
+    ends at bounds[g]): test every centre of their boxes.
 
-    Grouped by box shape, all of a group's centres at once, with the corners relative to the
-    box's first centre: coordinates and edge functions are then integers below 2^23, which
-    float32 holds exactly. Returns [(pix, own, None), ...] per group."""
-    cmin, cmax, rmin, rmax = (np.take(v, sel) for v in box)
-    shape = ((cmax - cmin) * _SMALL + (rmax - rmin)).astype(np.int8)
-    perm = np.argsort(shape, kind="stable")  # a radix sort
-    order = sel[perm]
-    bounds = np.cumsum(np.bincount(shape, minlength=_SMALL * _SMALL)).tolist()
-    cmin, rmin = cmin[perm], rmin[perm]
-    Xr = np.take(X, order, axis=1)
-    Xr -= cmin * _ONE + _HALF
-    Yr = np.take(Y, order, axis=1)
-    Yr -= rmin * _ONE + _HALF
-    Xa, Ya, dx, dy = _edges(Xr.astype(np.float32), Yr.astype(np.float32))
-    # the edge functions at the first centre, the top-left bias, the steps along a row
-    # (dy) and down a column (-dx)
+    All of a group's centres at once, with the corners relative to the box's first centre:
+    coordinates and edge functions are then integers below 2^23, which float32 holds
+    exactly. Returns [(at, pos, start, offsets, order), ...] per group (see
+    ``_write_boxes``)."""
+    s = len(order)
+    b0 = np.take(bmin, order, axis=0)  # (s, 2)
+    rel = np.take(XY, order, axis=1, out=empty_buffer((3, s, 2)), mode="clip")
+    rel -= b0 * _ONE + _HALF
+    # x and y rows (2, 3, s), then the edges: edge k runs from corner k + 1 (S) to k + 2
+    planar = empty_buffer((3, 2, 3, s), np.float32)
+    np.copyto(planar[0], rel.transpose(2, 0, 1))
+    S, D = planar[1], planar[2]
+    np.take(planar[0], [1, 2, 0], axis=1, out=S, mode="clip")
+    np.take(planar[0], [2, 0, 1], axis=1, out=D, mode="clip")
+    D -= S
+    (Xa, Ya), (dx, dy) = S, D
+    # the edge functions at the first centre and the top-left bias; E_k at centre (i, j) of
+    # the box (row i, column j) is base + i step_i + j step_j, compared with 0 as
+    # base + i step_i >= -j step_j (exact: small integers), so a group's tests are one
+    # comparison of a (rows, 1, t) by a (1, columns, t) array per edge
     base = dx * Ya
     base -= dy * Xa
     base -= ~((dy > 0) | ((dy == 0) & (dx < 0)))
-    dy *= _ONE
-    dx *= -_ONE
-    start = (rmin * W + cmin).astype(np.int64)
+    D *= -_ONE  # step_i, -step_j
+    start = b0[:, 1] * W
+    start += b0[:, 0]
+    start = start.astype(np.int64)
     out = []
     for g, (s0, s1) in enumerate(zip([0, *bounds[:-1]], bounds, strict=True)):
         if s0 == s1:
             continue
-        jf, if_, offset = _box_centres(g, W)
-        inside = e = tmp = None
-        for k in range(3):  # (centres, triangles): the long axis last
-            if e is None:
-                e = jf * dy[k, s0:s1]
-                tmp = if_ * dx[k, s0:s1]
-            else:
-                np.multiply(jf, dy[k, s0:s1], out=e)
-                np.multiply(if_, dx[k, s0:s1], out=tmp)
-            e += tmp
-            e += base[k, s0:s1]
-            inside = e >= 0.0 if inside is None else np.logical_and(inside, e >= 0.0, out=inside)
-        pos, t = np.divmod(np.flatnonzero(inside), s1 - s0)
-        t += s0
-        pix = np.take(start, t)
-        pix += np.take(offset, pos)
-        out.append((pix, np.take(order, t), None))
+        nc, nr, m = g // _SMALL + 1, g % _SMALL + 1, s1 - s0
+        inside, tmp = np.empty((2, nr, nc, m), dtype=bool)
+        for k in range(3):
+            row = np.multiply(_STEPS[:nr], dx[k, s0:s1])
+            row += base[k, s0:s1]
+            col = np.multiply(_STEPS[:nc], dy[k, s0:s1])
+            np.greater_equal(row[:, None], col[None], out=inside if k == 0 else tmp)
+            if k:
+                inside &= tmp
+        # (centre, triangle) pairs, centres row by row; int32 division is fast (libdivide)
+        at = np.flatnonzero(inside).astype(np.int32)
+        pos = at // m
+        at -= pos * m
+        at += s0
+        out.append((at, pos, start, _box_offsets(g, W), order))
     return out
+
+
+def _write_boxes(piece, pix_out, own_out, offset: int) -> None:
+    """A piece of ``_small_boxes``, (at (q,) int32 triangle rows of start and own, pos (q,)
+    int32 centres of the box, start (s,) int64 the boxes' first pixels, offsets (c,) int64
+    the centres' pixel offsets, own (s,) the triangles) -> its pixels in pix_out (q,) int64
+    and their triangles plus ``offset`` in own_out (q,) int64, written in place."""
+    at, pos, start, offsets, own = piece
+    np.take(start, at, out=pix_out, mode="clip")  # ("clip": the rows are valid; unbuffered)
+    pix_out += np.take(offsets, pos)
+    np.take(own, at, out=own_out, mode="clip")
+    own_out += offset
+
+
+_STEPS = np.arange(_SMALL, dtype=np.float32)[:, None]  # (_SMALL, 1): 0, 1, 2, ...
+_STEPS.flags.writeable = False
 
 
 @lru_cache(maxsize=64)
-def _box_centres(shape: int, W: int):
-    """The centres of a small box of shape code (columns - 1) * _SMALL + rows - 1, row by
-    row: columns and rows (c, 1) float32 relative to the first, and their pixel offsets
-    (c,) int64 in an image W wide (read-only, cached: the same few shapes every frame)."""
+def _box_offsets(shape: int, W: int) -> np.ndarray:
+    """The pixel offsets (c,) int64 of the centres of a small box of shape code
+    (columns - 1) * _SMALL + rows - 1 from its first, row by row, in an image W wide
+    (read-only, cached: the same few shapes every frame)."""
     nc, nr = shape // _SMALL + 1, shape % _SMALL + 1
-    jj = np.tile(np.arange(nc), nr)
-    ii = np.repeat(np.arange(nr), nc)
-    out = jj.astype(np.float32)[:, None], ii.astype(np.float32)[:, None], jj + ii * W
-    for a in out:
-        a.flags.writeable = False
+    out = (np.arange(nr)[:, None] * W + np.arange(nc)).reshape(-1)
+    out.flags.writeable = False
     return out
 
 
-def _spans(sel, X, Y, box, W):
+def _spans(sel, XY, bmin, bmax, W, H):
     """Triangles sel, bigger ones: every row of the box gets its exact span of covered
     centres, for all triangles of a size class (box height, see _size_class) at once.
     Returns [(start, own, counts, total), ...] per pass (see ``_span_pass``)."""
-    # per-triangle set-up in two pooled blocks (it lives through all the passes)
     n = len(sel)
-    per = empty_buffer((4, n))
-    rmax = np.take(box[3], sel)
-    rmin = np.take(box[2], sel)
-    cls = _size_class(rmax - rmin + 1.0)
+    cls = _size_class(np.take(bmax[:, 1], sel) - np.take(bmin[:, 1], sel) + 1.0)
     perm = np.argsort(cls, kind="stable")  # the triangles grouped by class
     order, cls = sel[perm], cls[perm]
+    # per-triangle set-up in pooled blocks (it lives through all the passes)
+    lo, hi = np.take(bmin, order, axis=0), np.take(bmax, order, axis=0)
+    per = empty_buffer((4, n))
     cmin, cols, rows, first = per
-    np.take(box[0], order, out=cmin)
-    np.take(box[1], order, out=cols)
-    cols -= cmin
+    np.copyto(cmin, lo[:, 0])
+    rmin = lo[:, 1]
+    # a box the image clamped: its spans are clamped too (see _span_pass)
+    clamped = (cmin == 0.0) | (hi[:, 0] == W - 1) | (hi[:, 1] == H - 1)
+    np.subtract(hi[:, 0], cmin, out=cols)
     cols += 1.0
-    np.take(box[3], order, out=rows)
-    rmin = np.take(box[2], order)
-    rows -= rmin
+    np.subtract(hi[:, 1], rmin, out=rows)
     rows += 1.0
     np.multiply(rmin, W, out=first)
     first += cmin  # the box's first pixel
     work = empty_buffer((4, 3, n))
-    np.take(X, order, axis=1, out=work[2])
-    np.take(Y, order, axis=1, out=work[3])
-    edges = _edges(work[2].copy(), work[3].copy(), out=work)
-    Xa, Ya, dx, dy = edges
+    XYo = np.take(XY, order, axis=1)
+    np.copyto(work[2], XYo[..., 0])
+    np.copyto(work[3], XYo[..., 1])
+    Xa, Ya, dx, dy = _edges(work[2].copy(), work[3].copy(), out=work)
     # top-left edges of a counter-clockwise (GL window) triangle, in image coordinates: a
     # centre exactly on any other edge is outside (a bias of one unit)
     bias = ~((dy > 0) | ((dy == 0) & (dx < 0)))
     # edge functions at the first candidate centre (cmin, rmin), exact (integers < 2^53):
     # E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a)
-    setup = empty_buffer((5, 3, n))
-    e0, step_r, neg_sc, lo_off, hi_off = setup
-    np.subtract(cmin * _ONE + _HALF, Xa, out=e0)
+    e0 = np.subtract(cmin * _ONE + _HALF, Xa, out=empty_buffer((3, n)))
     e0 *= dy
     np.subtract(rmin * _ONE + _HALF, Ya, out=Xa)
     Xa *= dx
     e0 -= Xa
     e0 -= bias
-    np.multiply(dx, -_ONE, out=step_r)
-    # Span form of edge k in a box row: base + j sc >= 0 <=> j >= t (sc > 0) or j <= t
-    # (sc < 0) for t = base / -sc (sc = 256 dy, the step along a row), the division correctly
-    # rounded, so ceil / floor are exact wherever |t| < 2^27 (beyond, the box clamps anyway).
-    # A horizontal edge (sc = 0) acts as a lower bound with sc = 2^-40: t <= 0 (no bound)
-    # when base >= 0, t >= 2^40 (empty) else.
+    dx *= -_ONE  # the step of E_k down a column
+    # Span form of edge k in a box row: E + j sc >= 0 <=> j >= t (sc > 0) or j <= t (sc < 0)
+    # for t = E / -sc (sc = 256 dy, the step along a row), the division correctly rounded: the
+    # numerator is an integer below 2^53, so t is never rounded across an integer and ceil /
+    # floor are exact. A horizontal edge (sc = 0) acts as a lower bound with sc = 2^-40:
+    # t <= 0 (no bound) when E >= 0, t >= 2^40 (empty) else. The edge with the largest sc is
+    # a lower bound ("a"), the one with the smallest an upper bound ("c"), the third ("b")
+    # either.
     sc = dy
-    sc *= _ONE
-    np.putmask(sc, sc == 0.0, 2.0**-40)
-    np.negative(sc, out=neg_sc)
-    lo_off.fill(0.0)
-    np.putmask(lo_off, sc < 0.0, -np.inf)
-    hi_off.fill(np.inf)
-    np.putmask(hi_off, sc < 0.0, 0.0)
-    tri = (e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows, order)
+    sc *= -_ONE  # -sc, the divisor
+    np.putmask(sc, sc == 0.0, -(2.0**-40))
+    col = iota(n)
+    a = np.argmin(sc, axis=0) * n + col
+    c = np.argmax(sc, axis=0) * n + col
+    b = 3 * n + 3 * col - a - c  # (the three flat indices of a column sum to 3 n + 3 col)
+    setup = empty_buffer((11, n))
+    for i, (q, k) in enumerate(((e0, a), (dx, a), (sc, a), (e0, b), (dx, b), (sc, b), (e0, c))):
+        np.take(q.reshape(-1), k, out=setup[i])
+    ea, sa, na, eb, sb, nb, ec = setup[:7]
+    lob, hib, scc, nc = setup[7:]
+    np.take(dx.reshape(-1), c, out=scc)
+    np.take(sc.reshape(-1), c, out=nc)
+    ec += nc  # edge c gives 1 + the last column: E + -sc over -sc is t + 1, exactly
+    upper = nb > 0.0  # b bounds the span above: no lower bound, and 1 + its floor above
+    lob.fill(0.0)
+    np.putmask(lob, upper, -np.inf)
+    hib.fill(np.inf)
+    np.putmask(hib, upper, 1.0)
+    tri = (setup, first, cols, rows, clamped, order)
 
-    # the work: (box rows per pass, first, end, first row, rows), passes of about _CHUNK
-    # box pixels (rows x columns)
+    # the work: passes of at most _CELLS box rows (rows x triangles), a band of rows of one
+    # triangle when it is taller than that
     out = []
-    starts = np.flatnonzero(np.diff(cls)) + 1
-    for s0, s1 in zip(np.r_[0, starts], np.r_[starts, len(cls)], strict=True):
-        ph = int(cls[s0])
-        cost = np.cumsum(cols[s0:s1] * ph)
-        cuts = np.searchsorted(cost, np.arange(_CHUNK, cost[-1], _CHUNK), side="right")
-        bounds = np.unique(np.r_[0, cuts, s1 - s0])
-        for c0, c1 in zip(bounds[:-1] + s0, bounds[1:] + s0, strict=True):
-            band = ph if c1 - c0 > 1 else max(1, int(_CHUNK // cols[c0]))
+    for s0, s1, ph in _class_groups(cls):
+        per, band = max(1, _CELLS // ph), min(ph, _CELLS)
+        for c0 in range(s0, s1, per):
             for r0 in range(0, ph, band):
-                out.append(_span_pass(slice(int(c0), int(c1)), r0, min(band, ph - r0), tri, W))
+                g = slice(c0, min(c0 + per, s1))
+                out.append(_span_pass(g, r0, min(band, ph - r0), tri, W))
     return out
 
 
 def _expand_spans(start, own, counts, pix_out, own_out, offset: int = 0) -> None:
-    """Spans (start (s,) int64 first pixel, own (s,) int32 triangle, counts (s,) int32 > 0
+    """Spans (start (s,) int64 first pixel, own (s,) int triangle, counts (s,) int32 > 0
     pixels) -> their pixels start_q, start_q + 1, ... in pix_out (sum counts,) int64 and the
     triangle of each plus ``offset`` in own_out (int64), in place: running sums of the steps
     (1 within a span, a jump at each span's start), so no temporary of the pixels' size is
@@ -658,35 +723,69 @@ def _expand_spans(start, own, counts, pix_out, own_out, offset: int = 0) -> None
     np.cumsum(own_out, out=own_out)
 
 
+def _class_groups(cls: np.ndarray):
+    """The runs of triangles to scan with one box height: [(first, end, height), ...] for
+    ``cls`` (t,) ascending size classes. A small run joins the next one (padded to its
+    height) when that adds fewer than ``_MERGE`` box rows: a pass costs about that much in
+    call overhead."""
+    starts = (np.flatnonzero(np.diff(cls)) + 1).tolist()
+    runs = list(zip([0, *starts], [*starts, len(cls)], cls[[0, *starts]].tolist(), strict=True))
+    out = []
+    for s0, s1, ph in runs:
+        if out and (out[-1][1] - out[-1][0]) * (ph - out[-1][2]) < _MERGE:
+            s0 = out.pop()[0]
+        out.append((s0, s1, ph))
+    return out
+
+
 def _span_pass(g: slice, r0, ph, tri, W):
     """Rows r0 .. r0 + ph of the boxes of the triangles g: exact spans, as (start (s,) int64
     each span's first pixel, own (s,) int32 its triangle, from the ``own`` of ``tri``,
     counts (s,) int32 > 0 its pixels, their sum) (see ``_expand_spans``), triangle by
-    triangle. The work arrays are (rows, triangles): the long axis last."""
-    e0, step_r, neg_sc, lo_off, hi_off, first, cols, rows, own = tri
+    triangle. The work arrays are (rows, triangles): the long axis last.
+
+    In a row of its box a triangle's span is bounded by its edges alone: the box is its
+    pixel bounding box, and rows past its last (the size class pads the boxes) are empty.
+    Only where the image clamped a box (``clamped``) are the spans clamped to it too."""
+    setup, first, cols, rows, clamped, own = tri
+    ea, sa, na, eb, sb, nb, ec, lob, hib, sc, nc = (q[g] for q in setup)
     ii = np.arange(r0, r0 + ph, dtype=np.float64)[:, None]
-    lo = np.zeros((ph, g.stop - g.start))
-    hi = np.where(ii < rows[g], cols[g] - 1.0, -1.0)
-    t = np.empty_like(lo)
-    bound = np.empty_like(lo)
-    for k in range(3):
-        np.multiply(ii, step_r[k, g], out=t)
-        t += e0[k, g]  # E_k at column 0 of each row
-        t /= neg_sc[k, g]
-        np.ceil(t, out=bound)
-        bound += lo_off[k, g]
-        np.maximum(lo, bound, out=lo)
-        np.floor(t, out=t)
-        t += hi_off[k, g]
-        np.minimum(hi, t, out=hi)
-    hi -= lo
-    hi += 1.0  # the covered centres of each row (<= 0: none)
-    tl, i_of = np.nonzero(hi.T > 0.0)  # triangle by triangle
-    counts = hi[i_of, tl].astype(np.int32)
-    t_of = tl + g.start
-    start = first[t_of] + lo[i_of, tl]
-    start += (i_of + r0) * W
-    return start.astype(np.int64), own[t_of].astype(np.int32), counts, int(counts.sum())
+    lo, hi, t = empty_buffer((3, ph, g.stop - g.start))  # (pooled: no page faults)
+    np.multiply(ii, sa, out=t)  # edge a: the first column >= t
+    t += ea
+    t /= na
+    np.ceil(t, out=lo)
+    np.multiply(ii, sb, out=t)  # edge b: either
+    t += eb
+    t /= nb
+    np.ceil(t, out=hi)
+    hi += lob
+    np.maximum(lo, hi, out=lo)
+    np.floor(t, out=t)
+    t += hib
+    np.multiply(ii, sc, out=hi)  # edge c: 1 + the last column <= t + 1
+    hi += ec
+    hi /= nc
+    np.floor(hi, out=hi)
+    np.minimum(hi, t, out=hi)
+    if clamped[g].any():
+        np.maximum(lo, 0.0, out=lo)
+        np.minimum(hi, cols[g], out=hi)
+        np.copyto(hi, -np.inf, where=ii >= rows[g])
+    hi -= lo  # the covered centres of each row (<= 0: none)
+    np.multiply(ii, W, out=t)
+    t += first[g]
+    t += lo  # the first pixel of each row's span
+    counts, start = empty_buffer((2, g.stop - g.start, ph))  # triangle by triangle
+    np.copyto(counts, hi.T)
+    np.copyto(start, t.T)
+    keep = np.flatnonzero(counts > 0.0)
+    counts = np.take(counts, keep).astype(np.int32)
+    start = np.take(start, keep).astype(np.int64)
+    keep = keep.astype(np.int32)
+    keep //= ph
+    keep += g.start
+    return start, np.take(own, keep).astype(np.int32), counts, int(counts.sum())
 
 
 def _screen_planes(X, Y, A, out=None) -> np.ndarray:
@@ -695,6 +794,9 @@ def _screen_planes(X, Y, A, out=None) -> np.ndarray:
     E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a) of edge k (from corner
     a = k + 1 to k + 2). X, Y: three (t,) rows each; out: a (3, 3, t) array to fill."""
     inv_a = 1.0 / A
+    # (dy / A) 256 is dy (256 / A) exactly: scaling by 2^8 is exact
+    step = inv_a * _ONE
+    neg_step = inv_a * -_ONE
     planes = np.empty((3, 3, len(A))) if out is None else out
     for k in range(3):
         a, b = (k + 1) % 3, (k + 2) % 3
@@ -707,10 +809,8 @@ def _screen_planes(X, Y, A, out=None) -> np.ndarray:
         q[1] *= dx
         q[0] -= q[1]
         q[0] *= inv_a
-        np.multiply(dy, inv_a, out=q[1])
-        q[1] *= _ONE
-        np.multiply(dx, inv_a, out=q[2])
-        q[2] *= -_ONE
+        np.multiply(dy, step, out=q[1])
+        np.multiply(dx, neg_step, out=q[2])
     return planes
 
 
@@ -739,8 +839,10 @@ def _ccw(cs: _Corners, tri, back) -> np.ndarray:
     return T
 
 
-def _visibility(pix, own, cs: _Corners, tri, A, back, W: int, H: int):
-    """GL_LESS over the candidates (pix, own): the winners (pixel, triangle), each pixel once.
+def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int):
+    """GL_LESS over the candidates (pix, local: rows of vis, the triangles (rows of tri, A,
+    back) with a candidate): the winners (pixel, its triangle as a row of the new vis, vis),
+    each pixel once.
 
     Depth is window z, linear in window space (as GL), packed into one int64 key per
     candidate, (z quantised to 30 bits) << 32 | rank, so at equal depth the lowest rank (the
@@ -749,8 +851,14 @@ def _visibility(pix, own, cs: _Corners, tri, A, back, W: int, H: int):
     back faces that is none of them.
     """
     if len(pix) == 0:
-        return pix, own
+        return pix, local, vis
     far = bool((cs.Z > 1.0 - 1e-6).any())  # a corner near or beyond the far plane
+    occupied = np.zeros(H * W, dtype=bool)
+    if not far:
+        occupied[pix] = True
+        if np.count_nonzero(occupied) == len(pix):
+            return pix, local, vis  # every pixel has one candidate
+    own = np.take(vis, local)  # the candidates' ranks
     planes_of_all = []
 
     def depth(sel):
@@ -768,10 +876,9 @@ def _visibility(pix, own, cs: _Corners, tri, A, back, W: int, H: int):
         near = depth(slice(None)) <= _DEPTH_SCALE
         if not near.all():
             pix, own = pix[near], own[near]
-    occupied = np.zeros(H * W, dtype=bool)
-    occupied[pix] = True
-    if np.count_nonzero(occupied) == len(pix):
-        return pix, own  # every pixel has one candidate
+        occupied[pix] = True
+        if np.count_nonzero(occupied) == len(pix):
+            return (pix, *_rows_of(own, len(tri)))
     count = np.bincount(pix, minlength=H * W)
     multi = np.flatnonzero(np.take(count, pix) > 1)
     d = depth(multi)
@@ -784,18 +891,24 @@ def _visibility(pix, own, cs: _Corners, tri, A, back, W: int, H: int):
     np.minimum.at(zbuf, p, key)
     win = np.ones(len(pix), dtype=bool)
     win[multi[np.take(zbuf, p) != key]] = False
-    return pix[win], own[win]
+    return (pix[win], *_rows_of(own[win], len(tri)))
 
 
-def _fragments(pix, own, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
-    """The Fragments of the winning candidates (pix, own: rows of tri, A, back, see
-    ``_raster_range``; faces (m, 3) the mesh's): the visible triangles' planes and corners
-    (see ``Fragments``)."""
-    seen = np.zeros(len(tri), dtype=bool)
+def _rows_of(own, t: int):
+    """Triangles own (P,) (rows of a table of t) -> (local (P,) int64 the row of each among
+    vis, vis (v,) the triangles that occur, ascending)."""
+    seen = np.zeros(t, dtype=bool)
     seen[own] = True
-    vis = np.flatnonzero(seen)
     local = np.cumsum(seen) - 1
-    pixel_tri = np.take(local, own, out=empty_buffer(len(own), np.int64), mode="clip")
+    return np.take(local, own, out=empty_buffer(len(own), np.int64), mode="clip"), np.flatnonzero(
+        seen
+    )
+
+
+def _fragments(pix, pixel_tri, vis, tri, A, back, cs: _Corners, faces, W, H) -> Fragments:
+    """The Fragments of the winning candidates (pix, pixel_tri: rows of vis, the visible
+    triangles as rows of tri, A, back, see ``_raster_range``; faces (m, 3) the mesh's): the
+    visible triangles' planes and corners (see ``Fragments``)."""
     orig = tri[vis]
     A, back = A[vis], back[vis]
     T = _ccw(cs, orig, back)

@@ -354,6 +354,33 @@ def test_backface_culling_and_facing():
     assert np.allclose(back.bary[back.mask][:, [0, 2, 1]], front.bary[front.mask], atol=1e-6)
 
 
+@pytest.mark.parametrize("cells", [1, 7, 1 << 16])
+def test_span_passes_of_any_size_give_the_reference_pixels(monkeypatch, cells):
+    """Bigger triangles of many heights (size classes merged into few passes), tall ones
+    cut into bands of rows when a pass holds fewer box rows than one triangle has, boxes
+    the image clamps on every side: coverage equals the reference's for any pass size."""
+    import meshlight.render.raster as raster
+
+    monkeypatch.setattr(raster, "_CELLS", cells)
+    rng = np.random.default_rng(5)
+    W, H = 37, 29
+    n = 90
+    centre = rng.uniform(-6.0, 43.0, size=(n, 1, 2))
+    size = rng.uniform(4.5, 60.0, n)
+    xy = centre + rng.uniform(-0.5, 0.5, size=(n, 3, 2)) * size[:, None, None]
+    xy[:30] = np.round(xy[:30] * 2.0) / 2.0  # corners and edges through pixel centres
+    xy = xy.reshape(-1, 2)
+    F = np.arange(3 * n).reshape(n, 3)
+    clip = window_clip(xy, W, H)
+    frags = rasterize(clip, F, W, H, cull_backfaces=False)
+    assert np.array_equal(np.sort(frags.pixels), np.flatnonzero(frags.mask))  # each once
+    for f in F[:: 3 if cells > 1 else 9]:
+        one = np.array([f])
+        frags = rasterize(clip, one, W, H, cull_backfaces=False)
+        ref = reference_raster(clip, one, W, H, cull=False)
+        assert (frags.mask == (ref >= 0)).all()
+
+
 def test_threads_change_nothing(monkeypatch):
     import meshlight.render.raster as raster
 
