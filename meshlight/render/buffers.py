@@ -32,7 +32,9 @@ class BufferPool:
     ``np.empty``); the pool refers to at most ``max_bytes`` of buffers (in use or idle),
     dropping the least recently used idle ones first and forgetting in-use ones (their owners
     keep them) when a new buffer would not fit. A buffer serves requests from 4/5 of its
-    size up to its size. Thread-safe (one lock around the search).
+    size up to its size. Thread-safe (one lock around the search). ``recycles``: False
+    where reference counts do not behave as CPython 3.11's (checked at start); the pool then
+    hands out plain ``np.empty`` arrays, correct but with the page faults back.
     """
 
     def __init__(self, max_bytes: int = 64 << 20, min_bytes: int = 128 << 10):
@@ -49,8 +51,8 @@ class BufferPool:
         del probe
         self._idle = self._count(0)
         self._buffers.pop()
-        if held != self._idle + 1:
-            raise RuntimeError("BufferPool: reference counts do not behave as expected")
+        # where counts do not tell (another interpreter), the pool hands out plain arrays
+        self.recycles = held == self._idle + 1
 
     def _count(self, i: int) -> int:
         return sys.getrefcount(self._buffers[i])
@@ -63,7 +65,7 @@ class BufferPool:
         shape = (shape,) if isinstance(shape, int | np.integer) else tuple(shape)
         dtype = np.dtype(dtype)
         nbytes = math.prod(shape) * dtype.itemsize
-        if not self.min_bytes <= nbytes <= self.max_bytes // 4:
+        if not (self.recycles and self.min_bytes <= nbytes <= self.max_bytes // 4):
             return np.empty(shape, dtype)
         with self._lock:
             best, best_size = -1, 0

@@ -31,6 +31,10 @@ def test_a_buffer_is_handed_out_again_only_when_nothing_refers_to_it():
     assert d.shape == (300,) and d.dtype == np.float64 and d.flags.c_contiguous
 
 
+def test_the_pool_recycles_on_this_interpreter():
+    assert BufferPool().recycles  # else every request silently became a plain np.empty
+
+
 def test_small_and_huge_requests_are_plain_arrays():
     pool = BufferPool(max_bytes=1 << 20, min_bytes=64 * KB)
     assert pool.empty(10).base is None
