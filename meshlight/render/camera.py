@@ -57,22 +57,6 @@ def perspective(fovy_deg: float, aspect: float, near: float, far: float) -> np.n
     return m
 
 
-def _affine(m: np.ndarray, points: np.ndarray, translate: bool = True) -> np.ndarray:
-    """Rows of m (r, 4) applied to points (..., 3) as [x, y, z, 1] ([x, y, z, 0] when not
-    translate): (..., r). Written out as column multiply-adds rather than a matrix product,
-    which goes through BLAS and stalls on a busy machine."""
-    p = np.asarray(points, dtype=np.float64)
-    out = np.empty((*p.shape[:-1], len(m)))
-    for i, row in enumerate(m):
-        o = out[..., i]
-        np.multiply(p[..., 0], row[0], out=o)
-        o += p[..., 1] * row[1]
-        o += p[..., 2] * row[2]
-        if translate:
-            o += row[3]
-    return out
-
-
 def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = False):
     """The first ``rows`` rows of m (4, 4) applied to points given as rows xyz (3, n):
     (rows, n). rotate_only: directions (the upper 3 x 3 only). Written out per row rather
@@ -89,6 +73,14 @@ def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool 
         if not rotate_only:
             o += m[i, 3]
     return out
+
+
+def _affine(m: np.ndarray, points: np.ndarray, translate: bool = True) -> np.ndarray:
+    """Rows of m (r, 4) applied to points (..., 3) as [x, y, z, 1] ([x, y, z, 0] when not
+    translate): (..., r) C-contiguous (``transform_rows`` on the points' transpose)."""
+    p = np.asarray(points, dtype=np.float64)
+    rows = transform_rows(m, p.reshape(-1, 3).T, len(m), rotate_only=not translate)
+    return np.ascontiguousarray(rows.T).reshape(*p.shape[:-1], len(m))
 
 
 @dataclass(frozen=True, eq=False)

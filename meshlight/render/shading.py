@@ -49,10 +49,6 @@ class EyeMesh:
     view: np.ndarray = field(default_factory=lambda: np.eye(4))
 
     @property
-    def corner_normals(self) -> np.ndarray:
-        return self.faces if self.normal_faces is None else self.normal_faces
-
-    @property
     def rotation(self) -> np.ndarray:
         """(3, 3) the view's rotation: eye-space direction = rotation @ world direction."""
         return self.view[:3, :3]
