@@ -1,6 +1,7 @@
-"""Bit-identical renders across a change: every scene of ``data/scenes`` and every scene of the
-Mesa conformance suite (``tests/renderer/test_against_mesa.py``), rendered with
-``meshlight.render`` and saved, or compared with what an earlier checkout saved.
+"""Bit-identical renders across a change: every scene of ``data/scenes``, every scene of the
+Mesa conformance suite (``tests/renderer/test_against_mesa.py``) and shadow-mapped scenes
+(``render.shadows = "map"``: every light kind, filtering, biases, map sizes, supersampling),
+rendered with ``meshlight.render`` and saved, or compared with what an earlier checkout saved.
 
     python benchmarks/renders_identical.py save DIR      # before the change
     python benchmarks/renders_identical.py compare DIR   # after it: counts identical scenes
@@ -18,6 +19,64 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 
+_BALL_ON_FLOOR = {
+    "camera": {"eye": [0.0, 2.5, 4.0], "target": [0.0, 0.3, 0.0], "fovy": 40.0},
+    "objects": [
+        {
+            "name": "floor",
+            "mesh": {"plane": {"size": [4.0, 4.0]}},
+            "rotate": [-90.0, 1.0, 0.0, 0.0],
+        },
+        {
+            "name": "ball",
+            "mesh": {"sphere": {"level": 4, "radius": 0.5}},
+            "translate": [0.0, 0.7, 0.0],
+            "material": {"diffuse": [0.8, 0.2, 0.2]},
+        },
+    ],
+}
+_LIGHTS = {
+    "directional": {"position": [0.3, 1.0, 0.2, 0.0], "ambient": [0.1] * 3},
+    "point": {"position": [0.5, 2.5, 0.5, 1.0], "ambient": [0.1] * 3},
+    "spot": {
+        "position": [0.6, 2.6, 0.4, 1.0],
+        "spot_direction": [-0.2, -1.0, -0.15],
+        "spot_cutoff": 40.0,
+        "ambient": [0.1] * 3,
+    },
+    "wide-spot": {
+        "position": [0.6, 2.6, 0.4, 1.0],
+        "spot_direction": [-0.2, -1.0, -0.15],
+        "spot_cutoff": 75.0,
+        "ambient": [0.1] * 3,
+    },
+}
+_SHADOW_CASES = [  # (light, shading, samples, [shadow_map])
+    ("directional", "phong", 1, {"size": 2048}),
+    ("directional", "phong", 1, {"size": 256}),
+    ("directional", "gouraud", 1, {"size": 512, "pcf": 3, "slope_bias": 2.5}),
+    ("directional", "flat", 2, {"size": 128, "bias": 40.0}),
+    ("spot", "phong", 1, {"size": 1024}),
+    ("point", "gouraud", 1, {"size": 256}),
+    ("wide-spot", "phong", 1, {"size": 512, "pcf": 2}),
+]
+
+
+def shadow_scenes():
+    """(name, scene dict) for each shadow-mapped case: a ball over a floor, 160 x 120."""
+    out = []
+    for light, shading, samples, sm in _SHADOW_CASES:
+        name = f"map-{light}-{shading}-x{samples}-" + "-".join(f"{k}{v}" for k, v in sm.items())
+        d = {
+            **_BALL_ON_FLOOR,
+            "image": {"width": 160, "height": 120, "samples": samples},
+            "render": {"shading": shading, "shadows": "map"},
+            "lights": [_LIGHTS[light]],
+            "shadow_map": sm,
+        }
+        out.append((name, d))
+    return out
+
 
 def scenes():
     """(name, Scene) for every example scene and every Mesa-suite case."""
@@ -32,6 +91,7 @@ def scenes():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out += [(f"mesa-{cid}", Scene.from_dict(d)) for cid, d in mod.CASES]
+    out += [(name, Scene.from_dict(d)) for name, d in shadow_scenes()]
     return out
 
 
