@@ -9,13 +9,17 @@ Frames: Phong shading, the sphere (radius 0.5, 20 k faces) resting 0.2 above a 4
 ``render_mesh`` call (the map is rendered in each shadowed frame, as a moving light or
 object needs). Rows: unshadowed, the map at 2048 (the target), 1024 and 512, and shadow rays
 ("ray": Embree from every visible sample). Calls are interleaved (none, map, ..., none,
-map, ...) after a warm-up; medians and minima of --repeats calls, and the ratios of both to
-the unshadowed frame. The "shadow" column is the shadow set-up stage alone (the light
-matrices, or the ray scene): the map itself is rendered on demand at the texels the camera's
-samples look up, so its cost and the per-sample test fall in the shading stage. The machine
-may be shared: the minimum is the steadier figure then.
+map, ...) after a warm-up; medians and minima of --repeats calls, and the ratios to the
+unshadowed frame: the median of the per-round ratios and the ratio of the minima. The
+"shadow" column is the shadow set-up stage alone (the light matrices, or the ray scene): the
+map itself is rendered on demand at the texels the camera's samples look up, so its cost and
+the per-sample test fall in the shading stage. The machine may be shared: the minimum is the
+steadier figure then.
 
-Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--strict]
+--stages: where a map 2048 frame's time goes instead, by cProfile (which slows every
+function call, so the shares, not the sums, are the figures): each stage's time per frame.
+
+Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--strict] [--stages]
 (--strict: exit status 1 if the target is missed).
 """
 
@@ -36,6 +40,23 @@ from meshlight.renderer.world import World, WorldObject
 from meshlight.scene import Scene
 
 TARGET = 2.0
+
+STAGES = [  # (label, module, function, caller or None: all calls)
+    ("the whole frame", "pipeline", "render_mesh", None),
+    ("shading, all of it", "phong", "shade", None),
+    ("  visible samples' eye points", "inputs", "pixel_visibility", None),
+    ("  shadow-map visibility", "shadowmap", "visibility", None),
+    ("    light window (transform)", "shadowmap", "_light_window", None),
+    ("    texels under the points", "shadowmap", "_texels", None),
+    ("    map depth at the texels", "shadowmap", "depth", None),
+    ("      set of texels", "pixelsets", "of", "depth"),
+    ("      light-view scan", "raster", "_scanned", "rasterize_in"),
+    ("      nearest triangle (GL_LESS)", "raster", "_nearest_at", None),
+    ("      winners' planes", "raster", "_fragments", "rasterize_in"),
+    ("      offset, quantised depth", "shadowmap", "_quantised", None),
+    ("      texel ranks", "pixelsets", "rank", "depth"),
+    ("  lighting (with visibility)", "inputs", "light_split", None),
+]
 
 
 def sphere_on_floor(level: int = 5) -> Mesh:
@@ -60,12 +81,46 @@ def scene(shadows: str, size: int = 2048) -> Scene:
     )
 
 
+def stages(mesh: Mesh, frames: int) -> None:
+    """Print each of ``STAGES``' cProfile time per frame of ``frames`` map 2048 frames."""
+    import cProfile
+    import pstats
+
+    sc = scene("map", 2048)
+    render_mesh(sc, mesh)  # warm-up
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(frames):
+        render_mesh(sc, mesh)
+    prof.disable()
+    table = pstats.Stats(prof).stats  # (file, line, name) -> (cc, nc, tt, ct, callers)
+
+    def ms(module: str, name: str, caller: str | None) -> float:
+        total = 0.0
+        for (path, _, fn), (_, _, _, ct, callers) in table.items():
+            if fn != name or not path.endswith(f"{module}.py"):
+                continue
+            if caller is None:
+                total += ct
+            else:
+                total += sum(v[3] for k, v in callers.items() if k[2] == caller)
+        return total / frames * 1e3
+
+    print(f"map 2048 frame by stage (cProfile, {frames} frames), ms per frame:")
+    for label, module, name, caller in STAGES:
+        print(f"{label:<36}{ms(module, name, caller):>8.1f}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--strict", action="store_true", help="exit 1 if the target is missed")
+    ap.add_argument("--stages", action="store_true", help="time the map frame's stages")
     args = ap.parse_args(argv)
     mesh = sphere_on_floor()
+    if args.stages:
+        stages(mesh, args.repeats)
+        return 0
     rows = [
         ("none", scene("none")),
         ("map 2048 (target)", scene("map", 2048)),
@@ -87,16 +142,19 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             frame(i)
             times[i].append(time.perf_counter() - t0)
-    base_med, base_min = statistics.median(times[0]), min(times[0])
+    base_min = min(times[0])
     print(f"512 x 512 frames, {mesh.n_faces} faces, one directional light, {args.repeats} runs")
     print(f"{'frame':<20}{'med/min ms':>18}{'shadow stage ms':>17}{'ratio med/min':>16}")
     ratios = {}
     for (label, _), ts, st in zip(rows, times, stage, strict=True):
         med, low = statistics.median(ts), min(ts)
-        ratios[label] = (med / base_med, low / base_min)
+        # the median of the per-round ratios (each frame against the unshadowed one of its
+        # own round: the load they shared) and the ratio of the minima
+        pair = statistics.median(t / t0 for t, t0 in zip(ts, times[0], strict=True))
+        ratios[label] = (pair, low / base_min)
         print(
             f"{label:<20}{med * 1e3:>9.1f} /{low * 1e3:>6.1f}{statistics.median(st) * 1e3:>17.1f}"
-            f"{med / base_med:>9.2f} /{low / base_min:>5.2f}"
+            f"{pair:>9.2f} /{low / base_min:>5.2f}"
         )
     r_med, r_min = ratios["map 2048 (target)"]
     ok = min(r_med, r_min) <= TARGET

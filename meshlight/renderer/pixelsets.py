@@ -11,29 +11,35 @@ from __future__ import annotations
 
 import numpy as np
 
+BYTE_MAP_SHARE = 1.0 / 32.0
+"""``PixelSet.of`` marks the pixels in a byte map of the image when they are at least this
+share of its pixels, and sorts them when fewer (see there)."""
+
 
 class PixelSet:
     """The distinct pixels ``members`` (k,) int64 flat indices, ascending, of an image of
     ``n`` pixels (flat indices 0 .. n - 1; queries may also ask for n itself: the end of the
-    image)."""
+    image). ``words`` (n // 64 + 1,) uint64, the members' bitmap, if the caller has it."""
 
-    def __init__(self, members: np.ndarray, n: int) -> None:
+    def __init__(self, members: np.ndarray, n: int, words: np.ndarray | None = None) -> None:
         self.members = members
-        word = members >> 6
-        bits = np.left_shift(np.uint64(1), (members & 63).astype(np.uint64))
-        self._words = np.zeros(n // 64 + 1, dtype=np.uint64)
-        if len(members):
-            # members are ascending and distinct: each word's bits are one run, OR-ed by it
-            starts = np.flatnonzero(word[1:] != word[:-1]) + 1
-            starts = np.concatenate([[0], starts])
-            self._words[word[starts]] = np.bitwise_or.reduceat(bits, starts)
+        self._words = _words(members, n) if words is None else words
         counts = np.bitwise_count(self._words).astype(np.int64)
         self._before = np.cumsum(counts) - counts  # members below each word
 
     @classmethod
     def of(cls, pixels: np.ndarray, n: int) -> PixelSet:
         """The set of ``pixels`` (any order, repeats allowed) in an image of ``n`` pixels."""
-        p = np.sort(np.asarray(pixels, dtype=np.int64).reshape(-1))
+        p = np.asarray(pixels, dtype=np.int64).reshape(-1)
+        if len(p) >= BYTE_MAP_SHARE * n:
+            # many pixels (a shadow map's lookups): one byte a pixel of the image, marked,
+            # read back in order and packed into the words costs about 1 ns a pixel of the
+            # image, a sort with its deduplication about 45 ns a pixel looked up
+            flags = np.zeros(64 * (n // 64 + 1), dtype=bool)
+            flags[p] = True
+            words = np.packbits(flags, bitorder="little").view("<u8")
+            return cls(np.flatnonzero(flags), n, words)
+        p = np.sort(p)
         if len(p):
             keep = np.empty(len(p), dtype=bool)
             keep[0] = True
@@ -56,3 +62,16 @@ class PixelSet:
         low -= np.uint64(1)
         w &= low
         return np.take(self._before, p >> 6) + np.bitwise_count(w)
+
+
+def _words(members: np.ndarray, n: int) -> np.ndarray:
+    """(n // 64 + 1,) uint64: the bitmap of ``members`` (k,) int64, ascending and distinct."""
+    word = members >> 6
+    bits = np.left_shift(np.uint64(1), (members & 63).astype(np.uint64))
+    words = np.zeros(n // 64 + 1, dtype=np.uint64)
+    if len(members):
+        # members are ascending and distinct: each word's bits are one run, OR-ed by it
+        starts = np.flatnonzero(word[1:] != word[:-1]) + 1
+        starts = np.concatenate([[0], starts])
+        words[word[starts]] = np.bitwise_or.reduceat(bits, starts)
+    return words

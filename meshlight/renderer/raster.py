@@ -330,13 +330,28 @@ def rasterize_at(
     triangle by triangle (``_fragments``), so from the same numbers by the same operations
     whatever other triangles the record holds.
     """
+    want = PixelSet.of(pixels, int(width) * int(height))
+    return rasterize_in(clip, faces, width, height, want, cull_backfaces, renderer)[1]
+
+
+def rasterize_in(
+    clip: np.ndarray,
+    faces: np.ndarray,
+    width: int,
+    height: int,
+    want: PixelSet,
+    cull_backfaces: bool = True,
+    renderer: Renderer | None = None,
+) -> tuple[np.ndarray, Fragments]:
+    """``rasterize_at`` at the pixels of ``want`` (a ``PixelSet`` of the width x height
+    image), for callers that look the result up by the set's ranks: (slot (P,) int64 each
+    fragment's row of ``want.members``, ascending, the ``Fragments``)."""
     rd = default_renderer() if renderer is None else renderer
     faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
     tri, A, back = (np.concatenate([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
     # the wanted pixels, ascending: a candidate is found as a row of them (its "slot"), and
     # a span start .. start + counts - 1 holds the slots rank(start) .. rank(start + counts)
     # - 1: no other pixel of it is enumerated
-    want = PixelSet.of(pixels, H * W)
     slot, own = [], []  # each candidate's slot and its triangle (a row of tri)
     offsets = np.cumsum([0] + [len(d.tri) for d in done]).tolist()
     for d, off in zip(done, offsets, strict=False):
@@ -360,7 +375,7 @@ def rasterize_at(
     at = at[at >= 0]
     slot, own = slot[at], own[at]
     local, vis = _rows_of(own, len(tri), rd)
-    return _fragments(want.members[slot], local, vis, tri, A, back, cs, faces, W, H, rd)
+    return slot, _fragments(want.members[slot], local, vis, tri, A, back, cs, faces, W, H, rd)
 
 
 def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int):

@@ -14,7 +14,7 @@ a map's ``matrix`` takes eye-space points to the light's clip space.
   are fitted to the occluders too (``_near_far``).
 - The depth render (``depth_map``): the rasterizer itself, at size x size texel centres,
   every face drawn (no culling), GL_LESS, rendered only at the texels looked up
-  (``DepthMap``, ``raster.rasterize_at``: the same triangle and depth there as a full
+  (``DepthMap``, ``raster.rasterize_in``: the same triangle and depth there as a full
   render); each fragment's window z is offset as glPolygonOffset(slope_bias, bias) offsets
   it, by slope_bias m + bias r, m = max(|dz/dx|, |dz/dy|) its triangle's depth slope per
   texel (OpenGL allows this bound; Mesa uses it) and r = 2^-24 (``scene.tables.DEPTH_UNIT``),
@@ -42,7 +42,7 @@ from ..scene.tables import DEPTH_UNIT
 from .context import Renderer
 from .lights import EyeLight, EyeLights, dot
 from .pixelsets import PixelSet
-from .raster import rasterize_at
+from .raster import rasterize_in
 
 SPOT_MAP_CUTOFF = 60.0
 """Spots with a cutoff up to this (degrees) get one perspective map, wider ones a cube."""
@@ -90,31 +90,32 @@ class DepthMap:
         """The stored depth (clamped to [0, 1], quantised to 24 bits, 1 where nothing is) at
         flat texel indices (k,) int64 (row 0 at the top, as images).
 
-        Each call renders the map at these texels only (``raster.rasterize_at``: the same
+        Each call renders the map at these texels only (``raster.rasterize_in``: the same
         triangle at each texel and the same depth plane as the full depth render, bit for
         bit), so a lookup costs what its texels cost, not what the map's millions do."""
         size = self.size
-        frags = rasterize_at(
-            self.clip, self.faces, size, size, texels, False, renderer=self.renderer
+        want = PixelSet.of(texels, size * size)
+        slot, frags = rasterize_in(
+            self.clip, self.faces, size, size, want, False, renderer=self.renderer
         )
+        stored = np.ones(len(want.members))  # one per distinct texel (no map-sized table)
+        if len(frags.pixels):
+            stored[slot] = self._quantised(frags)
+        return np.take(stored, want.rank(texels))
+
+    def _quantised(self, frags) -> np.ndarray:
+        """(P,) the offset, clamped, 24-bit depth at each of the fragments' texels."""
         q = np.array(frags.tri_depth)  # z = q0 + c q1 + r q2 per texel column c and row r
         slope = np.maximum(np.abs(q[1]), np.abs(q[2]))
         q[0] += self.slope_bias * slope + self.bias * DEPTH_UNIT
-        if len(frags.pixels) == 0:
-            return np.ones(len(texels))  # (an empty map: a cube face with nothing in it)
-        # each texel's row of q, found by its rank among the covered texels (no map-sized
-        # table: ``PixelSet``)
-        covered = PixelSet(frags.pixels, size * size)  # (ascending: rasterize_at's order)
-        hit = covered.contains(texels)
-        row = np.take(frags.pixel_tri, covered.rank(texels), mode="clip")
-        row = np.where(hit, row, 0)
-        r, c = np.divmod(texels, size)
+        r, c = np.divmod(frags.pixels, self.size)
+        row = frags.pixel_tri
         z = np.take(q[0], row) + c * np.take(q[1], row) + r * np.take(q[2], row)
         np.clip(z, 0.0, 1.0, out=z)
         z *= DEPTH_LEVELS
         np.rint(z, out=z)
         z /= DEPTH_LEVELS
-        return np.where(hit, z, 1.0)
+        return z
 
     @property
     def dense(self) -> np.ndarray:
@@ -238,25 +239,46 @@ def shadow_maps(
     return out
 
 
+def _light_window(view: LightView, points: np.ndarray, size: int):
+    """Points (k, 3) in the light's window: (x, y) (k,) texel coordinates (rows from the
+    top), r (k,) window depth clamped to [0, 1], and ahead (k,) bool in front of the light
+    (None: all, an orthographic view)."""
+    m = view.matrix
+    if np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+        # an orthographic view (directional light): w is exactly 1, so skipping its row and
+        # the division by it (a third of the work) gives the same bits
+        clip, inv, ahead = transform_rows(m, points.T, 3), 1.0, None  # (no BLAS: lights.py)
+    else:
+        clip = transform_rows(m, points.T, 4)  # (4, k) rows
+        ahead = clip[3] > 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = np.where(ahead, 1.0 / clip[3], 0.0)
+    x = (clip[0] * inv + 1.0) * (0.5 * size)
+    y = (1.0 - clip[1] * inv) * (0.5 * size)
+    r = np.clip((clip[2] * inv + 1.0) * 0.5, 0.0, 1.0)
+    return x, y, r, ahead
+
+
+def _texels(x: np.ndarray, y: np.ndarray, ahead: np.ndarray | None, size: int):
+    """The texels under light-window points x, y (k,): (inside (k,) bool on the map and
+    ahead, texel (k,) int64 flat index, 0 where not inside)."""
+    col, row = np.floor(x), np.floor(y)
+    inside = (col >= 0) & (col < size) & (row >= 0) & (row < size)
+    if ahead is not None:
+        inside &= ahead
+    row *= size
+    row += col
+    np.putmask(row, ~inside, 0.0)
+    return inside, row.astype(np.int64)
+
+
 def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> np.ndarray:
     """(k,) the fraction of the pcf x pcf texel comparisons that find points (k, 3) lit."""
     size = depth.size
-    clip = transform_rows(view.matrix, points.T, 4)  # (4, k) rows (no BLAS: see lights.py)
-    w = clip[3]
-    ahead = w > 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.where(ahead, 1.0 / w, 0.0)
-    x = (clip[0] * inv + 1.0) * (0.5 * size)
-    y = (1.0 - clip[1] * inv) * (0.5 * size)  # rows from the top
-    r = np.clip((clip[2] * inv + 1.0) * 0.5, 0.0, 1.0)
+    x, y, r, ahead = _light_window(view, points, size)
     offsets = np.arange(pcf) - 0.5 * (pcf - 1)
-    inside, at = [], []
-    for oy in offsets:
-        row = np.floor(y + oy)
-        for ox in offsets:
-            col = np.floor(x + ox)
-            inside.append(ahead & (col >= 0) & (col < size) & (row >= 0) & (row < size))
-            at.append(np.where(inside[-1], row * size + col, 0).astype(np.int64))
+    looks = [_texels(x + ox, y + oy, ahead, size) for oy in offsets for ox in offsets]
+    inside, at = zip(*looks, strict=True)
     # every comparison's texel in one lookup: the map is rendered once, at all of them
     stored = depth.depth(np.concatenate(at)).reshape(len(at), len(points))
     lit = np.zeros(len(points))
