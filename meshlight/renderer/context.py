@@ -8,12 +8,15 @@ one with the default tuning, or the one a caller made current with
 keep the process default). The ``Fragments`` a renderer makes keep it, so interpolating and
 shading them draw on the same memory and tuning.
 
-State kept here, and only here: the buffer pool (recycled memory, never results) and a
-cached arange. Nothing module-level is mutable except which renderer is current.
+State kept here, and only here: the buffer pool (recycled memory, never results), a
+cached arange and the helper threads. Nothing module-level is mutable except which renderer
+is current.
 """
 
 from __future__ import annotations
 
+import os
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -66,6 +69,12 @@ class Renderer:
     _iota: list[np.ndarray] = field(
         default_factory=lambda: [np.arange(0)], init=False, repr=False, compare=False
     )
+    _pool_threads: list[tuple[int, ThreadPoolExecutor] | None] = field(
+        default_factory=lambda: [None], init=False, repr=False, compare=False
+    )
+    _pool_lock: threading.Lock = field(
+        default_factory=threading.Lock, init=False, repr=False, compare=False
+    )
 
     def empty(self, shape, dtype=np.float64) -> np.ndarray:
         """An array of ``shape`` and ``dtype``, C-contiguous, uninitialised as from
@@ -92,12 +101,44 @@ class Renderer:
 
     def map(self, work: Callable, items: Sequence, big: bool) -> list:
         """[work(item) for item in items], in up to ``tuning.threads`` threads when the job
-        is ``big`` (see ``Tuning``); the results in the items' order either way."""
+        is ``big`` (see ``Tuning``); the results in the items' order either way.
+
+        The calling thread takes items too, and the helpers come from a pool the renderer
+        keeps (``_helpers``): starting threads for every call cost more than a small job
+        gains. A helper that has not started by the time the items run out is cancelled,
+        so a ``map`` inside a ``map``'s work cannot wait on a busy pool."""
         threads = min(self.tuning.threads, len(items)) if big else 1
         if threads <= 1:
             return [work(item) for item in items]
-        with ThreadPoolExecutor(threads) as pool:
-            return list(pool.map(work, items))
+        results = [None] * len(items)
+        todo = iter(range(len(items)))  # (next on a range iterator is atomic: the GIL)
+
+        def drain() -> None:
+            for i in todo:
+                results[i] = work(items[i])
+
+        pool = self._helpers()
+        helpers = [pool.submit(drain) for _ in range(threads - 1)]
+        try:
+            drain()
+        finally:
+            for h in helpers:
+                if not h.cancel():
+                    h.result()  # (re-raises a helper's error)
+        return results
+
+    def _helpers(self) -> ThreadPoolExecutor:
+        """The renderer's helper threads (``tuning.threads`` - 1 of them, made on first use
+        and again in a forked child, which has none of its parent's threads; they end when
+        the renderer is collected)."""
+        with self._pool_lock:
+            pid, pool = self._pool_threads[0] or (None, None)
+            if pid != os.getpid():
+                pool = ThreadPoolExecutor(
+                    max(1, self.tuning.threads - 1), thread_name_prefix="meshlight"
+                )
+                self._pool_threads[0] = (os.getpid(), pool)
+            return pool
 
     @contextmanager
     def as_default(self) -> Iterator[Renderer]:

@@ -58,7 +58,8 @@ class Image:
     ``meshlight.renderer.aovs``), and ``background`` (3,) the colour rgb was composited over
     (black unless the renderer says). ``render`` returns rgb and mask as views of the
     renderer's pooled buffers (``context.Renderer``): they are the caller's to keep or
-    change, and their memory is recycled only once nothing refers to them."""
+    change, and their memory is recycled only once nothing refers to them; they may be
+    views of one (H, W, 4) array (rgb then coverage), so neither need be contiguous."""
 
     rgb: np.ndarray
     mask: np.ndarray

@@ -212,7 +212,8 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer):
     rgb (H, W, 3) float64 and mask (H, W), the covered fraction of each pixel's samples.
 
     Without supersampling, one gather: every pixel's row in a palette of the P colours and
-    the background (row P), so rgb is written once, in order. Supersampled, the covered
+    the background (row P), so the image is written once, in order; rgb and mask are then
+    views of one (H, W, 4) array (rgb, coverage), not contiguous. Supersampled, the covered
     samples are summed straight into their pixels (bincount), so no full-size sample buffer
     is made. The images come from the renderer's memory (``Renderer.empty``)."""
     bg = np.asarray(background, dtype=np.float64)
@@ -222,15 +223,19 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer):
         row = rd.empty(n, np.intp)  # (take converts other index types in a temporary)
         row.fill(P)
         row[pixels] = rd.iota(P)
-        palette = rd.empty((P + 1, 3))
+        # rows of 4 (r, g, b, coverage): one gather of 32-byte rows writes rgb and mask at
+        # once, 2.4-3x faster than gathering 3-wide rows (and then the mask apart)
+        palette = rd.empty((P + 1, 4))
         for c in range(3):
             palette[:P, c] = colours[:, c]
-        palette[P] = bg
-        rgb = rd.empty((n, 3))
-        np.take(palette, row, axis=0, out=rgb, mode="clip")  # ("clip": rows are valid)
-        mask = rd.empty(n)
-        np.not_equal(row, P, out=mask, casting="unsafe")
-        return rgb.reshape(H, W, 3), mask.reshape(H, W)
+        palette[:P, 3] = 1.0
+        palette[P, :3] = bg
+        palette[P, 3] = 0.0
+        rgba = rd.empty((n, 4))
+        # as 32-byte opaque items (np.void): a plain copy per row ("clip": rows are valid)
+        np.take(_rows(palette), row, out=_rows(rgba), mode="clip")
+        rgba = rgba.reshape(H, W, 4)
+        return rgba[..., :3], rgba[..., 3]
     row, col = np.divmod(pixels, W * s)
     pixel = (row // s) * W + col // s
     mask = np.bincount(pixel, minlength=n) / float(s * s)
@@ -239,3 +244,8 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer):
         rgb[:, c] = np.bincount(pixel, weights=colours[:, c], minlength=n) / float(s * s)
     rgb += (1.0 - mask)[:, None] * bg
     return np.clip(rgb, 0.0, 1.0).reshape(H, W, 3), mask.reshape(H, W)
+
+
+def _rows(a: np.ndarray) -> np.ndarray:
+    """A C-contiguous (k, 4) float64 array as (k,) 32-byte void items (a view)."""
+    return a.view(np.dtype((np.void, 32))).reshape(len(a))
