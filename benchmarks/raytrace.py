@@ -6,9 +6,13 @@ Targets (issue 12), icosphere level 5 (20 k faces) on a 6 x 6 floor (2 objects),
 - "vs Mitsuba": one point light with shadows, 1 sample per pixel, direct light only.
   Mitsuba 3 ``scalar_rgb`` renders the scene (built once, ``mi.load_dict``) with its stock
   ``direct`` integrator at one emitter sample and no BSDF sample per hit (one shadow ray
-  per hit, as meshlight casts); meshlight's frame is the whole ``render_raytrace`` call:
-  moving the world into eye space, building the BVH (every frame), primary rays, shadow
-  rays, lighting, composition. Target: meshlight's time <= 1.5 x Mitsuba's.
+  per hit, as meshlight casts) and its default threads (all cores), as its users call
+  ``mi.render``; meshlight's frame is the whole ``render_raytrace`` call on a prepared
+  ``World``: the lights moved into eye space, camera rays, primary rays, shadow rays,
+  lighting, composition. Neither side's scene load is timed: Mitsuba's ``load_dict`` (its
+  BVH) is made once before timing, and so are the world's BVH and per-face tables
+  (``World.ray_scene``, made on the warm-up frame and kept with the world). Target:
+  meshlight's time <= 1.5 x Mitsuba's.
 - "mirror bounce": one directional light with shadows and a floor of reflectivity 0.3
   (``render.max_depth = 1``), against the rasterizer's frame of the same scene
   (``render_mesh`` on the merged mesh) unshadowed and shadow-mapped (``render.shadows =

@@ -191,5 +191,10 @@ class CameraMatrices:
         d_eye[..., 1] = dy[:, None]
         d_eye[..., 2] = -1.0
         d_world = d_eye @ self.view[:3, :3]  # inverse rotation = transpose
-        d_world /= np.linalg.norm(d_world, axis=-1, keepdims=True)
+        # |d| summed per column (x^2 + y^2) + z^2: the bits of np.linalg.norm, whose
+        # reduction over an axis of 3 is 3x slower
+        length = np.square(d_world[..., 0])
+        length += np.square(d_world[..., 1])
+        length += np.square(d_world[..., 2])
+        d_world /= np.sqrt(length, out=length)[..., None]
         return self.eye_position, d_world

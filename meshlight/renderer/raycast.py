@@ -183,11 +183,12 @@ class RayScene:
         """
         rays = _Rays(origins, directions, t_min, t_max)
         n = rays.n
+        empty = self.renderer.empty  # recycled memory: no page faults for big batches
         out = Hits(
-            distance=np.empty(n),
-            object=np.empty(n, dtype=np.int64),
-            face=np.empty(n, dtype=np.int64),
-            barycentric=np.empty((n, 3)),
+            distance=empty(n),
+            object=empty(n, np.int64),
+            face=empty(n, np.int64),
+            barycentric=empty((n, 3)),
         )
         if self.n_faces:  # every row is written
             if precise:

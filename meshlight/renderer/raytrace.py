@@ -23,7 +23,7 @@ space (the camera's view, a rigid motion) for the lighting kernel, as the raster
   joins the mirror ray's). Local colours are clamped to [0, 1] (OpenGL's clamp), and so is
   each pixel's sum.
 - Rays are traced in wavefronts, one per bounce: all hits of a depth are shaded together
-  (in a few chunks on threads when there are many) and spawn the next depth's rays (no
+  (in chunks of ``_HIT_CHUNK`` hits, on threads) and spawn the next depth's rays (no
   loop over pixels or rays). ``render.max_depth``
   bounces are followed; rays beyond add nothing. A secondary ray leaving the scene sees the
   background colour.
@@ -46,6 +46,7 @@ from __future__ import annotations
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from weakref import WeakKeyDictionary
 
 import numpy as np
 
@@ -62,7 +63,10 @@ from .tuning import available_cores
 from .world import World
 
 _THREADS = min(4, available_cores())
-_THREADED_HITS = 1 << 16  # below this, one call: thread start-up outweighs the gain
+# Hits shaded per chunk: a chunk's temporaries (~50 arrays of up to 16 k x 3) stay in the
+# cache and are served from the heap again and again, where whole-wavefront arrays were
+# page-faulted in afresh every frame (12 k faults, a quarter of a 512 x 512 frame).
+_HIT_CHUNK = 1 << 14
 
 OFFSET = 1e-4
 """Secondary and shadow rays start OFFSET (1 + the scene's largest coordinate) off the
@@ -138,6 +142,54 @@ class _Surfaces:
         return cls(tuple(mats), a[:, :, 0], a[:, :, 1], a[:, :, 2], distinct, index)
 
 
+@dataclass(frozen=True, eq=False)
+class _FaceTables:
+    """What the tracer looks up per face hit, for all objects' faces in order (the merged
+    world's): ``face_normals`` (m, 3) float64 unit (b - a) x (c - a), ``corner_normals``
+    (m, 3, 3) float32 the three corners' normals (the face normal where some object has
+    none), ``corner_colours`` (m, 3, 3) float32 RGB or None without vertex colours on every
+    object. Float32, as the rasterizer interpolates normals and colours. ``bounds`` the
+    vertices' (min (3,), max (3,)) and ``extent`` their largest |coordinate| (world units;
+    zeros without vertices)."""
+
+    face_normals: np.ndarray
+    corner_normals: np.ndarray
+    corner_colours: np.ndarray | None
+    bounds: tuple[np.ndarray, np.ndarray]
+    extent: float
+
+    @classmethod
+    def of(cls, world: World) -> _FaceTables:
+        """The world's tables: made on its first frame and kept with it (a world is
+        immutable, as its ``ray_scene``), so a frame pays no per-face work; Mitsuba's
+        scene load does the same once."""
+        tables = _FACE_TABLES.get(world)
+        if tables is None:
+            tables = _FACE_TABLES[world] = cls._made(world.merged.mesh)
+        return tables
+
+    @classmethod
+    def _made(cls, mesh) -> _FaceTables:
+        a, b, c = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
+        n = np.cross(b - a, c - a)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            face_normals = n / np.linalg.norm(n, axis=1, keepdims=True)
+        if mesh.normals is None:  # some object has none: face normals for all
+            corners = np.repeat(face_normals[:, None].astype(np.float32), 3, axis=1)
+        else:
+            corners = mesh.normals[mesh.corner_normal_index()].astype(np.float32)
+        colours = None
+        if mesh.colors is not None:
+            colours = mesh.colors[mesh.faces, :3].astype(np.float32)
+        V = mesh.vertices
+        bounds = (V.min(axis=0), V.max(axis=0)) if len(V) else (np.zeros(3), np.zeros(3))
+        extent = float(np.abs(V).max()) if len(V) else 0.0
+        return cls(face_normals, corners, colours, bounds, extent)
+
+
+_FACE_TABLES: WeakKeyDictionary[World, _FaceTables] = WeakKeyDictionary()
+
+
 class _Tracer:
     """One frame: the world's BVH, lights, materials, and the wavefront loop. Rays are
     traced in world space; hit points and normals go to eye space for the kernel."""
@@ -149,33 +201,21 @@ class _Tracer:
         self.camera = CameraMatrices.from_camera(scene.camera, im.width, im.height)
         self.rotation = self.camera.view[:3, :3]
         self.rays: RayScene = world.ray_scene
-        merged = world.merged
-        mesh = merged.mesh
-        self.face_offset = merged.face_offset
-        a, b, c = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
-        n = np.cross(b - a, c - a)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            self.face_normals = n / np.linalg.norm(n, axis=1, keepdims=True)
-        # float32, as the rasterizer interpolates normals
-        if mesh.normals is None:  # some object has none: face normals for all
-            self.corner_normals = [self.face_normals.astype(np.float32)] * 3
-        else:
-            idx = mesh.corner_normal_index()
-            self.corner_normals = [mesh.normals[idx[:, k]].astype(np.float32) for k in range(3)]
+        self.face_offset = world.merged.face_offset
+        tables = _FaceTables.of(world)
+        self.face_normals = tables.face_normals
+        self.corner_normals = tables.corner_normals
         self.corner_colours = None
         if scene.color_material is not None:
-            if mesh.colors is None:
+            if tables.corner_colours is None:
                 raise MeshlightError(
                     f"{scene.source or '<scene>'}: color_material: needs vertex colours on "
                     "every object's mesh; give mesh.path a PLY or OBJ with colours, or leave "
                     "[color_material] out"
                 )
-            self.corner_colours = [
-                mesh.colors[mesh.faces[:, k], :3].astype(np.float32) for k in range(3)
-            ]
-        V = mesh.vertices
-        self.bounds = (V.min(axis=0), V.max(axis=0)) if len(V) else (np.zeros(3), np.zeros(3))
-        extent = float(np.abs(V).max()) if len(V) else 0.0
+            self.corner_colours = tables.corner_colours
+        self.bounds = tables.bounds
+        extent = tables.extent
         self.eps = OFFSET * (1.0 + max(extent, float(np.abs(self.camera.eye_position).max())))
         self.lights: EyeLights = eye_space_lights(scene.lights, self.camera.view)
         self.world_lights = self.lights.moved(np.linalg.inv(self.camera.view))
@@ -261,8 +301,9 @@ class _Tracer:
 
     def _wave(self, hits, rows: np.ndarray, origins, d, go_on: bool):
         """``_shade`` the hits of rays ``rows`` (of ``hits``, ``origins`` (1 or n, 3) and
-        ``d`` (n, 3)): in one call, or in chunks on threads for big wavefronts (NumPy and
-        Embree release the GIL), joined back in the order of ``rows``."""
+        ``d`` (n, 3)) in chunks of ``_HIT_CHUNK``, on threads when there are several (NumPy
+        and Embree release the GIL; each hit's colour is its own, so any split gives the
+        same bits), joined back in the order of ``rows``."""
         jitter = self.rng.random((len(rows), 2)) if self.has_area else None
 
         def chunk(sl: slice):
@@ -275,12 +316,14 @@ class _Tracer:
             return self._shade(sub, p, d_hit, jit, go_on)
 
         k = len(rows)
-        if k < _THREADED_HITS or _THREADS == 1:
-            return chunk(slice(0, k))
-        step = -(-k // _THREADS)
-        slices = [slice(a, min(a + step, k)) for a in range(0, k, step)]
-        with ThreadPoolExecutor(len(slices)) as pool:
-            parts = list(pool.map(chunk, slices))
+        slices = [slice(a, min(a + _HIT_CHUNK, k)) for a in range(0, k, _HIT_CHUNK)]
+        if len(slices) == 1 or _THREADS == 1:
+            parts = [chunk(sl) for sl in slices]
+        else:
+            with ThreadPoolExecutor(min(_THREADS, len(slices))) as pool:
+                parts = list(pool.map(chunk, slices))
+        if len(parts) == 1:
+            return parts[0]
         local = np.concatenate([q[0] for q in parts])
         z = None if parts[0][2] is None else np.concatenate([q[2] for q in parts])
         spawned = [(q[1], sl.start) for q, sl in zip(parts, slices, strict=True) if q[1]]
@@ -301,10 +344,7 @@ class _Tracer:
         scene = self.scene
         face = self.face_offset[hits.object] + hits.face
         w = hits.barycentric.astype(np.float32)
-        c0, c1, c2 = (np.take(c, face, axis=0) for c in self.corner_normals)
-        n_s = c0 * w[:, 0:1]
-        n_s += c1 * w[:, 1:2]
-        n_s += c2 * w[:, 2:3]
+        n_s = _interpolate(self.corner_normals, face, w)
         n_s /= np.sqrt(rowdot(n_s, n_s))[:, None]
         n_g = np.take(self.face_normals, face, axis=0)
         front = rowdot(d, n_g) < 0.0
@@ -323,8 +363,7 @@ class _Tracer:
         out = np.empty((len(p), 3))
         colours = None
         if self.corner_colours is not None:  # GL_COLOR_MATERIAL: interpolated, as Phong's
-            colours = sum(np.take(c, face, axis=0) * w[:, i : i + 1]
-                          for i, c in enumerate(self.corner_colours))  # fmt: skip
+            colours = _interpolate(self.corner_colours, face, w)
         for m, rows in self._groups(obj, back):
             if colours is not None:
                 side = back if rows is None else back[rows]
@@ -381,19 +420,29 @@ class _Tracer:
     def _visibility(self, p, n_light, n_g, jitter) -> np.ndarray:
         """(k, L) 1.0 where light i reaches hit j (or could add nothing), 0.0 where hidden:
         every light's shadow rays in one occlusion query, in world space (the lights moved
-        back there: ``EyeLights.moved``). Where the light could add nothing (n . l <= 0)
-        the ray is given no length, which Embree answers at once."""
+        back there: ``EyeLights.moved``). Only the rays that could matter are cast: where
+        the light could add nothing (n . l <= 0) or lies within the offsets (a ray of no
+        length) the light counts as visible (half the sphere faces away from its light:
+        half its rays are saved, and the kernel gives those points ambient light alone
+        either way)."""
         k, L = len(p), len(self.world_lights)
-        origins, directions, far = [], [], []
-        for li in self.world_lights:
+        visible = np.ones((L, k), dtype=np.float32)
+        cast, origins, directions, far = [], [], [], []
+        for i, li in enumerate(self.world_lights):
             vec, length = li.towards(p, jitter)
-            useful = rowdot(n_light, vec) > 0.0
-            side = rowdot(n_g, vec) >= 0.0
-            origins.append(p + n_g * np.where(side, self.eps, -self.eps)[:, None])
+            length -= 2.0 * self.eps  # the origin moves off by eps, and so does the light
+            rows = np.flatnonzero((rowdot(n_light, vec) > 0.0) & (length > 0.0))
+            vec, n = vec[rows], n_g[rows]
+            side = rowdot(n, vec) >= 0.0
+            origins.append(p[rows] + n * np.where(side, self.eps, -self.eps)[:, None])
             directions.append(vec)
-            far.append(np.where(useful, np.maximum(length - 2.0 * self.eps, 0.0), 0.0))
-        hidden = self.rays.occluded(_cat(origins), _cat(directions), 0.0, _cat(far))
-        return (~hidden).reshape(L, k).T.astype(np.float32)
+            far.append(length[rows])
+            cast.append(rows + i * k)
+        rows = _cat(cast)
+        if len(rows):
+            hidden = self.rays.occluded(_cat(origins), _cat(directions), 0.0, _cat(far))
+            visible.reshape(-1)[rows] = ~hidden
+        return visible.T
 
     def _spawn(self, p, d, n_s, n_g, front, r, t, hits, back):
         """The mirror and refracted rays of the hits with r > 0 or t > 0 (see ``_shade``)."""
@@ -452,6 +501,16 @@ class _Tracer:
 
 def _cat(parts: list[np.ndarray]) -> np.ndarray:
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def _interpolate(corners: np.ndarray, face: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """w0 c0 + w1 c1 + w2 c2 (k, 3) float32: the corner values (m, 3, 3) of the faces
+    (k,) weighted by the barycentric weights w (k, 3) float32 (one gather for all corners)."""
+    c = np.take(corners, face, axis=0)
+    out = c[:, 0] * w[:, 0:1]
+    out += c[:, 1] * w[:, 1:2]
+    out += c[:, 2] * w[:, 2:3]
+    return out
 
 
 def _subset(hits, rows: np.ndarray):

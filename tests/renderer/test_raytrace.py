@@ -291,7 +291,7 @@ def test_wavefronts_shaded_in_threaded_chunks_are_bit_identical(monkeypatch):
     shiny = Material(reflectivity=0.3, transparency=0.2, ior=1.3)
     world = World((WorldObject(ball(level=2), material=shiny), WorldObject(floor())))
     one = render_raytrace(sc, world, seed=5)
-    monkeypatch.setattr(raytrace, "_THREADED_HITS", 100)
+    monkeypatch.setattr(raytrace, "_HIT_CHUNK", 100)
     monkeypatch.setattr(raytrace, "_THREADS", 3)
     chunked = render_raytrace(sc, world, seed=5)
     assert np.array_equal(one.rgb, chunked.rgb) and np.array_equal(one.mask, chunked.mask)
