@@ -7,18 +7,23 @@ a material at a time); the one mesh: the same world merged (``World.merged.mesh`
 vertices and faces) rendered by ``render_mesh`` in one material, the first object's (the
 same lighting terms: with a specular term, as every object has). Both through
 ``meshlight.render``'s renderer at --size, for each shading mode, interleaved (world, mesh,
-world, ...) after a warm-up; the median and the minimum of --repeats runs and their ratios
-(world / mesh) are printed. Building the world (meshes, normals) is outside the timing, as
-preparing the mesh is for the one mesh.
+world, ...) after a warm-up; the median and the minimum of --repeats runs are printed, and
+two ratios world / mesh: the median of the per-pair ratios (each world run over the mesh run
+beside it) and the ratio of the minima; the target holds when both do. Building the world
+(meshes, normals) is outside the timing, as preparing the mesh is for the one mesh. The load
+average is printed before and after (2 cores shared: a loaded run is noisier).
 
 Run: .venv/bin/python benchmarks/objects.py [--objects 16] [--size 512] [--repeats 9]
-[--strict] (--strict: exit status 1 if the target is missed).
+[--shading flat gouraud phong] [--clock wall|cpu] [--strict] (--strict: exit status 1 if the
+target is missed; --clock cpu: the process's CPU time, all threads, instead of the wall clock:
+less disturbed by other processes on a shared machine, though not by their use of the caches).
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import os
 import statistics
 import sys
 import time
@@ -65,14 +70,19 @@ def main(argv=None) -> int:
     parser.add_argument("--objects", type=int, default=16)
     parser.add_argument("--size", type=int, default=512)
     parser.add_argument("--repeats", type=int, default=9)
+    parser.add_argument("--shading", nargs="+", default=["flat", "gouraud", "phong"])
+    parser.add_argument(
+        "--clock", choices=("wall", "cpu"), default="wall", help="cpu: this process's CPU time"
+    )
     parser.add_argument("--strict", action="store_true")
     args = parser.parse_args(argv)
+    clock = time.perf_counter if args.clock == "wall" else time.process_time
     missed = False
     print(f"{args.objects} spheres of 1280 faces at {args.size} x {args.size}")
-    print(
-        f"{'shading':<8} {'world ms (med/min)':>20} {'mesh ms (med/min)':>20} {'ratio med/min':>15}"
-    )
-    for shading in ("flat", "gouraud", "phong"):
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    head = ("shading", "world ms (med/min)", "mesh ms (med/min)", "ratio pairs/min")
+    print(f"{head[0]:<8} {head[1]:>20} {head[2]:>20} {head[3]:>15}")
+    for shading in args.shading:
         scene = world_scene(args.objects, args.size, shading)
         world = build_world(scene)
         merged = world.merged.mesh
@@ -87,19 +97,22 @@ def main(argv=None) -> int:
         times = {name: [] for name in runs}
         for _ in range(args.repeats):
             for name, run in runs.items():
-                t0 = time.perf_counter()
+                t0 = clock()
                 run()
-                times[name].append(time.perf_counter() - t0)
+                times[name].append(clock() - t0)
         med = {k: statistics.median(v) for k, v in times.items()}
         low = {k: min(v) for k, v in times.items()}
-        ratio_med, ratio_min = med["world"] / med["mesh"], low["world"] / low["mesh"]
+        # each world run against the mesh run beside it (a busy machine slows both alike)
+        pairs = [w / m for w, m in zip(times["world"], times["mesh"], strict=True)]
+        ratio_med, ratio_min = statistics.median(pairs), low["world"] / low["mesh"]
         print(
             f"{shading:<8} {1e3 * med['world']:>10.1f}/{1e3 * low['world']:<9.1f}"
             f" {1e3 * med['mesh']:>10.1f}/{1e3 * low['mesh']:<9.1f}"
             f" {ratio_med:>7.3f}/{ratio_min:<7.3f}"
         )
-        missed |= ratio_min > TARGET
-    print(f"target: world / mesh <= {TARGET} (min ratio){' MISSED' if missed else ''}")
+        missed |= max(ratio_med, ratio_min) > TARGET
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    print(f"target: world / mesh <= {TARGET} (both ratios){' MISSED' if missed else ''}")
     return 1 if missed and args.strict else 0
 
 

@@ -27,14 +27,14 @@ from ..errors import MeshlightError
 from ..scene import LightModel, Material
 from ..vocabulary import REFLECTIONS
 from .lights import EyeLights, Incidence, Surface, dot, power_inplace, rowdot
-from .materials import SurfaceMaterial
+from .materials import MaterialRuns, SurfaceMaterial
 
 
 def light(
     points_eye: np.ndarray,
     normals_eye: np.ndarray,
     lights: EyeLights,
-    material: Material | SurfaceMaterial,
+    material: Material | SurfaceMaterial | MaterialRuns,
     light_model: LightModel,
     reflection: str = "blinn-phong",
     visibility: np.ndarray | None = None,
@@ -48,7 +48,9 @@ def light(
     (k, 3) in [0, 1]; the caller adds them per fragment (and clamps the sum).
 
     material: one ``Material`` for all points, or a ``SurfaceMaterial`` whose terms are (3,)
-    or (k, 3) (shininess () or (k,)), one row per point.
+    or (k, 3) (shininess () or (k,)), one row per point, or ``MaterialRuns``: the points in
+    runs of one material each, every run lit on views in this one call (no gather, no
+    per-point terms: the cheapest form for many points in a few materials).
 
     points_eye, normals_eye: (k, 3) float32 or float64 (the result has their dtype;
     float64 for other inputs), any memory layout (column-major is the fastest). The result
@@ -81,19 +83,12 @@ def light(
     if not (np.isfinite(p).all() and np.isfinite(nrm).all()):
         raise MeshlightError("light: points_eye / normals_eye contain NaN or inf")
     k = len(p)
-    t = dt.type
     if visibility is not None:
         visibility = _visibility(visibility, k, len(lights), dt)
-    surface = Surface(p, nrm, jitter)
-    m = _surface_material(material, k)
-    a_m, d_m, s_m = m.ambient, m.diffuse, m.specular
-    shininess = float(m.shininess) if m.shininess.ndim == 0 else m.shininess
+    runs = _runs(material, k)
     phong = reflection == "phong"
 
     out = np.empty((3, k), dtype=dt).T  # column-major: one contiguous column per channel
-    base = m.emission + a_m * np.asarray(light_model.ambient[:3])
-    for ch in range(3):
-        out[:, ch] = _channel(base, ch, t)
     secondary = np.zeros((3, k), dtype=dt).T if separate_specular else out
 
     v = None  # local viewer: (k, 3) unit vectors from the point to the eye
@@ -106,6 +101,51 @@ def light(
         v *= inv[:, None]
         if phong:
             n_dot_v = rowdot(nrm, v)
+
+    # each run of points in one material lit on views of the points and of the output: the
+    # equation is elementwise, so a point's colour is the same bit for bit in any run
+    for run, m in runs:
+        part = Surface(p[run], nrm[run], None if jitter is None else jitter[run])
+        _light_run(
+            part,
+            lights,
+            m,
+            light_model,
+            phong,
+            None if visibility is None else visibility[run],
+            (None, None) if v is None else (v[run], None if n_dot_v is None else n_dot_v[run]),
+            out[run],
+            secondary[run],
+        )
+    np.clip(out, 0.0, 1.0, out=out)
+    if separate_specular:
+        return out, np.clip(secondary, 0.0, 1.0, out=secondary)
+    return out
+
+
+def _light_run(
+    surface: Surface,
+    lights,
+    m: SurfaceMaterial,
+    light_model,
+    phong,
+    visibility,
+    viewer,
+    out,
+    secondary,
+) -> None:
+    """The equation, unclamped, for the points of ``surface`` in material ``m`` (terms (3,)
+    or one row per point): into ``out`` (k, 3) (and the specular terms into ``secondary``,
+    which is ``out`` itself for a single colour). ``visibility`` (k, L) or None; ``viewer``
+    (v, n . v) of a local viewer (``light``), or (None, None)."""
+    nrm = surface.normals
+    t = nrm.dtype.type
+    v, n_dot_v = viewer
+    a_m, d_m, s_m = m.ambient, m.diffuse, m.specular
+    shininess = float(m.shininess) if m.shininess.ndim == 0 else m.shininess
+    base = m.emission + a_m * np.asarray(light_model.ambient[:3])
+    for ch in range(3):
+        out[:, ch] = _channel(base, ch, t)
 
     for i, li in enumerate(lights):
         amb = a_m * li.ambient
@@ -137,10 +177,6 @@ def light(
             o += n_dot_l * _channel(dif, ch, t)
             if spec is not None:
                 secondary[:, ch] += spec * _channel(spe, ch, t)
-    np.clip(out, 0.0, 1.0, out=out)
-    if separate_specular:
-        return out, np.clip(secondary, 0.0, 1.0, out=secondary)
-    return out
 
 
 def _visibility(visibility, k: int, n_lights: int, dt) -> np.ndarray:
@@ -156,12 +192,19 @@ def _visibility(visibility, k: int, n_lights: int, dt) -> np.ndarray:
     return vis
 
 
-def _surface_material(material: Material | SurfaceMaterial, k: int) -> SurfaceMaterial:
+def _runs(
+    material: Material | SurfaceMaterial | MaterialRuns, k: int
+) -> list[tuple[slice, SurfaceMaterial]]:
+    """The k points as runs (a slice of them, its material): one run of all of them in a
+    ``Material`` or a ``SurfaceMaterial`` (checked against k), or the runs of a
+    ``MaterialRuns``."""
     if isinstance(material, Material):
-        return SurfaceMaterial.of(material)
+        return [(slice(0, k), SurfaceMaterial.of(material))]
+    if isinstance(material, MaterialRuns):
+        return material.runs(k)
     if not isinstance(material, SurfaceMaterial):
         raise MeshlightError(
-            "light: material must be a Material or a SurfaceMaterial, got "
+            "light: material must be a Material, a SurfaceMaterial or MaterialRuns, got "
             f"{type(material).__name__}"
         )
     for name in ("ambient", "diffuse", "specular", "emission", "shininess"):
@@ -172,7 +215,7 @@ def _surface_material(material: Material | SurfaceMaterial, k: int) -> SurfaceMa
                 f"light: material.{name} must have shape {want[0]} or {want[1]} for {k} "
                 f"points, got {a.shape}"
             )
-    return material
+    return [(slice(0, k), material)]
 
 
 def _channel(x: np.ndarray, ch: int, t):

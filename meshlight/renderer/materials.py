@@ -96,5 +96,36 @@ class SurfaceMaterial:
         return replace(self, **{term: np.asarray(values, dtype=np.float64)})
 
 
+@dataclass(frozen=True, eq=False)
+class MaterialRuns:
+    """k points in runs of one material each, in order: ``counts`` (r,) int how many points
+    each run has (they add up to k; a run may be empty) and ``materials`` (r,) the run's
+    material, a ``Material`` or a uniform ``SurfaceMaterial``. (``ShadingInputs.by_material``
+    orders the pixels so; the lighting kernel lights each run on views of the points, with
+    its material's terms as scalars.)"""
+
+    materials: tuple[Material | SurfaceMaterial, ...]
+    counts: np.ndarray
+
+    def runs(self, k: int) -> list[tuple[slice, SurfaceMaterial]]:
+        """(slice of the k points, its ``SurfaceMaterial``) for every run that is not empty;
+        an error when the counts do not add up to k."""
+        counts = np.asarray(self.counts)
+        if len(counts) != len(self.materials) or int(counts.sum()) != k:
+            raise MeshlightError(
+                f"MaterialRuns: {len(counts)} runs of {int(counts.sum())} points in "
+                f"{len(self.materials)} materials do not cover the {k} points"
+            )
+        out = []
+        ends = np.cumsum(counts).tolist()
+        for m, end, n in zip(self.materials, ends, counts.tolist(), strict=True):
+            if n:
+                surface = SurfaceMaterial.of(m) if isinstance(m, Material) else m
+                if not surface.uniform:
+                    raise MeshlightError("MaterialRuns: a run's material must be uniform")
+                out.append((slice(end - n, end), surface))
+        return out
+
+
 def _rows(a: np.ndarray, rows: np.ndarray, per_point_ndim: int) -> np.ndarray:
     return np.take(a, rows, axis=0) if a.ndim == per_point_ndim else a

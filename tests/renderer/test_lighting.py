@@ -530,6 +530,26 @@ def test_per_point_materials_light_each_point_as_its_own_material(dtype, reflect
         rows = index == i
         want = light(p[rows], n[rows], lights, m, lm, reflection)
         np.testing.assert_array_equal(got[rows], want)
+    # and in runs of one material (MaterialRuns: the points grouped, one run empty)
+    from meshlight.renderer.materials import MaterialRuns
+
+    order = np.argsort(index, kind="stable")
+    counts = np.bincount(index, minlength=len(PALETTE) + 1)
+    runs = MaterialRuns((*PALETTE, PALETTE[0]), counts)
+    vis = rng.uniform(0, 1, size=(300, 2)).astype(dtype)
+    got = light(p[order], n[order], lights, runs, lm, reflection, vis[order])
+    want = light(p, n, lights, material, lm, reflection, vis)
+    np.testing.assert_array_equal(got, want[order])
+
+
+def test_material_runs_must_cover_the_points():
+    from meshlight.renderer.materials import MaterialRuns
+
+    p, n = np.zeros((4, 3)), np.tile([0.0, 0.0, 1.0], (4, 1))
+    lights = eye_space_lights([GL_DEFAULT_LIGHT], I4)
+    runs = MaterialRuns(PALETTE[:2], np.array([1, 2]))
+    with pytest.raises(MeshlightError, match="MaterialRuns: 2 runs of 3 points .* the 4 points"):
+        light(p, n, lights, runs, LightModel())
 
 
 def test_one_material_gathers_to_the_uniform_form():

@@ -37,7 +37,7 @@ from ..fragments import Fragments
 from ..interpolate import at_pixels
 from ..lighting import light
 from ..lights import EyeLights
-from ..materials import SurfaceMaterial
+from ..materials import MaterialRuns, SurfaceMaterial
 
 Visibility = Callable[[np.ndarray], np.ndarray]
 """visibility(points_eye (k, 3) float64) -> (k, L) in [0, 1]: how much of each light of
@@ -104,7 +104,9 @@ class ShadingInputs:
       int64 each face's row of the palettes, or None for row 0 everywhere;
     - ``vertex_colors`` (n, 3) RGB per mesh vertex in [0, 1] and ``color_material`` (the
       scene's ``[color_material]``, GL_COLOR_MATERIAL): the colour replaces the material
-      terms it names on the sides it names, per point (``point_material``); both or none.
+      terms it names on the sides it names, per point (``point_material``); both or none;
+    - ``pixel_runs``: set by ``by_material``: the covered pixels (in the order of
+      ``frags.pixels``) in runs of one material, as ``light`` takes them (None: not so).
     """
 
     frags: Fragments
@@ -119,6 +121,7 @@ class ShadingInputs:
     face_material: np.ndarray | None = None
     vertex_colors: np.ndarray | None = None
     color_material: ColorMaterial | None = None
+    pixel_runs: MaterialRuns | None = None
 
     def __post_init__(self) -> None:
         front = tuple(self.materials) or (self.material,)
@@ -233,20 +236,22 @@ class ShadingInputs:
         points: np.ndarray,
         normals: np.ndarray,
         visibility: np.ndarray | None = None,
-        material: SurfaceMaterial | np.ndarray | None = None,
+        material: SurfaceMaterial | MaterialRuns | np.ndarray | None = None,
         separate_specular: bool = False,
     ) -> np.ndarray:
         """The scene's lighting (``lighting.light``: its lights, light model and reflection)
         of k points with unit normals (k, 3), eye space, in ``material`` (k points' own, or
-        their (k,) ``palette_rows``, or None: the ``uniform_material``): colours (k, 3);
+        their (k,) ``palette_rows``, or their ``MaterialRuns`` (``pixel_runs``), or None:
+        the ``uniform_material``): colours (k, 3);
         ``visibility`` (k, L) of each light (None: all lit). ``separate_specular``: (k, 6),
         the primary colour and the specular secondary colour side by side, each clamped
         (GL_SEPARATE_SPECULAR_COLOR).
 
-        Palette rows: many points per material (Phong's pixels) are lit a material at a
-        time, each run of points in the one material it shares (the kernel's cheapest form);
-        few (vertices, faces) in per-point material arrays (``surface_material``: one call,
-        where a call per material would cost more in the kernel's fixed overhead)."""
+        Palette rows: many points per material are lit a material at a time, in runs of
+        points in the one material each shares (``MaterialRuns``: the kernel's cheapest
+        form); few (vertices, faces) in per-point material arrays (``surface_material``),
+        where the runs' fixed costs (a sort, a few dozen small array operations per
+        material) would be more than the per-point terms cost."""
         if material is None:
             material = self.uniform_material or self.material
         elif isinstance(material, np.ndarray):
@@ -274,27 +279,41 @@ class ShadingInputs:
         key = np.array([distinct.setdefault(m, len(distinct)) for m in palette], np.uint16)
         return key, list(distinct)
 
+    @cached_property
+    def _palette_surfaces(self) -> tuple[SurfaceMaterial, ...]:
+        """The distinct materials of ``_palette_key`` as the kernel takes them (made once)."""
+        return tuple(SurfaceMaterial.of(m) for m in self._palette_key[1])
+
+    def _runs(self, counts: np.ndarray) -> MaterialRuns:
+        """``MaterialRuns`` of points in order of their distinct material (``_palette_key``),
+        ``counts`` (D,) of each."""
+        return MaterialRuns(self._palette_surfaces, counts)
+
     def by_material(self) -> ShadingInputs:
         """These inputs with the fragments in order of the distinct material of the side
-        each pixel shows (a stable sort of small integers; ``Fragments.reordered``), so
-        that a shader lighting every pixel (Phong) lights each material's run in one call
-        with no gather; itself when the pixels share one material, or the materials are
-        per vertex (GL_COLOR_MATERIAL). Every per-pixel result then comes in the new order
-        (the caller composes the image from the reordered ``frags.pixels``)."""
+        each pixel shows (a stable sort of small integers; ``Fragments.reordered``) and
+        ``pixel_runs`` saying so, so that a shader lighting every pixel (Phong) lights them
+        in one kernel call, each material's run on views with no gather; itself when the
+        pixels share one material, or the materials are per vertex (GL_COLOR_MATERIAL).
+        Every per-pixel result then comes in the new order (the caller composes the image
+        from the reordered ``frags.pixels``)."""
         if not self.per_point_material or self.vertex_colors is not None:
             return self
         frags = self.frags
-        key, _ = self._palette_key
+        key, table = self._palette_key
         tri_key = np.take(key, self.palette_rows(frags.tri_face, frags.tri_back))
         pixel_key = np.take(tri_key, frags.pixel_tri)
         order = np.argsort(pixel_key, kind="stable")
-        return replace(self, frags=frags.reordered(order))
+        # where each material's run starts: a binary search of the keys in sorted order
+        # (a few dozen reads, not a pass over the pixels as a bincount would be)
+        starts = np.searchsorted(pixel_key, np.arange(len(table) + 1), sorter=order)
+        runs = self._runs(np.diff(starts))
+        return replace(self, frags=frags.reordered(order), pixel_runs=runs)
 
     def _light_by_row(self, points, normals, visibility, rows, **options) -> np.ndarray:
         """``light`` of points with palette ``rows`` (k,): the points in order of material
-        (as they come when ``by_material`` ordered them, else sorted once: a radix sort of
-        small integers), each material's run lit by one kernel call on a view, the colours
-        in the points' order."""
+        (sorted unless they are: a radix sort of small integers), lit in their
+        ``MaterialRuns``, the colours put back in the points' order."""
         merged, table = self._palette_key
         key = np.take(merged, rows)
         counts = np.bincount(key, minlength=len(table))
@@ -305,37 +324,20 @@ class ShadingInputs:
         if len(key) < RUN_POINTS * used:
             material = SurfaceMaterial.per_point(table, key)
             return self.light(points, normals, visibility, material, **options)
-        order = None
-        if not bool((key[1:] >= key[:-1]).all()):
-            order = np.argsort(key, kind="stable")
+        runs = self._runs(counts)
+        if bool((key[1:] >= key[:-1]).all()):
+            return self.light(points, normals, visibility, runs, **options)
+        order = np.argsort(key, kind="stable")
         if not self.needs_points:  # the kernel ignores the positions
-            pts = np.zeros((3, len(key)), dtype=np.result_type(points, np.float32))
-        elif order is None:
-            pts = np.asarray(points).T
+            pts = np.zeros((3, len(key)), dtype=np.result_type(points, np.float32)).T
         else:
-            pts = np.take(np.asarray(points).T, order, axis=1)  # (3, k): one gather per row
-        nrm = np.asarray(normals).T
-        vis = visibility
-        if order is not None:
-            nrm = np.take(nrm, order, axis=1)
-            vis = None if visibility is None else np.take(visibility, order, axis=0)
-        ends = np.cumsum(counts)
-        lit_sorted = None
-        for m, (end, n) in enumerate(zip(ends, counts, strict=True)):
-            if n == 0:
-                continue
-            run = slice(end - n, end)
-            lit = self.light(
-                pts[:, run].T, nrm[:, run].T, None if vis is None else vis[run], table[m], **options
-            )
-            if lit_sorted is None:
-                lit_sorted = np.empty((lit.shape[1], len(key)), dtype=lit.dtype)
-            lit_sorted[:, run] = lit.T
-        if order is None:
-            return lit_sorted.T  # column-major, as the kernel's
+            pts = np.take(np.asarray(points).T, order, axis=1).T  # one gather per row
+        nrm = np.take(np.asarray(normals).T, order, axis=1).T
+        vis = None if visibility is None else np.take(visibility, order, axis=0)
+        lit = self.light(pts, nrm, vis, runs, **options)
         back = np.empty_like(order)  # the inverse permutation: a gather is cheaper than
         back[order] = np.arange(len(order))  # scattering every channel
-        return np.take(lit_sorted, back, axis=1).T
+        return np.take(lit.T, back, axis=1).T  # column-major, as the kernel's
 
     @property
     def separate_specular(self) -> bool:

@@ -35,8 +35,8 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
         pts = at_pixels(frags, table, frags.tri_corners, interpolation, np.float32)
     else:
         pts = np.zeros(nrm.shape[::-1], dtype=np.float32)
-    material = None
-    if inputs.per_point_material:
+    material = inputs.pixel_runs  # the pixels in runs of one material (by_material)
+    if material is None and inputs.per_point_material:
         colours = None
         if inputs.vertex_colors is not None:  # interpolated as the normals are
             table = np.ascontiguousarray(inputs.vertex_colors.T)
