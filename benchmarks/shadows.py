@@ -14,13 +14,15 @@ unshadowed frame: the median of the per-round ratios and the ratio of the minima
 "shadow" column is the shadow set-up stage alone (the light matrices, or the ray scene): the
 map itself is rendered on demand at the texels the camera's samples look up, so its cost and
 the per-sample test fall in the shading stage. The machine may be shared: the minimum is the
-steadier figure then.
+steadier figure then, and so is the process's CPU time ("cpu ratio": the same ratios of
+``time.process_time``; Embree's threads add theirs to the "ray" row's).
 
 --stages: where a map 2048 frame's time goes instead, by cProfile (which slows every
 function call, so the shares, not the sums, are the figures): each stage's time per frame.
 
 Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--strict] [--stages]
-(--strict: exit status 1 if the target is missed).
+[--target-only] (--strict: exit status 1 if the target is missed; --target-only: the
+unshadowed and map 2048 rows only).
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ STAGES = [  # (label, module, function, caller or None: all calls)
     ("    texels under the points", "shadowmap", "_texels", None),
     ("    map depth at the texels", "shadowmap", "depth", None),
     ("      set of texels", "pixelsets", "of", "depth"),
+    ("      candidates at the texels", "raster", "_candidates_at", None),
     ("      light-view scan", "raster", "_scanned", "rasterize_in"),
     ("      nearest triangle (GL_LESS)", "raster", "_nearest_at", None),
     ("      winners' planes", "raster", "_fragments", "rasterize_in"),
@@ -116,6 +119,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--strict", action="store_true", help="exit 1 if the target is missed")
     ap.add_argument("--stages", action="store_true", help="time the map frame's stages")
+    ap.add_argument("--target-only", action="store_true", help="only none and map 2048")
     args = ap.parse_args(argv)
     mesh = sphere_on_floor()
     if args.stages:
@@ -128,6 +132,8 @@ def main(argv=None) -> int:
         ("map 512", scene("map", 512)),
         ("ray", scene("ray")),
     ]
+    if args.target_only:
+        rows = rows[:2]
     stage = [[] for _ in rows]
 
     def frame(i):
@@ -137,24 +143,29 @@ def main(argv=None) -> int:
     for i in range(len(rows)):
         frame(i)  # warm-up
     times = [[] for _ in rows]
+    cpu = [[] for _ in rows]
     for _ in range(args.repeats):
         for i in range(len(rows)):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             frame(i)
             times[i].append(time.perf_counter() - t0)
-    base_min = min(times[0])
+            cpu[i].append(time.process_time() - c0)
     print(f"512 x 512 frames, {mesh.n_faces} faces, one directional light, {args.repeats} runs")
-    print(f"{'frame':<20}{'med/min ms':>18}{'shadow stage ms':>17}{'ratio med/min':>16}")
+    print(
+        f"{'frame':<20}{'med/min ms':>16}{'shadow stage ms':>17}{'ratio med/min':>15}"
+        f"{'cpu ratio':>13}"
+    )
     ratios = {}
-    for (label, _), ts, st in zip(rows, times, stage, strict=True):
+    for (label, _), ts, cs, st in zip(rows, times, cpu, stage, strict=True):
         med, low = statistics.median(ts), min(ts)
         # the median of the per-round ratios (each frame against the unshadowed one of its
         # own round: the load they shared) and the ratio of the minima
         pair = statistics.median(t / t0 for t, t0 in zip(ts, times[0], strict=True))
-        ratios[label] = (pair, low / base_min)
+        ratios[label] = (pair, low / min(times[0]))
+        cpu_pair = statistics.median(c / c0 for c, c0 in zip(cs, cpu[0], strict=True))
         print(
-            f"{label:<20}{med * 1e3:>9.1f} /{low * 1e3:>6.1f}{statistics.median(st) * 1e3:>17.1f}"
-            f"{pair:>9.2f} /{low / base_min:>5.2f}"
+            f"{label:<20}{med * 1e3:>7.1f} /{low * 1e3:>6.1f}{statistics.median(st) * 1e3:>17.1f}"
+            f"{pair:>8.2f} /{ratios[label][1]:>5.2f}{cpu_pair:>7.2f} /{min(cs) / min(cpu[0]):>5.2f}"
         )
     r_med, r_min = ratios["map 2048 (target)"]
     ok = min(r_med, r_min) <= TARGET

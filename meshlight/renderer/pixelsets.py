@@ -50,18 +50,21 @@ class PixelSet:
     def contains(self, p: np.ndarray) -> np.ndarray:
         """(q,) bool: whether each of pixels p (q,) int64 is a member."""
         w = np.take(self._words, p >> 6)
-        w >>= (p & 63).astype(np.uint64)
+        w >>= (p & 63).view(np.uint64)  # (a view, not a copy: 0 .. 63 in either type)
         w &= np.uint64(1)
         return w.astype(bool)
 
     def rank(self, p: np.ndarray) -> np.ndarray:
         """(q,) int64: the members below each of pixels p (q,) int64 (a member's row in
         ``members``)."""
-        w = np.take(self._words, p >> 6)
-        low = np.left_shift(np.uint64(1), (p & 63).astype(np.uint64))
+        word = p >> 6
+        w = np.take(self._words, word)
+        low = np.left_shift(np.uint64(1), (p & 63).view(np.uint64))
         low -= np.uint64(1)
         w &= low
-        return np.take(self._before, p >> 6) + np.bitwise_count(w)
+        out = np.bitwise_count(w).astype(np.int64)
+        out += np.take(self._before, word)
+        return out
 
 
 def _words(members: np.ndarray, n: int) -> np.ndarray:

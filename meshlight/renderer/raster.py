@@ -331,7 +331,8 @@ def rasterize_at(
     whatever other triangles the record holds.
     """
     want = PixelSet.of(pixels, int(width) * int(height))
-    return rasterize_in(clip, faces, width, height, want, cull_backfaces, renderer)[1]
+    slot, frags = rasterize_in(clip, faces, width, height, want, cull_backfaces, renderer)
+    return frags.reordered(np.argsort(slot))  # (ascending)
 
 
 def rasterize_in(
@@ -345,14 +346,23 @@ def rasterize_in(
 ) -> tuple[np.ndarray, Fragments]:
     """``rasterize_at`` at the pixels of ``want`` (a ``PixelSet`` of the width x height
     image), for callers that look the result up by the set's ranks: (slot (P,) int64 each
-    fragment's row of ``want.members``, ascending, the ``Fragments``)."""
+    fragment's row of ``want.members``, the ``Fragments``; in no particular order)."""
     rd = default_renderer() if renderer is None else renderer
     faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
     tri, A, back = (np.concatenate([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
-    # the wanted pixels, ascending: a candidate is found as a row of them (its "slot"), and
-    # a span start .. start + counts - 1 holds the slots rank(start) .. rank(start + counts)
-    # - 1: no other pixel of it is enumerated
-    slot, own = [], []  # each candidate's slot and its triangle (a row of tri)
+    slot, own = _candidates_at(want, done)
+    slot, own = _nearest_at(slot, own, want.members, cs, tri, A, back, W)
+    local, vis = _rows_of(own, len(tri), rd)
+    return slot, _fragments(want.members[slot], local, vis, tri, A, back, cs, faces, W, H, rd)
+
+
+def _candidates_at(want: PixelSet, done: list[_RangeScan]) -> tuple[np.ndarray, np.ndarray]:
+    """The scanned ranges' candidates at the pixels of ``want``: (slot (q,) int64 each one's
+    row of ``want.members``, own (q,) int64 its triangle, a row of the ranges' kept
+    triangles, concatenated). A span start .. start + counts - 1 holds the slots
+    rank(start) .. rank(start + counts) - 1: no other pixel of it is enumerated."""
+    slot, own = [], []
+    lo, n, span_own = [], [], []
     offsets = np.cumsum([0] + [len(d.tri) for d in done]).tolist()
     for d, off in zip(done, offsets, strict=False):
         for b in d.boxes:
@@ -361,21 +371,22 @@ def rasterize_in(
             slot.append(want.rank(p[k]))
             own.append(np.take(b.own, b.at[k]) + off)
         for sp in d.spans:
-            lo = want.rank(sp.start)
-            n = want.rank(sp.start + sp.counts) - lo
-            first = np.cumsum(n) - n  # where each span's slots start in the output
-            slot.append(np.arange(int(n.sum())) + np.repeat(lo - first, n))
-            own.append(np.repeat(sp.own.astype(np.int64) + off, n))
-    slot = np.concatenate(slot) if slot else np.zeros(0, dtype=np.int64)
-    own = np.concatenate(own) if own else np.zeros(0, dtype=np.int64)
-    slot, own = _nearest_at(slot, own, want.members, cs, tri, A, back, W)
-    # the winners in ascending pixel order (slots are distinct: a scatter, not a sort)
-    at = np.full(len(want.members), -1, dtype=np.int64)
-    at[slot] = np.arange(len(slot))
-    at = at[at >= 0]
-    slot, own = slot[at], own[at]
-    local, vis = _rows_of(own, len(tri), rd)
-    return slot, _fragments(want.members[slot], local, vis, tri, A, back, cs, faces, W, H, rd)
+            first = want.rank(sp.start)
+            count = want.rank(sp.start + sp.counts)
+            count -= first
+            k = np.flatnonzero(count)  # (most spans of a small triangle hold no wanted pixel)
+            lo.append(first[k])
+            n.append(count[k])
+            span_own.append(np.take(sp.own, k).astype(np.int64) + off)
+    if lo:  # every span's slots at once, as running sums (``_expand_spans``)
+        n = np.concatenate(n)
+        total = int(n.sum())
+        slot.append(np.empty(total, dtype=np.int64))
+        own.append(np.empty(total, dtype=np.int64))
+        _expand_spans(np.concatenate(lo), np.concatenate(span_own), n, slot[-1], own[-1])
+    if not slot:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(slot), np.concatenate(own)
 
 
 def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int):
