@@ -350,7 +350,7 @@ class _Rays:
         self.o = o.reshape(-1, 3)
         d = d.reshape(-1, 3)
         self.n = len(d)
-        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        length = np.sqrt(_squared_length(d))
         if self.n and not length.min() > 0:
             raise MeshlightError(
                 f"raycast: directions{_at(int(np.argmin(length)), self.shape)} has zero length; "
@@ -378,7 +378,20 @@ class _Rays:
         if self._shifted:
             o = o + d * t0[:, None]
         far = (self.t1[sl] - t0).astype(np.float32)
-        return o.astype(np.float32), d.astype(np.float32), far
+        # C-contiguous (rows of 3, as Embree reads them) from any layout
+        return np.ascontiguousarray(o, np.float32), np.ascontiguousarray(d, np.float32), far
+
+
+def _squared_length(d: np.ndarray) -> np.ndarray:
+    """(x^2 + z^2) + y^2 (n,) of the rows of d (n, 3): the order (and bits) in which
+    ``np.einsum("ij,ij->i", d, d)`` sums a C-contiguous d, written out per column so that
+    the lengths (and so every hit) are the same for rows in any memory layout (einsum sums
+    a column-major d in another order)."""
+    x, y, z = d[:, 0], d[:, 1], d[:, 2]
+    out = x * x
+    out += z * z
+    out += y * y
+    return out
 
 
 def _finite(a, what: str) -> np.ndarray:

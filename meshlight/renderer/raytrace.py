@@ -145,10 +145,11 @@ class _Surfaces:
 @dataclass(frozen=True, eq=False)
 class _FaceTables:
     """What the tracer looks up per face hit, for all objects' faces in order (the merged
-    world's): ``face_normals`` (m, 3) float64 unit (b - a) x (c - a), ``corner_normals``
-    (m, 3, 3) float32 the three corners' normals (the face normal where some object has
-    none), ``corner_colours`` (m, 3, 3) float32 RGB or None without vertex colours on every
-    object. Float32, as the rasterizer interpolates normals and colours. ``bounds`` the
+    world's), laid out for gathers into the tracer's column-major arrays: ``face_normals``
+    (m, 3) column-major float64 unit (b - a) x (c - a), ``corner_normals`` (3 corners, 3,
+    m) float32 the corners' normals (the face normal where some object has none),
+    ``corner_colours`` (3 corners, 3, m) float32 RGB or None without vertex colours on
+    every object. Float32, as the rasterizer interpolates normals and colours. ``bounds`` the
     vertices' (min (3,), max (3,)) and ``extent`` their largest |coordinate| (world units;
     zeros without vertices)."""
 
@@ -178,9 +179,12 @@ class _FaceTables:
             corners = np.repeat(face_normals[:, None].astype(np.float32), 3, axis=1)
         else:
             corners = mesh.normals[mesh.corner_normal_index()].astype(np.float32)
+        corners = np.ascontiguousarray(corners.transpose(1, 2, 0))
         colours = None
         if mesh.colors is not None:
-            colours = mesh.colors[mesh.faces, :3].astype(np.float32)
+            colours = mesh.colors[mesh.faces, :3].astype(np.float32).transpose(1, 2, 0)
+            colours = np.ascontiguousarray(colours)
+        face_normals = np.asfortranarray(face_normals)
         V = mesh.vertices
         bounds = (V.min(axis=0), V.max(axis=0)) if len(V) else (np.zeros(3), np.zeros(3))
         extent = float(np.abs(V).max()) if len(V) else 0.0
@@ -309,8 +313,8 @@ class _Tracer:
         def chunk(sl: slice):
             r = rows[sl]
             sub = _subset(hits, r)
-            d_hit = d[r]
-            o_hit = origins[0] if len(origins) == 1 else origins[r]
+            d_hit = _rows(d, r)
+            o_hit = origins[0] if len(origins) == 1 else _rows(origins, r)
             p = o_hit + sub.distance[:, None] * d_hit  # world hit points
             jit = None if jitter is None else jitter[sl]
             return self._shade(sub, p, d_hit, jit, go_on)
@@ -340,13 +344,17 @@ class _Tracer:
         d, area-light jitter (k, 2) or None), the next rays: None or (origins (j, 3), unit
         directions (j, 3), weights (j, 3), parent row (j,) in the hits, kind (j,) 0 mirror
         1 refracted), the mirror rays first, then the refracted ones, each by parent; and
-        the hits' |z_eye| (k,)."""
+        the hits' |z_eye| (k,).
+
+        Per-hit (k, 3) arrays are column-major (``_rows``; p and d as given): a column
+        such as n[:, 0] is then contiguous, and the row-wise products, dots and gathers
+        run 2-4x faster than on rows of 3 (the same operations, so the same bits)."""
         scene = self.scene
         face = self.face_offset[hits.object] + hits.face
         w = hits.barycentric.astype(np.float32)
         n_s = _interpolate(self.corner_normals, face, w)
         n_s /= np.sqrt(rowdot(n_s, n_s))[:, None]
-        n_g = np.take(self.face_normals, face, axis=0)
+        n_g = _rows(self.face_normals, face)
         front = rowdot(d, n_g) < 0.0
         two_side = scene.light_model.two_side
         n_light = n_s * np.where(front, 1.0, -1.0)[:, None] if two_side else n_s
@@ -432,9 +440,9 @@ class _Tracer:
             vec, length = li.towards(p, jitter)
             length -= 2.0 * self.eps  # the origin moves off by eps, and so does the light
             rows = np.flatnonzero((rowdot(n_light, vec) > 0.0) & (length > 0.0))
-            vec, n = vec[rows], n_g[rows]
+            vec, n = _rows(vec, rows), _rows(n_g, rows)
             side = rowdot(n, vec) >= 0.0
-            origins.append(p[rows] + n * np.where(side, self.eps, -self.eps)[:, None])
+            origins.append(_rows(p, rows) + n * np.where(side, self.eps, -self.eps)[:, None])
             directions.append(vec)
             far.append(length[rows])
             cast.append(rows + i * k)
@@ -504,13 +512,23 @@ def _cat(parts: list[np.ndarray]) -> np.ndarray:
 
 
 def _interpolate(corners: np.ndarray, face: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """w0 c0 + w1 c1 + w2 c2 (k, 3) float32: the corner values (m, 3, 3) of the faces
-    (k,) weighted by the barycentric weights w (k, 3) float32 (one gather for all corners)."""
-    c = np.take(corners, face, axis=0)
-    out = c[:, 0] * w[:, 0:1]
-    out += c[:, 1] * w[:, 1:2]
-    out += c[:, 2] * w[:, 2:3]
-    return out
+    """w0 c0 + w1 c1 + w2 c2 (k, 3) column-major float32: the corner values (3 corners, 3,
+    m) of the faces (k,) weighted by the barycentric weights w (k, 3) float32."""
+    c = np.take(corners, face, axis=2)  # (3 corners, 3, k): contiguous rows of k
+    w = w.T
+    out = c[0] * w[0]
+    out += c[1] * w[1]
+    out += c[2] * w[2]
+    return out.T
+
+
+def _rows(a: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """a[rows] for a (n, 3): (k, 3) column-major, the tracer's layout for per-hit arrays.
+    ``np.take`` copies a source that is not contiguous along its axis, so a column-major a
+    is gathered column by column and any other as rows of 3 (then turned)."""
+    if a.flags.f_contiguous:
+        return np.take(a.T, rows, axis=1).T
+    return np.asfortranarray(np.take(a, rows, axis=0))
 
 
 def _subset(hits, rows: np.ndarray):
@@ -519,7 +537,7 @@ def _subset(hits, rows: np.ndarray):
         distance=hits.distance.reshape(-1)[rows],
         object=hits.object.reshape(-1)[rows],
         face=hits.face.reshape(-1)[rows],
-        barycentric=hits.barycentric.reshape(-1, 3)[rows],
+        barycentric=_rows(hits.barycentric.reshape(-1, 3), rows),
     )
 
 
