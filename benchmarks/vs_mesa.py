@@ -5,7 +5,8 @@ Prints the table of issue 15, ratio = meshlight time / Mesa time of the same fra
   Gouraud, icosphere levels 0-3, 5, 7, 8 at 512 x 512 (targets: <= 2.5 at 0-3, <= 2 at 5,
   <= 1 at 7 and 8); Phong against Mesa's GLSL per-fragment Phong, levels 5-8 at 512 x 512
   (target <= 1); Gouraud and Phong level 5 at 2048 x 2048 (target: ratio <= 1.3 x the same
-  case's ratio at 512 x 512).
+  case's ratio at 512 x 512). And the peak memory (maxrss) of a level-8 2048 x 2048 Gouraud
+  frame, each in a fresh subprocess (target: meshlight at most Mesa's + 20 %).
 
 Fairness: meshlight is timed as ``render(scene, mesh)`` from the already prepared mesh (normals
 attached); Mesa draws the same mesh from vertex buffer objects uploaded once (set-up not timed,
@@ -16,16 +17,23 @@ alternately, one meshlight call then one Mesa call, and each ratio is taken pair
 estimate under load). llvmpipe uses LP_NUM_THREADS threads (default one per core); the value in
 force is printed.
 
+Peak memory: a fresh process builds the mesh (prepare_mesh), then renders two frames with
+meshlight (the second shows the buffer pool's steady state) or draws two with Mesa (context,
+VBO upload and glReadPixels included); maxrss after the frames, and after the mesh alone.
+
 Run: .venv/bin/python benchmarks/vs_mesa.py [--repeats 9] [--quick] [--no-level8] [--strict]
-(--quick: levels 0, 5 and one 2048 case, 5 repeats; --strict: exit 1 if a target is missed).
+[--no-memory] (--quick: levels 0, 5 and one 2048 case, 5 repeats, no memory line; --strict:
+exit 1 if a target is missed).
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
+import json
 import os
 import statistics
+import subprocess
 import sys
 import time
 
@@ -78,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="a few cases, 5 pairs")
     ap.add_argument("--no-level8", action="store_true", help="skip the level-8 cases")
     ap.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
+    ap.add_argument("--no-memory", action="store_true", help="skip the peak memory line")
     args = ap.parse_args(argv)
     ok, why = opengl_available()
     if not ok:
@@ -109,7 +118,49 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
     missed = [k for k, r in results.items() if _verdict(r, _target(*k, results)).endswith("MISSED")]
+    if not (args.quick or args.no_memory or args.no_level8):
+        mem = {who: _peak_memory(who, 8, 2048) for who in ("meshlight", "mesa")}
+        ml, gl = (mem[w]["after_frames_kb"] / 1024 for w in ("meshlight", "mesa"))
+        ok = ml <= 1.2 * gl
+        print(
+            f"\npeak memory, 2048^2 level 8 gouraud (maxrss, MB, after the mesh -> after two "
+            f"frames): meshlight {mem['meshlight']['after_mesh_kb'] / 1024:.0f} -> {ml:.0f}, "
+            f"Mesa {mem['mesa']['after_mesh_kb'] / 1024:.0f} -> {gl:.0f}; ratio {ml / gl:.2f}"
+            f"   <= 1.20 {'ok' if ok else 'MISSED'}"
+        )
+        missed += [] if ok else ["memory"]
     return 1 if args.strict and missed else 0
+
+
+_MEMORY_CHILD = """
+import json, resource, sys
+from benchmarks.vs_mesa import _scene
+from meshlight.assembly import prepare_mesh, render
+scene = _scene({level}, {size}, "gouraud")
+mesh = prepare_mesh(scene)
+after_mesh = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+if {who!r} == "meshlight":
+    render(scene, mesh)
+    render(scene, mesh)
+else:
+    from meshlight.renderer.gl_replay import OpenGLRenderer
+    with OpenGLRenderer(scene, mesh) as gl:
+        gl.draw()
+        gl.draw()
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({{"after_mesh_kb": after_mesh, "after_frames_kb": after}}))
+"""
+
+
+def _peak_memory(who: str, level: int, size: int) -> dict:
+    """maxrss (kB) of a fresh process after building the mesh and after two frames drawn by
+    ``who`` ("meshlight" or "mesa")."""
+    code = _MEMORY_CHILD.format(who=who, level=level, size=size)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def _target(level: int, size: int, shading: str, results: dict) -> float | None:

@@ -128,15 +128,20 @@ def render_mesh(
     if scene.fog is not None:
         colours = apply_fog(colours, _fog_distance(inputs.frags, eye), scene.fog)
     pixels = inputs.frags.pixels  # the order of the colours
-    rgb, mask = _compose(pixels, colours, scene.image.background[:3], W, H, s, rd)
     t2 = time.perf_counter()
+    extras = render_aovs(frags, eye, check_aovs(aovs)) if aovs else {}
+    # the fragments' planes and the eye-space mesh are not needed to compose: freed first,
+    # the image is not added to them at the peak of memory
+    del frags, inputs, eye, shadow
+    t3 = time.perf_counter()
+    rgb, mask = _compose(pixels, colours, scene.image.background[:3], W, H, s, rd)
+    t4 = time.perf_counter()
     _add(timings, "rasterize", t1 - t0)
-    if shadow is not None:
+    if scene.render.shadows != "none":
         _add(timings, "shadow", ts - t1)
-    _add(timings, "shade", t2 - ts)
+    _add(timings, "shade", (t2 - ts) + (t4 - t3))
     image = Image(rgb=rgb, mask=mask, timings=timings, background=scene.image.background[:3])
-    if aovs:
-        image.extras.update(render_aovs(frags, eye, check_aovs(aovs)))
+    image.extras.update(extras)
     return image
 
 
@@ -211,29 +216,18 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer):
     (H s, W s) sample grid over the background and box-filter s x s samples per pixel:
     rgb (H, W, 3) float64 and mask (H, W), the covered fraction of each pixel's samples.
 
-    Without supersampling, one gather: every pixel's row in a palette of the P colours and
-    the background (row P), so the image is written once, in order; rgb and mask are then
-    views of one (H, W, 4) array (rgb, coverage), not contiguous. Supersampled, the covered
+    Without supersampling, rgb and mask are views of one (H, W, 4) array (rgb, coverage),
+    not contiguous, written with 4-wide rows (``_gathered``, or ``_scattered`` for images
+    of more than ``Tuning.gathered_compose`` pixels). Supersampled, the covered
     samples are summed straight into their pixels (bincount), so no full-size sample buffer
     is made. The images come from the renderer's memory (``Renderer.empty``)."""
     bg = np.asarray(background, dtype=np.float64)
     n = H * W
     if s == 1:
-        P = len(pixels)
-        row = rd.empty(n, np.intp)  # (take converts other index types in a temporary)
-        row.fill(P)
-        row[pixels] = rd.iota(P)
-        # rows of 4 (r, g, b, coverage): one gather of 32-byte rows writes rgb and mask at
-        # once, 2.4-3x faster than gathering 3-wide rows (and then the mask apart)
-        palette = rd.empty((P + 1, 4))
-        for c in range(3):
-            palette[:P, c] = colours[:, c]
-        palette[:P, 3] = 1.0
-        palette[P, :3] = bg
-        palette[P, 3] = 0.0
-        rgba = rd.empty((n, 4))
-        # as 32-byte opaque items (np.void): a plain copy per row ("clip": rows are valid)
-        np.take(_rows(palette), row, out=_rows(rgba), mode="clip")
+        if n > rd.tuning.gathered_compose:
+            rgba = _scattered(pixels, colours, bg, n, rd)
+        else:
+            rgba = _gathered(pixels, colours, bg, n, rd)
         rgba = rgba.reshape(H, W, 4)
         return rgba[..., :3], rgba[..., 3]
     row, col = np.divmod(pixels, W * s)
@@ -244,6 +238,51 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer):
         rgb[:, c] = np.bincount(pixel, weights=colours[:, c], minlength=n) / float(s * s)
     rgb += (1.0 - mask)[:, None] * bg
     return np.clip(rgb, 0.0, 1.0).reshape(H, W, 3), mask.reshape(H, W)
+
+
+def _gathered(pixels, colours, bg, n: int, rd: Renderer) -> np.ndarray:
+    """The (n, 4) image of rows (r, g, b, coverage): the colours (P, 3) at ``pixels`` (P,)
+    over the background ``bg`` (3,), by one gather: every pixel's row in a palette of the
+    P colours and the background (row P), so the image is written once, in order."""
+    P = len(pixels)
+    row = rd.empty(n, np.intp)  # (take converts other index types in a temporary)
+    row.fill(P)
+    row[pixels] = rd.iota(P)
+    # rows of 4: one gather of 32-byte rows writes rgb and mask at once, 2.4-3x faster than
+    # gathering 3-wide rows (and then the mask apart)
+    palette = rd.empty((P + 1, 4))
+    for c in range(3):
+        palette[:P, c] = colours[:, c]
+    palette[:P, 3] = 1.0
+    palette[P, :3] = bg
+    palette[P, 3] = 0.0
+    rgba = rd.empty((n, 4))
+    # as 32-byte opaque items (np.void): a plain copy per row ("clip": rows are valid)
+    np.take(_rows(palette), row, out=_rows(rgba), mode="clip")
+    return rgba
+
+
+def _scattered(pixels, colours, bg, n: int, rd: Renderer) -> np.ndarray:
+    """``_gathered``'s image, by filling it with the background and scattering the colours
+    into it, ``Tuning.pixel_chunk`` at a time: no row map (8 bytes a pixel) or palette (32
+    bytes a covered one) as big as the image, which for a big image are fresh memory every
+    frame (page faults; measured 0.82x the gather's time at 2048 x 2048, 1.4x at 512 x 512)
+    and would add to the peak."""
+    rgba = rd.empty((n, 4))
+    rgba[0, :3] = bg
+    rgba[0, 3] = 0.0
+    image = _rows(rgba)
+    image.fill(image[0])
+    P = len(pixels)
+    step = max(1, min(rd.tuning.pixel_chunk, P))
+    palette = rd.empty((step, 4))
+    palette[:, 3] = 1.0
+    for s0 in range(0, P, step):
+        k = min(step, P - s0)
+        for c in range(3):
+            palette[:k, c] = colours[s0 : s0 + k, c]
+        image[pixels[s0 : s0 + k]] = _rows(palette[:k])
+    return rgba
 
 
 def _rows(a: np.ndarray) -> np.ndarray:

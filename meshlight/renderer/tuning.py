@@ -49,6 +49,10 @@ class Tuning:
     - ``span_cells``: box rows (rows x triangles) per span pass (bounds its temporaries).
     - ``merge_rows``: box rows a small size class may be padded by to save a span pass
       (a pass costs about that much in call overhead).
+    - ``gathered_compose``: images of at most this many pixels are composed by one gather
+      from a palette of the colours (fastest while its arrays fit the buffer pool), bigger
+      ones by a scatter of the colours over the background (no arrays the image's size
+      besides the image: fewer page faults, a lower peak of memory).
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
@@ -62,13 +66,14 @@ class Tuning:
     pixel_chunk: int = 1 << 16
     span_cells: int = 1 << 16
     merge_rows: int = 4096
+    gathered_compose: int = 1 << 19
     threaded_rays: int = 1 << 18
     ray_chunk: int = 1 << 17
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            lowest = 0 if f.name == "merge_rows" else 1
+            lowest = 0 if f.name in ("merge_rows", "gathered_compose") else 1
             if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
                 raise MeshlightError(
                     f"Tuning.{f.name} must be an integer >= {lowest}, got {value!r}"

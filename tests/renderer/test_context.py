@@ -140,6 +140,7 @@ def test_no_memory_mode_or_tuning_changes_a_pixel(shading, samples, tables):
         pixel_chunk=101,
         span_cells=64,
         merge_rows=0,
+        gathered_compose=0,
     )
     poisoned = Renderer(busy, pool=BufferPool(max_bytes=64 << 20, min_bytes=KB), poison=True)
     other = scene.with_overrides({"render.shading": "phong", "image.samples": 1})

@@ -44,6 +44,24 @@ def test_empty_scene_is_background_only(shading, samples):
     assert np.allclose(img.rgb, [0.1, 0.2, 0.3])  # the background is never fogged
 
 
+@pytest.mark.parametrize("mesh", ["sphere", "empty"])
+def test_the_gathered_and_the_scattered_compose_are_the_same_image(mesh):
+    from meshlight.renderer.context import Renderer
+    from meshlight.renderer.tuning import Tuning
+
+    image = {"width": 40, "height": 30, "background": [0.1, 0.2, 0.3]}
+    scene = small(image=image)
+    if mesh == "empty":
+        m = Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), normals=np.zeros((0, 3)))
+    else:
+        m = prepare_mesh(scene)
+    gathered = render(scene, m, renderer=Renderer(poison=True))
+    scattered = render(scene, m, renderer=Renderer(Tuning(gathered_compose=0), poison=True))
+    assert np.array_equal(gathered.rgb, scattered.rgb)
+    assert np.array_equal(gathered.mask, scattered.mask)
+    assert (gathered.mask.sum() > 100) == (mesh == "sphere")
+
+
 def test_supersampling_box_filters_a_half_covered_pixel_column():
     # fovy 90 at distance 4: the plane z = 0 spans x in [-4, 4] over the 4 pixels, one
     # pixel = 2 units; a square from x = -4 to -1 covers columns 0 and the left half of 1
