@@ -6,7 +6,8 @@ record around it; ``deadline.check()`` between stages raises when the row passes
 limit). ``values`` is a flat dict of the row's columns (``rows.py``); the PNG bytes of the
 row's images may come back under ``"_images"`` (name -> bytes).
 
-- ``render_row``: the real row. prepare_mesh -> render (``repeats`` times; per-stage median
+- ``render_row``: the real row. prepare_mesh (``repeats`` times, each timed; the rows of one
+  mesh, which follow each other, share it) -> render (``repeats`` times; per-stage median
   times), the exact reference (or a Loop surface's limit reference), every metric
   (analysis.metrics.compare), mesh counts, edge lengths, quality and the vertex normals'
   angle from the exact ones (``normal_error_mean_deg``, ``normal_error_max_deg``). Each
@@ -132,10 +133,18 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
         render(scene, prepared())
         _warmed = True
         deadline.check()
+    if scene.objects:  # a World keeps what it derives (merged meshes): prepared every repeat
+        preparations = None
+    else:
+        preparations = _prepared_meshes(task, prepared, deadline)
     times: dict[str, list[float]] = {s: [] for s in STAGES}
-    for _ in range(task["repeats"]):
+    for i in range(task["repeats"]):
         timings: dict[str, float] = {}
-        mesh = prepared(timings)
+        if preparations is None:
+            mesh = prepared(timings)
+        else:
+            mesh, prep_timings = preparations
+            timings.update(prep_timings[i % len(prep_timings)])
         image = render(scene, mesh, timings)
         got = {**image.timings, **timings}
         missing = [s for s in STAGES if s not in got]
@@ -144,10 +153,10 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
         for s in STAGES:
             times[s].append(float(got[s]))
         deadline.check()
-    reference = _reference(scene, task["scene"], loop_levels is not None)
+    reference, arrays = _reference(scene, task["scene"], loop_levels is not None)
     deadline.check()
     metrics, bands = compare_with_band_map(
-        image, reference, scene, ppd=params["ppd"], silhouette=_silhouette
+        image, reference, scene, ppd=params["ppd"], silhouette=_silhouette, arrays=arrays
     )
     if scene.objects:
         mesh = mesh.merged.mesh  # every object's faces, in world coordinates
@@ -169,6 +178,34 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
     if task["images"]:
         out["_images"] = _row_images(image, bands)
     return out
+
+
+#: the latest prepared mesh: (its key, (mesh, the timings of each of its preparations)).
+#: The rows of one tessellation differ only in shading and reflection, which the prepared
+#: mesh does not depend on, and follow each other: preparing it for each of them again
+#: measured the same stages of the same mesh again (about a fifth of a row).
+_PREPARED: list[tuple[str, tuple[Any, list[dict[str, float]]]]] = []
+
+
+def _prepared_meshes(task: dict[str, Any], prepare, deadline):
+    """(mesh, [timings of each preparation]): the row's prepared mesh, prepared and timed
+    ``task["repeats"]`` times (``prepare(timings) -> mesh``) unless the latest row's was the
+    same (its scene equal but for the shading mode and the reflection model)."""
+    scene = dict(task["scene"])
+    scene["render"] = {
+        k: v for k, v in scene.get("render", {}).items() if k not in ("shading", "reflection")
+    }
+    loop = (task["params"].get("base"), task["params"].get("level"))  # not in a Loop row's scene
+    key = json.dumps([scene, task["base_dir"], loop], sort_keys=True, default=str)
+    if not _PREPARED or _PREPARED[0][0] != key:
+        runs = []
+        for _ in range(task["repeats"]):
+            timings: dict[str, float] = {}
+            mesh = prepare(timings)
+            runs.append(timings)
+            deadline.check()
+        _PREPARED[:] = [(key, (mesh, runs))]
+    return _PREPARED[0][1]
 
 
 #: the latest mesh's quality: (digest of the mesh, quality). The rows of one tessellation
@@ -245,10 +282,13 @@ _KEEP_REFERENCES = 8
 
 
 def _reference(scene, table: dict[str, Any], loop: bool):
-    """The row's reference image: the exact surface's ray cast, or the Loop limit
-    surface's render; computed once per worker for every scene it is the same for (all
-    but the mesh's tessellation, normals, variants and the shading mode)."""
+    """(the row's reference image, its ``metrics.ReferenceArrays``): the exact surface's ray
+    cast, or the Loop limit surface's render; computed once per worker for every scene it
+    is the same for (all but the mesh's tessellation, normals, variants and the shading
+    mode), and so are the arrays the metrics derive from it (its luminance: a pow per
+    channel and pixel)."""
     from ..renderer.reference import render_limit_reference, render_reference
+    from .metrics import ReferenceArrays
 
     mesh = table.get("mesh", {})
     source = {k: mesh[k] for k in ("sphere", "surface", "path") if k in mesh}
@@ -267,7 +307,7 @@ def _reference(scene, table: dict[str, Any], loop: bool):
             ref = render_reference(scene, meshes=_finest_meshes(scene))
         if len(_REFERENCES) >= _KEEP_REFERENCES:
             _REFERENCES.pop(next(iter(_REFERENCES)))
-        _REFERENCES[key] = ref
+        _REFERENCES[key] = (ref, ReferenceArrays.of(ref))
     else:
         _REFERENCES[key] = _REFERENCES.pop(key)  # the latest used stays
     return _REFERENCES[key]

@@ -18,6 +18,8 @@ mix in the background and belong to the silhouette error, not to the shading met
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import MeshlightError
@@ -66,15 +68,14 @@ def _pair(image, reference) -> tuple[np.ndarray, np.ndarray]:
 
 def covered_in_both(image, reference) -> np.ndarray | None:
     """(H, W) bool: pixels fully covered in both images (None when neither has a mask)."""
-    a, b = _pair(image, reference)
-    masks = [
-        m
-        for m in (
-            _coverage(image, "image", a.shape[:2]),
-            _coverage(reference, "reference", a.shape[:2]),
-        )
-        if m is not None
-    ]
+    a, _ = _pair(image, reference)
+    shape = a.shape[:2]
+    return _covered(_coverage(image, "image", shape), _coverage(reference, "reference", shape))
+
+
+def _covered(*coverages: np.ndarray | None) -> np.ndarray | None:
+    """(H, W) bool: covered in every one of the coverages given (None when none is)."""
+    masks = [m for m in coverages if m is not None]
     if not masks:
         return None
     out = masks[0] >= COVERED
@@ -90,21 +91,58 @@ def interior_mask(image, reference, n_dot_v_min: float = N_DOT_V_MIN) -> np.ndar
     ``extras["n_dot_v"]`` (``ReferenceImage.to_image()``).
     """
     a, _ = _pair(image, reference)
+    n_dot_v = _n_dot_v(reference, a.shape[:2])
+    return _interior_of(n_dot_v, covered_in_both(image, reference), n_dot_v_min)
+
+
+def _n_dot_v(reference, shape: tuple[int, int]) -> np.ndarray:
+    """The reference's exact n . v (H, W) float64, checked."""
     n_dot_v = getattr(reference, "n_dot_v", None)
     if n_dot_v is None:
         n_dot_v = getattr(reference, "extras", {}).get("n_dot_v")
     if n_dot_v is None:
         raise MeshlightError("interior_mask: the reference has no n_dot_v (use render_reference)")
     n_dot_v = np.asarray(n_dot_v, dtype=np.float64)
-    if n_dot_v.shape != a.shape[:2]:
-        raise MeshlightError(f"reference n_dot_v has shape {n_dot_v.shape}, images {a.shape[:2]}")
+    if n_dot_v.shape != shape:
+        raise MeshlightError(f"reference n_dot_v has shape {n_dot_v.shape}, images {shape}")
     if not np.isfinite(n_dot_v).all():
         raise MeshlightError("reference n_dot_v contains NaN or infinite values")
+    return n_dot_v
+
+
+def _interior_of(
+    n_dot_v: np.ndarray, covered: np.ndarray | None, n_dot_v_min: float = N_DOT_V_MIN
+) -> np.ndarray:
     interior = n_dot_v >= n_dot_v_min
-    covered = covered_in_both(image, reference)
     if covered is not None:
         interior &= covered
     return interior
+
+
+@dataclass(frozen=True)
+class ReferenceArrays:
+    """What the metrics read of a reference image, checked and derived once (the rows of a
+    study that share a reference share these too): ``rgb`` (H, W, 3) float64, ``coverage``
+    (H, W) float64 (None for a plain array), the exact ``n_dot_v`` (H, W), and the
+    ``luminance`` (``sbc.luminance``) and ``luma`` (the highlight's) (H, W) of ``rgb``."""
+
+    rgb: np.ndarray
+    coverage: np.ndarray | None
+    n_dot_v: np.ndarray
+    luminance: np.ndarray
+    luma: np.ndarray
+
+    @classmethod
+    def of(cls, reference) -> ReferenceArrays:
+        rgb = _rgb(reference, "reference")
+        shape = rgb.shape[:2]
+        return cls(
+            rgb=rgb,
+            coverage=_coverage(reference, "reference", shape),
+            n_dot_v=_n_dot_v(reference, shape),
+            luminance=sbc.luminance(rgb),
+            luma=rgb @ np.asarray(sbc.LUMA),
+        )
 
 
 def _interior(interior, shape: tuple[int, int], what: str) -> np.ndarray:
@@ -130,7 +168,10 @@ def shading_error(image, reference, interior: np.ndarray) -> dict[str, float]:
     and ``shading_rms_r`` / ``_g`` / ``_b`` per channel.
     """
     a, b = _pair(image, reference)
-    m = _interior(interior, a.shape[:2], "shading_error")
+    return _shading_error(a, b, _interior(interior, a.shape[:2], "shading_error"))
+
+
+def _shading_error(a: np.ndarray, b: np.ndarray, m: np.ndarray) -> dict[str, float]:
     err = np.abs(a[m] - b[m]) * LEVELS  # (k, 3)
     out = {
         "shading_rms": float(np.sqrt(np.mean(err**2))),
@@ -302,8 +343,12 @@ def highlight_error(image, reference, interior: np.ndarray) -> dict[str, float]:
     a, b = _pair(image, reference)
     m = _interior(interior, a.shape[:2], "highlight_error")
     luma = np.asarray(sbc.LUMA)
-    pos_a, val_a = _peak(a @ luma, m)
-    pos_b, val_b = _peak(b @ luma, m)
+    return _highlight_error(a @ luma, b @ luma, m)
+
+
+def _highlight_error(luma: np.ndarray, luma_ref: np.ndarray, m: np.ndarray) -> dict[str, float]:
+    pos_a, val_a = _peak(luma, m)
+    pos_b, val_b = _peak(luma_ref, m)
     return {
         "highlight_position_px": float(np.linalg.norm(pos_a - pos_b)),
         "highlight_value_diff": (val_a - val_b) * LEVELS,
@@ -320,13 +365,19 @@ def compare(image, reference, scene, ppd: float = sbc.DEFAULT_PPD) -> dict[str, 
 
 
 def compare_with_band_map(
-    image, reference, scene, ppd: float = sbc.DEFAULT_PPD, silhouette=None
+    image,
+    reference,
+    scene,
+    ppd: float = sbc.DEFAULT_PPD,
+    silhouette=None,
+    arrays: ReferenceArrays | None = None,
 ) -> tuple[dict[str, float], np.ndarray]:
     """(metrics, band map): the band map is the contrast |K * D| / mean(Y_exact over M)
     (H, W) at the primary centre size (:func:`band_map` over that mean), taken from the SBC's
     own filtering (a study row shows it beside its image: filtered once). ``silhouette``:
     a stand-in for :func:`silhouette_error` with its arguments and result (a study's rows
-    keep its value for a coverage mask they have seen).
+    keep its value for a coverage mask they have seen). ``arrays``: the reference's
+    ``ReferenceArrays.of(reference)``, when the caller keeps them (default: made here).
 
     All metrics of a rendered ``image`` against ``render_reference(scene)``, one flat dict.
 
@@ -355,7 +406,11 @@ def compare_with_band_map(
             "compare: the reference has no outline (use render_reference on a sphere scene "
             "with the eye outside the sphere)"
         )
-    interior = interior_mask(image, reference)
+    a = _rgb(image, "image")
+    ref = ReferenceArrays.of(reference) if arrays is None else arrays
+    sbc.check_same_size(a, ref.rgb)
+    covered = _covered(_coverage(image, "image", a.shape[:2]), ref.coverage)
+    interior = _interior_of(ref.n_dot_v, covered)
     out: dict[str, float] = {
         "width": int(scene.image.width),
         "height": int(scene.image.height),
@@ -364,15 +419,9 @@ def compare_with_band_map(
         "radius_px": float(outline.radius_px) if outline is not None else float("nan"),
         "interior_px": int(interior.sum()),
     }
-    out.update(shading_error(image, reference, interior))
-    a, b = _pair(image, reference)
-    sbc_values, maps = sbc.band_contrasts(
-        sbc.luminance(a),
-        sbc.luminance(b),
-        _interior(interior, a.shape[:2], "spurious_band_contrast"),
-        covered_in_both(image, reference),
-        ppd,
-    )
+    m = _interior(interior, a.shape[:2], "shading_error")
+    out.update(_shading_error(a, ref.rgb, m))
+    sbc_values, maps = sbc.band_contrasts(sbc.luminance(a), ref.luminance, m, covered, ppd)
     out.update(sbc_values)
     if limit:
         sil = coverage_difference(mask, reference.mask)
@@ -383,5 +432,5 @@ def compare_with_band_map(
     if hasattr(outline, "interior"):
         out["outline_px"] = float(outline.length_px)
         out["inner_contour_px"] = float(outline.interior.length_px)
-    out.update(highlight_error(image, reference, interior))
+    out.update(_highlight_error(a @ np.asarray(sbc.LUMA), ref.luma, m))
     return out, maps[sbc.PRIMARY_ARCMIN]

@@ -29,6 +29,9 @@ Sizes: sigma_px = sigma_arcmin / 60 * ppd, ppd = pixels per degree of visual ang
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from functools import cache
 
 import numpy as np
 
@@ -76,6 +79,30 @@ def dog_filter(d: np.ndarray, sigma_c_px: float) -> np.ndarray:
     centre -= surround
     centre *= DOG_GAIN
     return centre
+
+
+#: threads that filter the centre sizes of one image side by side
+FILTER_THREADS = min(4, os.cpu_count() or 1)
+
+
+def dog_filters(d: np.ndarray, sigmas_px: list[float]) -> list[np.ndarray]:
+    """[:func:`dog_filter` (d, s) for s in sigmas_px], the sizes in up to ``FILTER_THREADS``
+    threads, the largest first: scipy's filters release the GIL, and the large sizes'
+    kernels (171 taps for the 21 px surround of 7.08' at 60 ppd) make these filterings
+    the largest part of a study row. Bit for bit the filterings one by one."""
+    if FILTER_THREADS <= 1 or len(sigmas_px) <= 1:
+        return [dog_filter(d, s) for s in sigmas_px]
+    order = sorted(range(len(sigmas_px)), key=lambda i: -sigmas_px[i])
+    done = _filter_pool().map(lambda i: dog_filter(d, sigmas_px[i]), order)
+    by_index = dict(zip(order, done, strict=True))
+    return [by_index[i] for i in range(len(sigmas_px))]
+
+
+@cache
+def _filter_pool() -> ThreadPoolExecutor:
+    """The threads of ``dog_filters``, started once: starting threads for every image took
+    longer than a filtering on a busy machine (a new thread waits to be scheduled)."""
+    return ThreadPoolExecutor(FILTER_THREADS, thread_name_prefix="meshlight-dog")
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
@@ -159,8 +186,9 @@ def band_contrasts(
     out: dict[str, float] = {}
     maps: dict[float, np.ndarray] = {}
     peaks, p999s = [], []
-    for arcmin in scales_arcmin:
-        full = np.abs(dog_filter(d, sigma_px(arcmin, ppd)))
+    filtered = dog_filters(d, [sigma_px(arcmin, ppd) for arcmin in scales_arcmin])
+    for arcmin, full in zip(scales_arcmin, filtered, strict=True):
+        full = np.abs(full, out=full)
         band = full[interior]
         peaks.append(float(band.max()) / mean_ref)
         p999s.append(float(np.percentile(band, 99.9)) / mean_ref)
@@ -198,12 +226,17 @@ def as_image(x: np.ndarray, name: str) -> np.ndarray:
 def as_image_pair(rgb: np.ndarray, rgb_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a = as_image(rgb, "image")
     b = as_image(rgb_ref, "reference")
+    check_same_size(a, b)
+    return a, b
+
+
+def check_same_size(a: np.ndarray, b: np.ndarray) -> None:
+    """Raise unless the image ``a`` and the reference ``b`` (H, W, 3) have one size."""
     if a.shape != b.shape:
         raise MeshlightError(
             f"image and reference differ in size: {a.shape[:2]} vs {b.shape[:2]} (H, W); "
             "render both with the same [image] width and height"
         )
-    return a, b
 
 
 def as_bool_mask(m: np.ndarray | None, shape: tuple[int, int], name: str) -> np.ndarray | None:

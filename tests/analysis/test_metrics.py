@@ -188,3 +188,17 @@ def test_metric_inputs_are_validated(disc):
         metrics.silhouette_error(disc.mask[:, :-1], disc.outline)
     with pytest.raises(MeshlightError, match="coverage mask"):
         metrics.compare(disc.rgb, disc, disc_scene(40.5))
+
+
+def test_compare_with_kept_reference_arrays_is_compare_bit_for_bit(disc):
+    rng = np.random.default_rng(5)
+    image = SimpleNamespace(
+        rgb=np.clip(disc.rgb + rng.normal(0, 0.01, disc.rgb.shape), 0, 1), mask=disc.mask
+    )
+    scene = disc_scene(40.5)
+    fresh, bands = metrics.compare_with_band_map(image, disc, scene)
+    arrays = metrics.ReferenceArrays.of(disc)
+    for _ in range(2):  # the arrays are only read: a second row sees the same
+        kept, kept_bands = metrics.compare_with_band_map(image, disc, scene, arrays=arrays)
+        assert kept == fresh and np.array_equal(kept_bands, bands)
+    assert fresh["shading_rms"] > 0 and fresh["sbc_max"] > 0

@@ -157,3 +157,10 @@ def test_bad_inputs_raise():
         sbc.spurious_band_contrast(ref, ref, INTERIOR, ppd=0.0)
     with pytest.raises(MeshlightError, match="boolean"):
         sbc.spurious_band_contrast(ref, ref, INTERIOR.astype(float))
+
+
+def test_threaded_filters_are_the_filters_one_by_one():
+    d = np.random.default_rng(3).normal(size=(64, 80))
+    sigmas = [sbc.sigma_px(a) for a in sbc.SCALES_ARCMIN]
+    for got, s in zip(sbc.dog_filters(d, sigmas), sigmas, strict=True):
+        assert np.array_equal(got, sbc.dog_filter(d, s))  # bit for bit, in the given order

@@ -403,3 +403,53 @@ def test_report_measures_timing_noise_on_identical_renders():
     assert "a median 1.50 times and at most 2.00 times" in text
     assert timing_noise(rows[:4]) is None  # two groups are too few to say
     assert noise_words(rows[:4]) == rule_words()
+
+
+REAL_ROWS = """
+version = 1
+name = "real"
+repeats = 2
+timeout = 60
+[scene.image]
+width = 48
+height = 48
+[axes]
+base = ["icosahedron"]
+level = [1, 2]
+normals = ["max"]
+refine_silhouette = ["none", 0.5]
+shading = ["flat", "phong"]
+reflection = ["blinn-phong", "phong"]
+"""
+
+
+def test_rows_of_one_mesh_share_its_preparation_and_keep_their_values(tmp_path, monkeypatch):
+    import meshlight.assembly
+    from meshlight.analysis import measure
+
+    tasks = [t.to_dict() for t in _spec(tmp_path, REAL_ROWS).rows()]
+    measure._PREPARED.clear()
+    shared = {}
+    for t in tasks:  # in the study's order: 4 rows (shading x reflection) per mesh
+        record = run_task(t)
+        assert record.ok, record.error
+        shared[t["id"]] = record
+    calls = []
+    prepare = meshlight.assembly.prepare_mesh
+    monkeypatch.setattr(
+        meshlight.assembly, "prepare_mesh", lambda *a, **k: calls.append(1) or prepare(*a, **k)
+    )
+    for t in tasks:
+        measure._PREPARED.clear()  # every row prepares its own mesh, as before the memo
+        record = run_task(t)
+        values = {k: v for k, v in record.values.items() if not k.startswith("time_")}
+        assert values == {
+            k: v for k, v in shared[t["id"]].values.items() if not k.startswith("time_")
+        }
+        assert record.images == shared[t["id"]].images
+        assert all(record.values[f"time_{s}"] > 0 for s in ("build", "rasterize", "shade"))
+    assert len(calls) == 2 * len(tasks)  # repeats = 2 preparations a row without the memo
+    calls.clear()
+    for t in tasks[:4]:  # one mesh's rows: prepared (twice, timed) for the first only
+        run_task(t)
+    assert len(calls) == 2
