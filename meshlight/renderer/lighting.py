@@ -103,7 +103,9 @@ def light(
             n_dot_v = rowdot(nrm, v)
 
     # each run of points in one material lit on views of the points and of the output: the
-    # equation is elementwise, so a point's colour is the same bit for bit in any run
+    # equation is elementwise, so a point's colour is the same bit for bit in any run (each
+    # EyeLight made once, not once a run)
+    lights = list(lights)
     for run, m in runs:
         part = Surface(p[run], nrm[run], None if jitter is None else jitter[run])
         _light_run(

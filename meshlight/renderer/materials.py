@@ -11,6 +11,7 @@ points all share one material, so that case costs what a single material costs.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -38,11 +39,9 @@ class SurfaceMaterial:
 
     @classmethod
     def of(cls, material: Material) -> SurfaceMaterial:
-        """One scene material for every point (alpha dropped)."""
-        return cls(
-            *(np.asarray(getattr(material, t)[:3], dtype=np.float64) for t in TERMS),
-            shininess=np.asarray(float(material.shininess)),
-        )
+        """One scene material for every point (alpha dropped); read-only arrays, made once
+        per material (``_uniform``)."""
+        return _uniform(material)
 
     @classmethod
     def gather(cls, palette: Sequence[Material], index: np.ndarray | None) -> SurfaceMaterial:
@@ -70,12 +69,9 @@ class SurfaceMaterial:
         and (k,) arrays even where the points share one (``gather`` merges first)."""
         # each term gathered channel by channel, (k, 3) column-major: gathers of short
         # rows are several times slower, and the kernel reads the terms a channel at a time
-        stacked = {
-            t: np.take(np.array([getattr(m, t)[:3] for m in table], np.float64).T, rows, 1).T
-            for t in TERMS
-        }
-        shininess = np.take(np.array([m.shininess for m in table], dtype=np.float64), rows)
-        return cls(**stacked, shininess=shininess)
+        terms, shininess = _term_tables(tuple(table))
+        stacked = {t: np.take(terms[t], rows, 1).T for t in TERMS}
+        return cls(**stacked, shininess=np.take(shininess, rows))
 
     @property
     def uniform(self) -> bool:
@@ -125,6 +121,29 @@ class MaterialRuns:
                     raise MeshlightError("MaterialRuns: a run's material must be uniform")
                 out.append((slice(end - n, end), surface))
         return out
+
+
+# Made once per material (palette) and kept: a frame of many materials would otherwise build
+# these small arrays again every frame (about 10 us a material). Read-only, as they are shared.
+@functools.lru_cache(maxsize=1024)
+def _uniform(material: Material) -> SurfaceMaterial:
+    """``SurfaceMaterial.of`` ``material``: its terms (3,) and shininess (), read-only."""
+    arrays = [np.array(getattr(material, t)[:3], dtype=np.float64) for t in TERMS]
+    arrays.append(np.array(float(material.shininess)))
+    for a in arrays:
+        a.flags.writeable = False
+    return SurfaceMaterial(*arrays[:4], shininess=arrays[4])
+
+
+@functools.lru_cache(maxsize=64)
+def _term_tables(table: tuple[Material, ...]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The materials ``table`` (D,) as a (3, D) array per colour term (a row per channel)
+    and their shininess (D,), read-only."""
+    terms = {t: np.array([getattr(m, t)[:3] for m in table], np.float64).T.copy() for t in TERMS}
+    shininess = np.array([m.shininess for m in table], dtype=np.float64)
+    for a in (*terms.values(), shininess):
+        a.flags.writeable = False
+    return terms, shininess
 
 
 def _rows(a: np.ndarray, rows: np.ndarray, per_point_ndim: int) -> np.ndarray:

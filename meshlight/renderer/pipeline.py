@@ -161,20 +161,23 @@ def render_world(
     ``render_mesh``'s; aovs: as ``render_mesh``'s ("face" is the merged mesh's face, whose
     object is ``world.merged.face_object``).
     """
-    for o in world.objects:
-        _check_mesh(o.mesh)
     merged = world.merged
     front, back = world.palettes(scene.material, scene.back_material)
-    return render_mesh(
-        scene,
-        merged.mesh,
-        timings,
-        renderer,
-        materials=front,
-        back_materials=back,
-        face_material=merged.face_object if len(front) > 1 else None,
-        aovs=aovs,
-    )
+    try:  # render_mesh checks the merged mesh once (not each object: a pass over each)
+        return render_mesh(
+            scene,
+            merged.mesh,
+            timings,
+            renderer,
+            materials=front,
+            back_materials=back,
+            face_material=merged.face_object if len(front) > 1 else None,
+            aovs=aovs,
+        )
+    except MeshlightError:
+        for o in world.objects:  # a mesh without normals or finite values: named
+            _check_mesh(o.mesh)
+        raise
 
 
 def _vertex_colors(scene: Scene, mesh: Mesh) -> np.ndarray | None:
