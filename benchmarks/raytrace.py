@@ -20,9 +20,11 @@ Targets (issue 12), icosphere level 5 (20 k faces) on a 6 x 6 floor (2 objects),
   frame.
 
 Calls are interleaved (peer, meshlight, peer, ...) after a warm-up; medians and minima of
---repeats calls are printed with their ratios (meshlight time / peer time), and the median
-CPU time of each (all threads: ``time.process_time``). The machine may be shared: the
-minimum, and the CPU times, are the steadier figures then.
+--repeats calls are printed, with the median of the per-pair ratios (meshlight call i /
+peer call i) and the ratio of the minima, and the median CPU time of each (all threads:
+``time.process_time``). The machine may be shared: the pairs, the minima and the CPU
+times are the steadier figures then. The ray tracer's stages (set-up, nearest-hit
+queries, shading with its shadow rays) follow each ray-traced row.
 
 Run: .venv/bin/python benchmarks/raytrace.py [--repeats 7] [--size 512] [--strict]
 (--strict: exit status 1 if a target is missed).
@@ -34,6 +36,7 @@ import argparse
 import statistics
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -72,9 +75,26 @@ def _scene(size: int, light: dict, **render) -> Scene:
     )
 
 
-def _interleaved(fns: list, repeats: int) -> list[tuple[float, float, float]]:
-    """(median, minimum wall seconds, median CPU seconds of all threads) of each fn, called
-    in turn ``repeats`` times after a warm-up."""
+@dataclass(frozen=True)
+class Timed:
+    """One fn's calls: wall seconds of each call in turn (``wall``), median CPU seconds of
+    all threads (``cpu``)."""
+
+    wall: list[float]
+    cpu: float
+
+    @property
+    def median(self) -> float:
+        return statistics.median(self.wall)
+
+    @property
+    def min(self) -> float:
+        return min(self.wall)
+
+
+def _interleaved(fns: list, repeats: int) -> list[Timed]:
+    """Each fn's ``Timed`` calls, called in turn ``repeats`` times after a warm-up (call i
+    of one fn ran just before or after call i of the others)."""
     for fn in fns:
         fn()
     times = [[] for _ in fns]
@@ -85,22 +105,40 @@ def _interleaved(fns: list, repeats: int) -> list[tuple[float, float, float]]:
             fn()
             ts.append(time.perf_counter() - t0)
             cs.append(time.process_time() - c0)
-    return [
-        (statistics.median(ts), min(ts), statistics.median(cs))
-        for ts, cs in zip(times, cpu, strict=True)
-    ]
+    return [Timed(ts, statistics.median(cs)) for ts, cs in zip(times, cpu, strict=True)]
 
 
-def _row(label: str, peer: str, a, b) -> float:
-    """Print one comparison; returns the median ratio (meshlight / peer)."""
-    (p_med, p_min, p_cpu), (m_med, m_min, m_cpu) = a, b
+def _row(label: str, peer: str, a: Timed, b: Timed) -> float:
+    """Print one comparison (peer a, meshlight b); returns the median of the per-pair
+    ratios (meshlight call i / peer call i: each pair ran side by side, so a busy spell of
+    the machine slows both), printed with the ratio of the minima."""
+    ratio = statistics.median(m / p for p, m in zip(a.wall, b.wall, strict=True))
     print(
-        f"{label:<16}{peer:<22}{p_med * 1e3:>8.1f} /{p_min * 1e3:>7.1f} ms"
-        f"  {m_med * 1e3:>8.1f} /{m_min * 1e3:>7.1f} ms"
-        f"  {m_med / p_med:>6.2f} /{m_min / p_min:>5.2f}"
-        f"  {p_cpu * 1e3:>7.1f} /{m_cpu * 1e3:>7.1f} ms {m_cpu / p_cpu:>5.2f}"
+        f"{label:<16}{peer:<22}{a.median * 1e3:>8.1f} /{a.min * 1e3:>7.1f} ms"
+        f"  {b.median * 1e3:>8.1f} /{b.min * 1e3:>7.1f} ms"
+        f"  {ratio:>6.2f} /{b.min / a.min:>5.2f}"
+        f"  {a.cpu * 1e3:>7.1f} /{b.cpu * 1e3:>7.1f} ms {b.cpu / a.cpu:>5.2f}"
     )
-    return m_med / p_med
+    return ratio
+
+
+def _stages(frame, repeats: int = 5) -> None:
+    """Print the ray tracer's stages (``Image.timings``: they cover the whole call) as
+    medians of ``repeats`` frames, beside the median frame."""
+    stages, walls = {}, []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        image = frame()
+        walls.append(time.perf_counter() - t0)
+        for k, v in image.timings.items():
+            stages.setdefault(k, []).append(v)
+    medians = {k: statistics.median(v) for k, v in stages.items()}
+    print(
+        f"{'':<16}(ray tracer stages, medians of {repeats} frames: "
+        + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in medians.items())
+        + f"; sum {sum(medians.values()) * 1e3:.0f} ms of a {statistics.median(walls) * 1e3:.0f}"
+        " ms frame)"
+    )
 
 
 def main(argv=None) -> int:
@@ -114,7 +152,7 @@ def main(argv=None) -> int:
     print(f"ray-traced frames, {ball.n_faces + floor.n_faces} faces, {n} x {n}, 1 sample/pixel")
     print(
         f"{'frame':<16}{'peer':<22}{'peer med/min':>20}  {'meshlight med/min':>20}"
-        f"  {'ratio med/min':>14}  {'CPU peer/ml, ratio':>24}"
+        f"  {'ratio pairs/min':>14}  {'CPU peer/ml, ratio':>24}"
     )
     missed = []
 
@@ -137,6 +175,7 @@ def main(argv=None) -> int:
         )
         ratio = _row("vs Mitsuba", "Mitsuba direct 1 spp", a, b)
         print(f"{'':<16}(images agree within 2/255 on {agree:.1%} of the pixels)")
+        _stages(lambda: render_raytrace(point, world))
         if ratio > MITSUBA_TARGET:
             missed.append(f"vs Mitsuba: {ratio:.2f} x (median) > {MITSUBA_TARGET}")
     else:
@@ -158,9 +197,7 @@ def main(argv=None) -> int:
     )
     _row("mirror bounce", "raster, unshadowed", plain_t, traced_t)
     ratio = _row("mirror bounce", "raster, 2048 map", mapped_t, traced_t)
-    timings = render_raytrace(sun, mirror_world).timings
-    print(f"{'':<16}(ray tracer stages: " + ", ".join(
-        f"{k} {v * 1e3:.0f} ms" for k, v in timings.items()) + ")")  # fmt: skip
+    _stages(lambda: render_raytrace(sun, mirror_world))
     if ratio > MAPPED_TARGET:
         missed.append(f"mirror bounce: {ratio:.2f} x the shadow-mapped frame > {MAPPED_TARGET}")
     print(

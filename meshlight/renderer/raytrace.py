@@ -87,9 +87,10 @@ def render_raytrace(
     world: the objects (``World``; ``World.of(mesh)`` for one mesh with the scene's
     material). shadows: False lights every hit by every light (no shadow rays: the local
     lighting of the rasterizer, for comparisons). seed: the area lights' sampling.
-    timings: seconds per stage are recorded (also ``Image.timings``): "build" (the BVH on
-    a world's first frame, the per-face tables), "trace" (the nearest-hit queries) and
-    "shade" (shadow rays, lighting, composition).
+    timings: seconds per stage are recorded (also ``Image.timings``; together they cover
+    the call): "build" (lights and materials, the camera rays; the BVH and per-face tables
+    on a world's first frame), "trace" (the nearest-hit queries) and "shade" (shadow rays,
+    lighting, composition).
     Needs Intel Embree (``pip install "meshlight[ray]"``).
     """
     if not isinstance(world, World):
@@ -239,12 +240,14 @@ class _Tracer:
         im = scene.image
         s = im.samples
         W, H = im.width, im.height
+        t0 = time.perf_counter()
         eye, d = self.camera.pixel_rays(s)
         d = d.reshape(-1, 3)
         n = len(d)
         t_min, t_max = self._clip(d)
         colour = np.zeros((n, 3))
         covered = np.zeros(n, dtype=bool)
+        self._time("build", t0)
         depth_z = None
         origins = eye[None, :]
         weight = None  # (k, 3) what each ray's colour counts for; None: 1 (primary rays)
