@@ -11,19 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
-BYTE_MAP_SHARE = 1.0 / 32.0
-"""``PixelSet.of`` marks the pixels in a byte map of the image when they are at least this
-share of its pixels, and sorts them when fewer (see there)."""
-
 
 class PixelSet:
     """The distinct pixels ``members`` (k,) int64 flat indices, ascending, of an image of
     ``n`` pixels (flat indices 0 .. n - 1; queries may also ask for n itself: the end of the
-    image). ``words`` (n // 64 + 1,) uint64, the members' bitmap, if the caller has it."""
+    image)."""
 
-    def __init__(self, members: np.ndarray, n: int, words: np.ndarray | None = None) -> None:
+    def __init__(self, members: np.ndarray, n: int) -> None:
         self.members = members
-        self._words = _words(members, n) if words is None else words
+        self._words = _words(members, n)
         counts = np.bitwise_count(self._words).astype(np.int64)
         self._before = np.cumsum(counts) - counts  # members below each word
 
@@ -31,21 +27,15 @@ class PixelSet:
     def of(cls, pixels: np.ndarray, n: int) -> PixelSet:
         """The set of ``pixels`` (any order, repeats allowed) in an image of ``n`` pixels."""
         p = np.asarray(pixels, dtype=np.int64).reshape(-1)
-        if len(p) >= BYTE_MAP_SHARE * n:
-            # many pixels (a shadow map's lookups): one byte a pixel of the image, marked,
-            # read back in order and packed into the words costs about 1 ns a pixel of the
-            # image, a sort with its deduplication about 45 ns a pixel looked up
-            flags = np.zeros(64 * (n // 64 + 1), dtype=bool)
-            flags[p] = True
-            words = np.packbits(flags, bitorder="little").view("<u8")
-            return cls(np.flatnonzero(flags), n, words)
+        if n <= np.iinfo(np.int32).max:
+            p = p.astype(np.int32)  # (sorted in a third less time than int64)
         p = np.sort(p)
         if len(p):
             keep = np.empty(len(p), dtype=bool)
             keep[0] = True
             np.not_equal(p[1:], p[:-1], out=keep[1:])
             p = p[keep]
-        return cls(p, n)
+        return cls(p.astype(np.int64), n)
 
     def contains(self, p: np.ndarray) -> np.ndarray:
         """(q,) bool: whether each of pixels p (q,) int64 is a member."""

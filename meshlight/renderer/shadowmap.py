@@ -108,7 +108,11 @@ class DepthMap:
         q = np.array(frags.tri_depth)  # z = q0 + c q1 + r q2 per texel column c and row r
         slope = np.maximum(np.abs(q[1]), np.abs(q[2]))
         q[0] += self.slope_bias * slope + self.bias * DEPTH_UNIT
-        r, c = np.divmod(frags.pixels, self.size)
+        # texel row and column in float64, exactly (the rasterizer's way; faster than an
+        # integer divmod): (p + 0.5) / size is at least 0.5 / size from an integer
+        p = frags.pixels
+        r = np.floor((p + 0.5) * (1.0 / self.size))
+        c = p - r * self.size
         row = frags.pixel_tri
         z = np.take(q[0], row) + c * np.take(q[1], row) + r * np.take(q[2], row)
         np.clip(z, 0.0, 1.0, out=z)
