@@ -17,8 +17,8 @@ the per-sample test fall in the shading stage. The machine may be shared: the mi
 steadier figure then, and so is the process's CPU time ("cpu ratio": the same ratios of
 ``time.process_time``; Embree's threads add theirs to the "ray" row's).
 
---stages: where a map 2048 frame's time goes instead, by cProfile (which slows every
-function call, so the shares, not the sums, are the figures): each stage's time per frame.
+--stages: where a map 2048 frame's time goes instead: timers around the shadow path's
+functions (``stage_table``), each stage's median and minimum time per frame.
 
 Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--strict] [--stages]
 [--target-only] (--strict: exit status 1 if the target is missed; --target-only: the
@@ -43,24 +43,6 @@ from meshlight.scene import Scene
 
 TARGET = 2.0
 
-STAGES = [  # (label, module, function, caller or None: all calls)
-    ("the whole frame", "pipeline", "render_mesh", None),
-    ("shading, all of it", "phong", "shade", None),
-    ("  visible samples' eye points", "inputs", "pixel_visibility", None),
-    ("  shadow-map visibility", "shadowmap", "visibility", None),
-    ("    light window (transform)", "shadowmap", "_light_window", None),
-    ("    texels under the points", "shadowmap", "_texels", None),
-    ("    map depth at the texels", "shadowmap", "depth", None),
-    ("      set of texels", "pixelsets", "of", "depth"),
-    ("      candidates at the texels", "raster", "_candidates_at", None),
-    ("      light-view scan", "raster", "_scanned", "rasterize_in"),
-    ("      nearest triangle (GL_LESS)", "raster", "_nearest_at", None),
-    ("      winners' planes", "raster", "_fragments", "rasterize_in"),
-    ("      offset, quantised depth", "shadowmap", "_quantised", None),
-    ("      texel ranks", "pixelsets", "rank", "depth"),
-    ("  lighting (with visibility)", "inputs", "light_split", None),
-]
-
 
 def sphere_on_floor(level: int = 5) -> Mesh:
     ball = sphere(level=level, radius=0.5)
@@ -84,34 +66,77 @@ def scene(shadows: str, size: int = 2048) -> Scene:
     )
 
 
+def stage_table():
+    """The stages --stages times: [(label, owner, attribute, within)]: the function
+    ``owner.attribute`` (a module's global, as its callers there look it up, or a class's
+    method), timed only inside calls of the stage labelled ``within`` (None: all calls)."""
+    from meshlight.renderer import raster, shadowmap, shadows
+    from meshlight.renderer.pixelsets import PixelSet
+    from meshlight.renderer.shaders import inputs
+
+    depth, inside = "map depth at the texels", "depth render at the texels"
+    return [
+        ("eye points of the samples", inputs, "at_pixels", None),
+        ("shadow-map visibility", shadows, "visibility", None),
+        ("light window (transform)", shadowmap, "_light_window", None),
+        ("texels under the points", shadowmap, "_texels", None),
+        (depth, shadowmap.DepthMap, "depth", None),
+        ("set of texels", PixelSet, "of", depth),
+        (inside, shadowmap, "rasterize_in", None),
+        ("light-view scan", raster, "_scanned", inside),
+        ("candidates at the texels", raster, "_candidates_at", None),
+        ("nearest triangle (GL_LESS)", raster, "_nearest_at", None),
+        ("winners' planes", raster, "_fragments", inside),
+        ("offset, quantised depth", shadowmap.DepthMap, "_quantised", None),
+        ("texel ranks of the lookups", PixelSet, "rank", depth),
+    ]
+
+
 def stages(mesh: Mesh, frames: int) -> None:
-    """Print each of ``STAGES``' cProfile time per frame of ``frames`` map 2048 frames."""
-    import cProfile
-    import pstats
+    """Print the time per frame of each of ``stage_table``'s stages and of the whole frame
+    (median and minimum of ``frames`` map 2048 frames), by timers around the functions."""
+    table = stage_table()
+    spent = {label: [0.0] for label, *_ in table}
+    active = dict.fromkeys(spent, 0)  # how deep inside each stage's calls we are
 
-    sc = scene("map", 2048)
-    render_mesh(sc, mesh)  # warm-up
-    prof = cProfile.Profile()
-    prof.enable()
-    for _ in range(frames):
-        render_mesh(sc, mesh)
-    prof.disable()
-    table = pstats.Stats(prof).stats  # (file, line, name) -> (cc, nc, tt, ct, callers)
+    def timed(label, fn, within):
+        def run(*args, **kwargs):
+            t0 = time.perf_counter()
+            active[label] += 1
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                active[label] -= 1
+                if within is None or active[within]:
+                    spent[label][-1] += time.perf_counter() - t0
 
-    def ms(module: str, name: str, caller: str | None) -> float:
-        total = 0.0
-        for (path, _, fn), (_, _, _, ct, callers) in table.items():
-            if fn != name or not path.endswith(f"{module}.py"):
-                continue
-            if caller is None:
-                total += ct
-            else:
-                total += sum(v[3] for k, v in callers.items() if k[2] == caller)
-        return total / frames * 1e3
+        return run
 
-    print(f"map 2048 frame by stage (cProfile, {frames} frames), ms per frame:")
-    for label, module, name, caller in STAGES:
-        print(f"{label:<36}{ms(module, name, caller):>8.1f}")
+    undo = []
+    for label, owner, name, within in table:
+        raw = owner.__dict__[name]
+        if isinstance(raw, classmethod):
+            wrapped = classmethod(timed(label, raw.__func__, within))
+        else:
+            wrapped = timed(label, raw, within)
+        undo.append((owner, name, raw))
+        setattr(owner, name, wrapped)
+    frame = []
+    try:
+        sc = scene("map", 2048)
+        render_mesh(sc, mesh)  # warm-up
+        for _ in range(frames):
+            for v in spent.values():
+                v.append(0.0)
+            t0 = time.perf_counter()
+            render_mesh(sc, mesh)
+            frame.append(time.perf_counter() - t0)
+    finally:
+        for owner, name, raw in reversed(undo):
+            setattr(owner, name, raw)
+    print(f"map 2048 frame by stage ({frames} frames), ms per frame, median / min:")
+    for label, ts in [("the whole frame", frame)] + [(k, v[1:]) for k, v in spent.items()]:
+        print(f"{label:<32}{statistics.median(ts) * 1e3:>8.2f} /{min(ts) * 1e3:>6.2f}")
 
 
 def main(argv=None) -> int:
