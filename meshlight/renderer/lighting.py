@@ -27,14 +27,14 @@ from ..errors import MeshlightError
 from ..scene import LightModel, Material
 from ..vocabulary import REFLECTIONS
 from .lights import EyeLights, Incidence, Surface, dot, power_inplace, rowdot
-from .materials import MaterialRuns, SurfaceMaterial
+from .materials import MaterialIndex, MaterialRuns, SurfaceMaterial
 
 
 def light(
     points_eye: np.ndarray,
     normals_eye: np.ndarray,
     lights: EyeLights,
-    material: Material | SurfaceMaterial | MaterialRuns,
+    material: Material | SurfaceMaterial | MaterialIndex | MaterialRuns,
     light_model: LightModel,
     reflection: str = "blinn-phong",
     visibility: np.ndarray | None = None,
@@ -48,7 +48,9 @@ def light(
     (k, 3) in [0, 1]; the caller adds them per fragment (and clamps the sum).
 
     material: one ``Material`` for all points, or a ``SurfaceMaterial`` whose terms are (3,)
-    or (k, 3) (shininess () or (k,)), one row per point, or ``MaterialRuns``: the points in
+    or (k, 3) (shininess () or (k,)), one row per point, or a ``MaterialIndex`` (per-material
+    tables and each point's row: products per material, gathered), or ``MaterialRuns``: the
+    points in
     runs of one material each, every run lit on views in this one call (no gather, no
     per-point terms: the cheapest form for many points in a few materials).
 
@@ -128,7 +130,7 @@ def light(
 def _light_run(
     surface: Surface,
     lights,
-    m: SurfaceMaterial,
+    m: SurfaceMaterial | MaterialIndex,
     light_model,
     phong,
     visibility,
@@ -136,18 +138,22 @@ def _light_run(
     out,
     secondary,
 ) -> None:
-    """The equation, unclamped, for the points of ``surface`` in material ``m`` (terms (3,)
-    or one row per point): into ``out`` (k, 3) (and the specular terms into ``secondary``,
-    which is ``out`` itself for a single colour). ``visibility`` (k, L) or None; ``viewer``
-    (v, n . v) of a local viewer (``light``), or (None, None)."""
+    """The equation, unclamped, for the points of ``surface`` in material ``m`` (terms (3,),
+    or one row per point, or per material with an index): into ``out`` (k, 3) (and the
+    specular terms into ``secondary``, which is ``out`` itself for a single colour).
+    ``visibility`` (k, L) or None; ``viewer`` (v, n . v) of a local viewer (``light``), or
+    (None, None)."""
     nrm = surface.normals
     t = nrm.dtype.type
     v, n_dot_v = viewer
+    index = m.index if isinstance(m, MaterialIndex) else None
     a_m, d_m, s_m = m.ambient, m.diffuse, m.specular
     shininess = float(m.shininess) if m.shininess.ndim == 0 else m.shininess
-    base = m.emission + a_m * np.asarray(light_model.ambient[:3])
+    if index is not None:
+        shininess = np.take(shininess, index)
+    base = _channels(m.emission + a_m * np.asarray(light_model.ambient[:3]), t, index)
     for ch in range(3):
-        out[:, ch] = _channel(base, ch, t)
+        out[:, ch] = base[ch]
 
     for i, li in enumerate(lights):
         amb = a_m * li.ambient
@@ -170,15 +176,17 @@ def _light_run(
             if spec is not None:
                 spec *= seen
         # out += factor amb + (n . l)+ factor dif + spec factor spe, channel by channel
+        amb, dif = _channels(amb, t, index), _channels(dif, t, index)
+        spe = None if spec is None else _channels(spe, t, index)
         for ch in range(3):
             o = out[:, ch]
             if factor is None:
-                o += _channel(amb, ch, t)
+                o += amb[ch]
             else:
-                o += factor * _channel(amb, ch, t)
-            o += n_dot_l * _channel(dif, ch, t)
+                o += factor * amb[ch]
+            o += n_dot_l * dif[ch]
             if spec is not None:
-                secondary[:, ch] += spec * _channel(spe, ch, t)
+                secondary[:, ch] += spec * spe[ch]
 
 
 def _visibility(visibility, k: int, n_lights: int, dt) -> np.ndarray:
@@ -195,15 +203,26 @@ def _visibility(visibility, k: int, n_lights: int, dt) -> np.ndarray:
 
 
 def _runs(
-    material: Material | SurfaceMaterial | MaterialRuns, k: int
-) -> list[tuple[slice, SurfaceMaterial]]:
+    material: Material | SurfaceMaterial | MaterialIndex | MaterialRuns, k: int
+) -> list[tuple[slice, SurfaceMaterial | MaterialIndex]]:
     """The k points as runs (a slice of them, its material): one run of all of them in a
-    ``Material`` or a ``SurfaceMaterial`` (checked against k), or the runs of a
-    ``MaterialRuns``."""
+    ``Material``, a ``SurfaceMaterial`` or a ``MaterialIndex`` (checked against k), or the
+    runs of a ``MaterialRuns``."""
     if isinstance(material, Material):
         return [(slice(0, k), SurfaceMaterial.of(material))]
     if isinstance(material, MaterialRuns):
         return material.runs(k)
+    if isinstance(material, MaterialIndex):
+        d = len(material.shininess)
+        shapes = [
+            getattr(material, t).shape for t in ("ambient", "diffuse", "specular", "emission")
+        ]
+        if material.index.shape != (k,) or shapes != [(d, 3)] * 4:
+            raise MeshlightError(
+                f"light: a MaterialIndex of {k} points needs index ({k},) and (D, 3) tables, "
+                f"got {material.index.shape} and {shapes}"
+            )
+        return [(slice(0, k), material)]
     if not isinstance(material, SurfaceMaterial):
         raise MeshlightError(
             "light: material must be a Material, a SurfaceMaterial or MaterialRuns, got "
@@ -218,6 +237,17 @@ def _runs(
                 f"points, got {a.shape}"
             )
     return [(slice(0, k), material)]
+
+
+def _channels(x: np.ndarray, t, index: np.ndarray | None) -> list:
+    """The three channels of colours ``x`` in the type ``t``: scalars of a colour (3,),
+    columns (k,) of colours (k, 3) one per point, or with ``index`` (k,) of colours (D, 3)
+    one per material, each point's row gathered (rounded to ``t`` first, per material: the
+    same values as rounding each point's)."""
+    if index is None:
+        return [_channel(x, ch, t) for ch in range(3)]
+    x = x.astype(t)
+    return [np.take(x[:, ch], index) for ch in range(3)]
 
 
 def _channel(x: np.ndarray, ch: int, t):

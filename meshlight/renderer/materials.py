@@ -93,6 +93,30 @@ class SurfaceMaterial:
 
 
 @dataclass(frozen=True, eq=False)
+class MaterialIndex:
+    """k points each in one of D materials: the terms as tables, ``ambient``, ``diffuse``,
+    ``specular``, ``emission`` (D, 3) and ``shininess`` (D,) float64 (row d: material d),
+    and ``index`` (k,) intp each point's row. The lighting kernel forms each per-light
+    product once per material and gathers it per point (a gather of D values where
+    per-point terms take a product per point): the cheap form for a few thousand points in
+    a few materials (many more: ``MaterialRuns``)."""
+
+    ambient: np.ndarray
+    diffuse: np.ndarray
+    specular: np.ndarray
+    emission: np.ndarray
+    shininess: np.ndarray
+    index: np.ndarray
+
+    @classmethod
+    def of(cls, table: Sequence[Material], index: np.ndarray) -> MaterialIndex:
+        """Points in the materials ``table`` (D,), ``index`` (k,) int their rows."""
+        terms, shininess = _term_tables(tuple(table))
+        index = np.asarray(index, dtype=np.intp)  # (a gather converts other types each time)
+        return cls(*(terms[t].T for t in TERMS), shininess=shininess, index=index)
+
+
+@dataclass(frozen=True, eq=False)
 class MaterialRuns:
     """k points in runs of one material each, in order: ``counts`` (r,) int how many points
     each run has (they add up to k; a run may be empty) and ``materials`` (r,) the run's

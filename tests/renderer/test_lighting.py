@@ -540,6 +540,13 @@ def test_per_point_materials_light_each_point_as_its_own_material(dtype, reflect
     got = light(p[order], n[order], lights, runs, lm, reflection, vis[order])
     want = light(p, n, lights, material, lm, reflection, vis)
     np.testing.assert_array_equal(got, want[order])
+    # and by each point's row of per-material tables (MaterialIndex: products per material)
+    from meshlight.renderer.materials import MaterialIndex
+
+    indexed = MaterialIndex.of(PALETTE, index)
+    np.testing.assert_array_equal(light(p, n, lights, indexed, lm, reflection, vis), want)
+    with pytest.raises(MeshlightError, match=r"MaterialIndex of 299 points needs index \(299,\)"):
+        light(p[1:], n[1:], lights, indexed, lm, reflection)
 
 
 def test_material_runs_must_cover_the_points():

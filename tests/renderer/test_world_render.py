@@ -139,7 +139,7 @@ def test_a_material_palette_row_per_object():
 
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
 def test_lighting_a_material_at_a_time_is_lighting_each_point_in_its_own(shading, monkeypatch):
-    # the palette lit in runs of one material (many points) or in per-point arrays (few)
+    # the palette lit in runs of one material (many points) or by each point's row (few)
     from meshlight.renderer.shaders import inputs
 
     scene = _scene(shading, light_model={"two_side": True})
@@ -149,7 +149,7 @@ def test_lighting_a_material_at_a_time_is_lighting_each_point_in_its_own(shading
     monkeypatch.setattr(inputs, "RUN_POINTS", 10**9)
     arrays = render(scene, world)
     assert np.array_equal(runs.mask, arrays.mask) and runs.mask.sum() > 1000
-    assert np.abs(runs.rgb - arrays.rgb).max() < 1e-6
+    assert np.array_equal(runs.rgb, arrays.rgb)
 
 
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])

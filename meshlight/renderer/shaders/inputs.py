@@ -37,7 +37,7 @@ from ..fragments import Fragments
 from ..interpolate import at_pixels
 from ..lighting import light
 from ..lights import EyeLights
-from ..materials import MaterialRuns, SurfaceMaterial
+from ..materials import MaterialIndex, MaterialRuns, SurfaceMaterial
 
 Visibility = Callable[[np.ndarray], np.ndarray]
 """visibility(points_eye (k, 3) float64) -> (k, L) in [0, 1]: how much of each light of
@@ -249,9 +249,9 @@ class ShadingInputs:
 
         Palette rows: many points per material are lit a material at a time, in runs of
         points in the one material each shares (``MaterialRuns``: the kernel's cheapest
-        form); few (vertices, faces) in per-point material arrays (``surface_material``),
-        where the runs' fixed costs (a sort, a few dozen small array operations per
-        material) would be more than the per-point terms cost."""
+        form); few (vertices, faces) with each point's row of the palette
+        (``MaterialIndex``), where the runs' fixed costs (a sort, a hundred small array
+        operations per material) would be more than a gather of each coefficient costs."""
         if material is None:
             material = self.uniform_material or self.material
         elif isinstance(material, np.ndarray):
@@ -322,7 +322,7 @@ class ShadingInputs:
             one = table[int(np.argmax(counts))]
             return self.light(points, normals, visibility, one, **options)
         if len(key) < RUN_POINTS * used:
-            material = SurfaceMaterial.per_point(table, key)
+            material = MaterialIndex.of(table, key)
             return self.light(points, normals, visibility, material, **options)
         runs = self._runs(counts)
         if bool((key[1:] >= key[:-1]).all()):
