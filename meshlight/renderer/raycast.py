@@ -238,7 +238,7 @@ class RayScene:
             hit = np.flatnonzero(~missed)
             rows = hit + sl.start
             faces = self._face_offset[out.object[rows]] + out.face[rows]
-            t, w64 = _refine(self._planes[faces], rays.o[rows], rays.d[rows])
+            t, w64 = _refine(self._planes[faces], rays.o[rows], rays.unit(rows))
             fine = np.isfinite(t)  # else the ray grazes its face's plane: keep Embree's answer
             out.distance[rows[fine]] = t[fine]
             out.barycentric[rows[fine]] = w64[fine]
@@ -334,8 +334,8 @@ def raycast(
 
 
 class _Rays:
-    """Checked rays, flattened: o (n, 3), unit d (n, 3), t0 and t1 (n,) float64, and the
-    broadcast leading shape S."""
+    """Checked rays, flattened: o (n, 3), unit directions ``unit(rows)`` (k, 3), t0 and t1
+    (n,) float64, and the broadcast leading shape S."""
 
     def __init__(self, origins, directions, t_min, t_max) -> None:
         o = _finite(origins, "origins")
@@ -362,7 +362,7 @@ class _Rays:
                 f"raycast: directions{_at(bad, self.shape)} overflows when normalised; "
                 "scale the directions down"
             )
-        self.d = d / length[:, None]
+        self._d, self._length = d, length
         self.t0 = _limit(t_min, "t_min", self.shape)
         self.t1 = _limit(t_max, "t_max", self.shape)
         if np.any(self.t0 < 0):
@@ -371,15 +371,22 @@ class _Rays:
             raise MeshlightError("raycast: t_max must be >= t_min for every ray")
         self._shifted = bool(np.any(self.t0))
 
+    def unit(self, rows) -> np.ndarray:
+        """The unit directions of rays ``rows`` (a slice or indices): normalised here, in
+        the chunk that needs them (on its thread), not all at once."""
+        return self._d[rows] / self._length[rows, None]
+
     def float32(self, sl: slice):
         """Embree's rays for rows sl: origins moved forward by t_min, unit directions and the
         remaining length t_max - t_min, float32 (k, 3), (k, 3), (k,)."""
-        o, d, t0 = self.o[sl], self.d[sl], self.t0[sl]
+        o, d, t0 = self.o[sl], self.unit(sl), self.t0[sl]
         if self._shifted:
             o = o + d * t0[:, None]
         far = (self.t1[sl] - t0).astype(np.float32)
-        # C-contiguous (rows of 3, as Embree reads them) from any layout
-        return np.ascontiguousarray(o, np.float32), np.ascontiguousarray(d, np.float32), far
+        d32 = np.ascontiguousarray(d, np.float32)  # rows of 3 from any layout
+        if len(o) > 1 and o.strides[0] == 0:  # one origin for all (a camera's): one row,
+            return np.broadcast_to(o[:1].astype(np.float32), o.shape), d32, far  # read k times
+        return np.ascontiguousarray(o, np.float32), d32, far
 
 
 def _squared_length(d: np.ndarray) -> np.ndarray:

@@ -266,14 +266,14 @@ class _Tracer:
             if not len(rows):
                 break
             w_hit = None if weight is None else weight[rows]
-            local, spawn, z = self._wave(hits, rows, origins, d, depth < scene.render.max_depth)
+            go_on = depth < scene.render.max_depth
+            if sample is None:  # primary rays: each is its own sample, of weight 1
+                _, spawn, z = self._wave(hits, rows, origins, d, go_on, into=colour)
+            else:
+                local, spawn, z = self._wave(hits, rows, origins, d, go_on)
+                _scatter(colour, sample[rows], local * w_hit)
             if depth == 0:
                 depth_z = z
-            share = local if w_hit is None else local * w_hit
-            if sample is None:
-                colour[rows] = share
-            else:
-                _scatter(colour, sample[rows], share)
             t0 = self._time("shade", t0)
             if spawn is None:
                 break
@@ -306,11 +306,13 @@ class _Tracer:
 
     # -- one wavefront's hits --------------------------------------------------------------
 
-    def _wave(self, hits, rows: np.ndarray, origins, d, go_on: bool):
+    def _wave(self, hits, rows: np.ndarray, origins, d, go_on: bool, into=None):
         """``_shade`` the hits of rays ``rows`` (of ``hits``, ``origins`` (1 or n, 3) and
         ``d`` (n, 3)) in chunks of ``_HIT_CHUNK``, on threads when there are several (NumPy
         and Embree release the GIL; each hit's colour is its own, so any split gives the
-        same bits), joined back in the order of ``rows``."""
+        same bits), joined back in the order of ``rows``. into: None, or (n, 3) where each
+        chunk writes its local colours itself (row i for ray i; the wave's local colours
+        are then None): the write runs on the threads, not after them."""
         jitter = self.rng.random((len(rows), 2)) if self.has_area else None
 
         def chunk(sl: slice):
@@ -320,7 +322,11 @@ class _Tracer:
             o_hit = origins[0] if len(origins) == 1 else _rows(origins, r)
             p = o_hit + sub.distance[:, None] * d_hit  # world hit points
             jit = None if jitter is None else jitter[sl]
-            return self._shade(sub, p, d_hit, jit, go_on)
+            local, spawn, z = self._shade(sub, p, d_hit, jit, go_on)
+            if into is None:
+                return local, spawn, z
+            into[r] = local
+            return None, spawn, z
 
         k = len(rows)
         slices = [slice(a, min(a + _HIT_CHUNK, k)) for a in range(0, k, _HIT_CHUNK)]
@@ -331,7 +337,7 @@ class _Tracer:
                 parts = list(pool.map(chunk, slices))
         if len(parts) == 1:
             return parts[0]
-        local = np.concatenate([q[0] for q in parts])
+        local = None if into is not None else np.concatenate([q[0] for q in parts])
         z = None if parts[0][2] is None else np.concatenate([q[2] for q in parts])
         spawned = [(q[1], sl.start) for q, sl in zip(parts, slices, strict=True) if q[1]]
         if not spawned:
