@@ -10,15 +10,19 @@ Workloads, on icosphere level 5 (20 k faces) over a 4 x 4 floor (2 objects):
 - random: 512 x 512 rays between random points around the scene (incoherent), nearest hit.
 
 Fairness: raw embreex is timed as its users call it at its fastest: one committed
-``EmbreeScene`` holding both meshes, ``scene.run(origins, directions, output=True)`` (or
-``query="OCCLUDED"``) on float32 C-contiguous arrays made before timing (the conversion is
-not charged to it). meshlight is timed through its public API from float64 arrays, everything
-included: input checks, normalising the directions, the float32 copies, the mapping to
-objects and faces and the ``Hits`` arrays (distance, object, face, barycentric). Its default
-runs big batches in threads (embreex's ``run`` is one thread); the "1 thread" rows hold
-meshlight to one thread too, the like-for-like comparison. Calls are interleaved (raw,
-meshlight, raw, ...) after a warm-up; medians and minima of --repeats calls are printed, with
-the ratio of both. The machine may be shared: the minimum is the steadier figure then.
+``EmbreeScene`` holding both meshes, built in robust mode as meshlight's (watertight edges;
+it traces about 1.17x slower than the default here, median of 9 interleaved pairs on each
+workload, so the default would not be the same work), ``scene.run(origins, directions,
+output=True)`` (or ``query="OCCLUDED"``) on float32 C-contiguous arrays made before timing
+(the conversion is not charged to it). meshlight is timed through its public API from
+float64 arrays, everything included: input checks, normalising the directions, the float32
+copies, the mapping to objects and faces and the ``Hits`` arrays (distance, object, face,
+barycentric). Its default runs big batches in threads (embreex's ``run`` is one thread); the
+"1 thread" rows hold meshlight to one thread too, the like-for-like comparison. Calls are
+interleaved (raw, meshlight, raw, ...) after a warm-up; medians and minima of --repeats
+calls are printed, with the median of the per-pair ratios (raw call i / meshlight call i)
+and the ratio of the minima. The machine may be shared: the pairs and the minima are the
+steadier figures then.
 
 Run: .venv/bin/python benchmarks/raycast.py [--repeats 9] [--strict]
 (--strict: exit status 1 if a target is missed).
@@ -76,8 +80,9 @@ def _workloads(scene: rc.RayScene) -> dict[str, tuple[str, np.ndarray, np.ndarra
     return out
 
 
-def _interleaved(fns: list, repeats: int) -> list[tuple[float, float]]:
-    """(median, minimum) seconds of each fn, called in turn ``repeats`` times after a warm-up."""
+def _interleaved(fns: list, repeats: int) -> list[list[float]]:
+    """Seconds of each call of each fn, called in turn ``repeats`` times after a warm-up
+    (call i of one fn ran just before or after call i of the others)."""
     for fn in fns:
         fn()
     times = [[] for _ in fns]
@@ -86,7 +91,7 @@ def _interleaved(fns: list, repeats: int) -> list[tuple[float, float]]:
             t0 = time.perf_counter()
             fn()
             ts.append(time.perf_counter() - t0)
-    return [(statistics.median(ts), min(ts)) for ts in times]
+    return times
 
 
 def main(argv=None) -> int:
@@ -100,7 +105,7 @@ def main(argv=None) -> int:
 
     objects = _objects()
     ours = rc.RayScene(objects)
-    raw = rtcore_scene.EmbreeScene()
+    raw = rtcore_scene.EmbreeScene(robust=True)  # as RayScene builds its own
     for m in objects:
         TriangleMesh(raw, m.vertices.astype(np.float32), m.faces.astype(np.int32))
     raw.run(np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32))  # commit (build BVH)
@@ -117,7 +122,7 @@ def main(argv=None) -> int:
     }
     print(
         f"{'workload':<22}{'rays':>8}  {'raw embreex med/min':>20}  {'meshlight med/min':>18}"
-        f"  {'ratio med/min':>14}  {'Mrays/s (raw, ml)':>18}"
+        f"  {'ratio pairs/min':>14}  {'Mrays/s (raw, ml)':>18}"
     )
     missed = []
     for name, (query, o, d, t_max) in _workloads(ours).items():
@@ -141,10 +146,13 @@ def main(argv=None) -> int:
 
         for label, n_threads in ((name, tuning.threads), (f"{name}, 1 thread", 1)):
             scene = by_threads[n_threads]
-            (raw_med, raw_min), (ml_med, ml_min) = _interleaved(
+            raw_t, ml_t = _interleaved(
                 [run_raw, lambda scene=scene, run_ours=run_ours: run_ours(scene)], args.repeats
             )
-            ratio_med, ratio_min = raw_med / ml_med, raw_min / ml_min
+            raw_med, raw_min = statistics.median(raw_t), min(raw_t)
+            ml_med, ml_min = statistics.median(ml_t), min(ml_t)
+            ratio_med = statistics.median(r / m for r, m in zip(raw_t, ml_t, strict=True))
+            ratio_min = raw_min / ml_min
             print(
                 f"{label:<22}{len(o):>8}  {raw_med * 1e3:>9.1f} /{raw_min * 1e3:>7.1f} ms"
                 f"  {ml_med * 1e3:>8.1f} /{ml_min * 1e3:>6.1f} ms"
