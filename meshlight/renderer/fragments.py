@@ -149,6 +149,16 @@ class Fragments:
             pixel_tri=np.take(self.pixel_tri, order),
         )
 
+    def regrouped(self, starts: list[int], ends: list[int]) -> Fragments:
+        """``reordered`` by runs: the covered pixels starts[i] .. ends[i] of this order, run
+        after run (the runs a partition of them). Each per-pixel array is copied a run at a
+        time (a copy of contiguous blocks, no gather): the cheap way for a few runs."""
+
+        def runs(a: np.ndarray) -> np.ndarray:
+            return np.concatenate([a[s:e] for s, e in zip(starts, ends, strict=True)])
+
+        return replace(self, pixels=runs(self.pixels), pixel_tri=runs(self.pixel_tri))
+
     @cached_property
     def persp_denominator(self) -> np.ndarray:
         """(3, T): the plane sum_k tri_persp[k] (positive over each triangle)."""

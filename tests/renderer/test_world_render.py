@@ -166,11 +166,15 @@ def test_objects_in_one_material_are_their_merged_mesh_bit_for_bit(shading):
 
 @pytest.mark.parametrize("two_side", [False, True])
 def test_pixels_in_order_of_material_light_bit_for_bit_as_in_the_rasterizers(two_side, monkeypatch):
+    from meshlight.renderer.shaders import inputs
     from meshlight.renderer.shaders.inputs import ShadingInputs
 
     scene = _scene("phong", light_model={"two_side": two_side})
     world = build_world(scene)
     ordered = render_world(scene, world)
+    monkeypatch.setattr(inputs, "MAX_RUNS", 0)  # the pixels sorted, not copied run by run
+    sorted_pixels = render_world(scene, world)
     monkeypatch.setattr(ShadingInputs, "by_material", lambda self: self)
     as_rasterized = render_world(scene, world)
     assert np.array_equal(ordered.rgb, as_rasterized.rgb) and ordered.mask.sum() > 1000
+    assert np.array_equal(ordered.rgb, sorted_pixels.rgb)

@@ -87,6 +87,11 @@ material at a time (below it, in per-point material arrays): the kernel's fixed 
 call is worth about that many points (measured by ``benchmarks/objects.py``)."""
 
 
+MAX_RUNS = 4096
+"""Runs of one material in the rasterizer's pixel order up to which ``by_material`` copies
+them run by run (a few microseconds each) rather than sorting the pixels."""
+
+
 @dataclass(frozen=True, eq=False)
 class ShadingInputs:
     """Everything a shader is given.
@@ -291,7 +296,7 @@ class ShadingInputs:
 
     def by_material(self) -> ShadingInputs:
         """These inputs with the fragments in order of the distinct material of the side
-        each pixel shows (a stable sort of small integers; ``Fragments.reordered``) and
+        each pixel shows (``Fragments.regrouped``: stable, run by run) and
         ``pixel_runs`` saying so, so that a shader lighting every pixel (Phong) lights them
         in one kernel call, each material's run on views with no gather; itself when the
         pixels share one material, or the materials are per vertex (GL_COLOR_MATERIAL).
@@ -303,12 +308,21 @@ class ShadingInputs:
         key, table = self._palette_key
         tri_key = np.take(key, self.palette_rows(frags.tri_face, frags.tri_back))
         pixel_key = np.take(tri_key, frags.pixel_tri)
-        order = np.argsort(pixel_key, kind="stable")
-        # where each material's run starts: a binary search of the keys in sorted order
-        # (a few dozen reads, not a pass over the pixels as a bincount would be)
-        starts = np.searchsorted(pixel_key, np.arange(len(table) + 1), sorter=order)
-        runs = self._runs(np.diff(starts))
-        return replace(self, frags=frags.reordered(order), pixel_runs=runs)
+        # the rasterizer's order comes in few runs of one material (its passes go triangle
+        # by triangle, and an object's faces are contiguous): the runs are sorted (stably,
+        # by material) and the pixels copied run by run, far cheaper than sorting them
+        cut = np.flatnonzero(pixel_key[1:] != pixel_key[:-1]) + 1
+        start = np.concatenate(([0], cut))
+        end = np.concatenate((cut, [len(pixel_key)]))
+        run_key = np.take(pixel_key, start)
+        counts = np.bincount(run_key, weights=end - start, minlength=len(table))
+        runs = self._runs(counts.astype(np.int64))
+        if len(start) > MAX_RUNS:  # too many to copy one by one: the pixels sorted
+            order = np.argsort(pixel_key, kind="stable")
+            return replace(self, frags=frags.reordered(order), pixel_runs=runs)
+        order = np.argsort(run_key, kind="stable")
+        frags = frags.regrouped(start[order].tolist(), end[order].tolist())
+        return replace(self, frags=frags, pixel_runs=runs)
 
     def _light_by_row(self, points, normals, visibility, rows, **options) -> np.ndarray:
         """``light`` of points with palette ``rows`` (k,): the points in order of material
