@@ -64,7 +64,7 @@ def check_image(width: int, height: int, samples: int, max_samples: int = DEFAUL
     """Refuse (MeshlightError, before anything is allocated) an image of ``width`` x
     ``height`` pixels at ``samples`` x ``samples`` per pixel with more than ``max_samples``
     samples, or whose predicted peak (:data:`BYTES_PER_SAMPLE` each) exceeds the memory
-    available; the message states the prediction."""
+    available (from :data:`UNCHECKED_BYTES` up); the message states the prediction."""
     n = int(width) * int(height) * int(samples) ** 2
     nbytes = BYTES_PER_SAMPLE * n
     what = (
@@ -76,7 +76,14 @@ def check_image(width: int, height: int, samples: int, max_samples: int = DEFAUL
             f"{what}: more than max_samples = {max_samples:,}; pass a larger max_samples= "
             "(command line: --max-samples) if you really want it"
         )
-    refuse_if_it_does_not_fit(nbytes, what)
+    if nbytes >= UNCHECKED_BYTES:
+        refuse_if_it_does_not_fit(nbytes, what)
+
+
+UNCHECKED_BYTES = 64 << 20
+"""Images predicted to need less than this are not checked against the available memory:
+reading it (/proc/meminfo) cost 0.03-0.13 ms, up to a tenth of a small frame, for a
+prediction no machine running NumPy fails."""
 
 
 def refuse_if_it_does_not_fit(nbytes: int, what: str) -> None:

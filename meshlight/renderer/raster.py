@@ -155,23 +155,37 @@ class _SpanSetup:
 
 def _window(clip4: np.ndarray, width: int, height: int):
     """Clip coordinates as 4 rows (x, y, z, w), w > 0 -> (XY (n, 2) fixed point (pixels
-    times 2^SUBPIXEL_BITS, rounded to integers held in float64), z window, 1/w)."""
-    inv_w = 1.0 / clip4[3]
-    xy = np.empty((len(inv_w), 2))
-    # snapped to fixed point: x 256 = (x_ndc + 1) (0.5 width 256), exactly as (x_ndc + 1)
-    # (0.5 width) then 256 (scaling by 2^8 is exact), rounded to the nearest integer
-    t = np.multiply(clip4[0], inv_w)
-    t += 1.0
-    t *= 0.5 * width * ONE
-    np.rint(t, out=xy[:, 0])
-    np.multiply(clip4[1], inv_w, out=t)
-    np.subtract(1.0, t, out=t)
-    t *= 0.5 * height * ONE
-    np.rint(t, out=xy[:, 1])
-    z = np.multiply(clip4[2], inv_w)
-    z += 1.0
-    z *= 0.5
+    times 2^SUBPIXEL_BITS, rounded to integers held in float64), z window, 1/w).
+
+    A block of ``_WINDOW_BLOCK`` vertices at a time: its rows stay in the cache through
+    every step (0.75x the time of whole rows at 655 k vertices)."""
+    n = clip4.shape[1]
+    inv_w, z = np.empty((2, n))
+    xy = np.empty((n, 2))
+    scratch = np.empty(min(n, _WINDOW_BLOCK))
+    for s0 in range(0, n, _WINDOW_BLOCK):
+        b = slice(s0, min(s0 + _WINDOW_BLOCK, n))
+        x, y, zc, w = clip4[:, b]
+        iw, t = inv_w[b], scratch[: b.stop - s0]
+        np.divide(1.0, w, out=iw)
+        # snapped to fixed point: x 256 = (x_ndc + 1) (0.5 width 256), exactly as (x_ndc +
+        # 1) (0.5 width) then 256 (scaling by 2^8 is exact), rounded to the nearest integer
+        np.multiply(x, iw, out=t)
+        t += 1.0
+        t *= 0.5 * width * ONE
+        np.rint(t, out=xy[b, 0])
+        np.multiply(y, iw, out=t)
+        np.subtract(1.0, t, out=t)
+        t *= 0.5 * height * ONE
+        np.rint(t, out=xy[b, 1])
+        zb = z[b]
+        np.multiply(zc, iw, out=zb)
+        zb += 1.0
+        zb *= 0.5
     return xy, z, inv_w
+
+
+_WINDOW_BLOCK = 1 << 15  # vertices per block of _window
 
 
 def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _Corners:
