@@ -21,13 +21,16 @@ before calling (one-sided lighting lights back faces with +n, as OpenGL does).
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import MeshlightError
 from ..scene import LightModel, Material
 from ..vocabulary import REFLECTIONS
 from .lights import EyeLights, Incidence, Surface, dot, power_inplace, rowdot
-from .materials import MaterialIndex, MaterialRuns, SurfaceMaterial
+from .materials import TERMS, MaterialIndex, MaterialRuns, SurfaceMaterial
 
 
 def light(
@@ -108,13 +111,12 @@ def light(
     # equation is elementwise, so a point's colour is the same bit for bit in any run (each
     # EyeLight made once, not once a run)
     lights = list(lights)
-    for run, m in runs:
+    for (run, _), terms in zip(runs, _terms(runs, lights, light_model, dt.type), strict=True):
         part = Surface(p[run], nrm[run], None if jitter is None else jitter[run])
         _light_run(
             part,
             lights,
-            m,
-            light_model,
+            terms,
             phong,
             None if visibility is None else visibility[run],
             (None, None) if v is None else (v[run], None if n_dot_v is None else n_dot_v[run]),
@@ -127,43 +129,102 @@ def light(
     return out
 
 
-def _light_run(
-    surface: Surface,
-    lights,
-    m: SurfaceMaterial | MaterialIndex,
-    light_model,
-    phong,
-    visibility,
-    viewer,
-    out,
-    secondary,
-) -> None:
-    """The equation, unclamped, for the points of ``surface`` in material ``m`` (terms (3,),
-    or one row per point, or per material with an index): into ``out`` (k, 3) (and the
-    specular terms into ``secondary``, which is ``out`` itself for a single colour).
-    ``visibility`` (k, L) or None; ``viewer`` (v, n . v) of a local viewer (``light``), or
-    (None, None)."""
-    nrm = surface.normals
-    t = nrm.dtype.type
-    v, n_dot_v = viewer
+@dataclass(frozen=True)
+class _Terms:
+    """A material's terms as the equation adds them to its points, each a triple of
+    channels (scalars of the points' float type, or (k,) columns of it): ``base`` the
+    emission plus the scene ambient term, ``lights`` per light (ambient, diffuse, specular;
+    specular None where it is 0: no specular term at all), and ``shininess`` (a float, or
+    (k,) float64 one per point)."""
+
+    base: list
+    lights: list[tuple[list, list, list | None]]
+    shininess: float | np.ndarray
+
+
+def _terms(runs, lights, light_model: LightModel, t) -> list[_Terms]:
+    """The ``_Terms`` of each run's material (``_runs``) in the float type ``t``. Runs of
+    uniform materials are done together, each product once for all of them as (runs, 3)
+    tables (a product and a rounding per material either way, the same values: a run costs
+    a few small array operations fewer)."""
+    ms = [m for _, m in runs]
+    if len(ms) == 1 or not all(isinstance(m, SurfaceMaterial) and m.uniform for m in ms):
+        return [_terms_of(m, lights, light_model, t) for m in ms]
+    tables = {name: np.array([getattr(m, name) for m in ms]) for name in TERMS}
+    a_m = tables["ambient"]
+    base = (tables["emission"] + a_m * np.asarray(light_model.ambient[:3])).astype(t)
+    per_light = []
+    for li in lights:
+        spe = tables["specular"] * li.specular
+        per_light.append(
+            (
+                (a_m * li.ambient).astype(t),
+                (tables["diffuse"] * li.diffuse).astype(t),
+                spe.astype(t),
+                spe.any(axis=1),
+            )
+        )
+    return [
+        _Terms(
+            base=list(base[r]),
+            lights=[
+                (list(a[r]), list(d[r]), list(s[r]) if any_s[r] else None)
+                for a, d, s, any_s in per_light
+            ],
+            shininess=float(m.shininess),
+        )
+        for r, m in enumerate(ms)
+    ]
+
+
+def _terms_of(m: SurfaceMaterial | MaterialIndex, lights, light_model: LightModel, t) -> _Terms:
+    """The ``_Terms`` of one material: terms (3,), or one row per point, or per material
+    with an index (``MaterialIndex``)."""
     index = m.index if isinstance(m, MaterialIndex) else None
     a_m, d_m, s_m = m.ambient, m.diffuse, m.specular
     shininess = float(m.shininess) if m.shininess.ndim == 0 else m.shininess
     if index is not None:
         shininess = np.take(shininess, index)
     base = _channels(m.emission + a_m * np.asarray(light_model.ambient[:3]), t, index)
-    for ch in range(3):
-        out[:, ch] = base[ch]
-
-    for i, li in enumerate(lights):
-        amb = a_m * li.ambient
-        dif = d_m * li.diffuse
+    per_light = []
+    for li in lights:
         spe = s_m * li.specular
+        per_light.append(
+            (
+                _channels(a_m * li.ambient, t, index),
+                _channels(d_m * li.diffuse, t, index),
+                _channels(spe, t, index) if bool(spe.any()) else None,
+            )
+        )
+    return _Terms(base, per_light, shininess)
+
+
+def _light_run(
+    surface: Surface,
+    lights,
+    terms: _Terms,
+    phong,
+    visibility,
+    viewer,
+    out,
+    secondary,
+) -> None:
+    """The equation, unclamped, for the points of ``surface`` in a material's ``terms``:
+    into ``out`` (k, 3) (and the specular terms into ``secondary``, which is ``out`` itself
+    for a single colour). ``visibility`` (k, L) or None; ``viewer`` (v, n . v) of a local
+    viewer (``light``), or (None, None)."""
+    nrm = surface.normals
+    v, n_dot_v = viewer
+    shininess = terms.shininess
+    for ch in range(3):
+        out[:, ch] = terms.base[ch]
+
+    for i, (li, (amb, dif, spe)) in enumerate(zip(lights, terms.lights, strict=True)):
         inc = li.reach(surface)
         factor = inc.factor  # attenuation x spot factor (k,), None for 1
         n_dot_l = inc.n_dot_l
         spec = None
-        if bool(spe.any()):  # before n . l is clamped: f_i = 1 iff n . l > 0
+        if spe is not None:  # before n . l is clamped: f_i = 1 iff n . l > 0
             spec = _specular(nrm, inc, v, n_dot_v, shininess, phong)
             if factor is not None:
                 spec *= factor
@@ -176,8 +237,6 @@ def _light_run(
             if spec is not None:
                 spec *= seen
         # out += factor amb + (n . l)+ factor dif + spec factor spe, channel by channel
-        amb, dif = _channels(amb, t, index), _channels(dif, t, index)
-        spe = None if spec is None else _channels(spe, t, index)
         for ch in range(3):
             o = out[:, ch]
             if factor is None:
@@ -280,7 +339,7 @@ def _specular(nrm, inc: Incidence, v, n_dot_v, shininess, phong: bool) -> np.nda
             spec = 2.0 * n_dot_l * n_dot_v - l_dot_v
     elif v is None and lvec is None:  # one direction, infinite viewer: one half vector
         h = ldir + (0.0, 0.0, 1.0)
-        hn = np.linalg.norm(h)
+        hn = math.sqrt(h.dot(h))  # np.linalg.norm's value (its sqrt of h . h), without its checks
         spec = dot(nrm, h / hn) if hn > 0 else np.zeros(k, dt)
     else:  # a half vector per point
         if lvec is None:

@@ -75,7 +75,14 @@ class SurfaceMaterial:
 
     @property
     def uniform(self) -> bool:
-        return all(getattr(self, t).ndim == 1 for t in TERMS) and self.shininess.ndim == 0
+        # written out: asked once per run of a frame's palette lighting
+        return (
+            self.shininess.ndim == 0
+            and self.ambient.ndim == 1
+            and self.diffuse.ndim == 1
+            and self.specular.ndim == 1
+            and self.emission.ndim == 1
+        )
 
     def take(self, rows: np.ndarray) -> SurfaceMaterial:
         """The materials of the points ``rows`` (r,) (uniform terms stay as they are)."""
