@@ -5,7 +5,7 @@ Prints the table of issue 15, ratio = meshlight time / Mesa time of the same fra
   Gouraud, icosphere levels 0-3, 5, 7, 8 at 512 x 512 (targets: <= 2.5 at 0-3, <= 2 at 5,
   <= 1 at 7 and 8); Phong against Mesa's GLSL per-fragment Phong, levels 5-8 at 512 x 512
   (target <= 1); Gouraud and Phong level 5 at 2048 x 2048 (target: ratio <= 1.3 x the same
-  case's ratio at 512 x 512). And the peak memory (maxrss) of a level-8 2048 x 2048 Gouraud
+  case's ratio at 512 x 512). And the peak memory of a level-8 2048 x 2048 Gouraud
   frame, each in a fresh subprocess (target: meshlight at most Mesa's + 20 %).
 
 Fairness: meshlight is timed as ``render(scene, mesh)`` from the already prepared mesh (normals
@@ -19,7 +19,8 @@ force is printed.
 
 Peak memory: a fresh process builds the mesh (prepare_mesh), then renders two frames with
 meshlight (the second shows the buffer pool's steady state) or draws two with Mesa (context,
-VBO upload and glReadPixels included); maxrss after the frames, and after the mesh alone.
+VBO upload and glReadPixels included); its peak resident memory (VmHWM) after the frames, and
+after the mesh alone.
 
 Run: .venv/bin/python benchmarks/vs_mesa.py [--repeats 9] [--quick] [--no-level8] [--strict]
 [--no-memory] (--quick: levels 0, 5 and one 2048 case, 5 repeats, no memory line; --strict:
@@ -123,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         ml, gl = (mem[w]["after_frames_kb"] / 1024 for w in ("meshlight", "mesa"))
         ok = ml <= 1.2 * gl
         print(
-            f"\npeak memory, 2048^2 level 8 gouraud (maxrss, MB, after the mesh -> after two "
+            f"\npeak memory, 2048^2 level 8 gouraud (VmHWM, MB, after the mesh -> after two "
             f"frames): meshlight {mem['meshlight']['after_mesh_kb'] / 1024:.0f} -> {ml:.0f}, "
             f"Mesa {mem['mesa']['after_mesh_kb'] / 1024:.0f} -> {gl:.0f}; ratio {ml / gl:.2f}"
             f"   <= 1.20 {'ok' if ok else 'MISSED'}"
@@ -133,12 +134,24 @@ def main(argv: list[str] | None = None) -> int:
 
 
 _MEMORY_CHILD = """
-import json, resource, sys
+import json, resource
 from benchmarks.vs_mesa import _scene
 from meshlight.assembly import prepare_mesh, render
+
+
+def peak_kb():
+    # VmHWM: the peak of this process's own memory (ru_maxrss keeps the parent's peak across
+    # fork and exec, and this benchmark's parent is big by then)
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmHWM:"))
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
 scene = _scene({level}, {size}, "gouraud")
 mesh = prepare_mesh(scene)
-after_mesh = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+after_mesh = peak_kb()
 if {who!r} == "meshlight":
     render(scene, mesh)
     render(scene, mesh)
@@ -147,14 +160,13 @@ else:
     with OpenGLRenderer(scene, mesh) as gl:
         gl.draw()
         gl.draw()
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({{"after_mesh_kb": after_mesh, "after_frames_kb": after}}))
+print(json.dumps({{"after_mesh_kb": after_mesh, "after_frames_kb": peak_kb()}}))
 """
 
 
 def _peak_memory(who: str, level: int, size: int) -> dict:
-    """maxrss (kB) of a fresh process after building the mesh and after two frames drawn by
-    ``who`` ("meshlight" or "mesa")."""
+    """Peak memory (kB, VmHWM) of a fresh process after building the mesh and after two
+    frames drawn by ``who`` ("meshlight" or "mesa")."""
     code = _MEMORY_CHILD.format(who=who, level=level, size=size)
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     out = subprocess.run(
