@@ -329,7 +329,12 @@ class _Tracer:
             return None, spawn, z
 
         k = len(rows)
-        slices = [slice(a, min(a + _HIT_CHUNK, k)) for a in range(0, k, _HIT_CHUNK)]
+        # equal chunks of at most _HIT_CHUNK, as many as a multiple of the threads: no
+        # thread is left with a last chunk alone while the others idle
+        count = -(-k // _HIT_CHUNK)
+        count = -(-count // _THREADS) * _THREADS if count > 1 else 1
+        step = -(-k // count)
+        slices = [slice(a, min(a + step, k)) for a in range(0, k, step)]
         if len(slices) == 1 or _THREADS == 1:
             parts = [chunk(sl) for sl in slices]
         else:
