@@ -302,11 +302,13 @@ def _channels(x: np.ndarray, t, index: np.ndarray | None) -> list:
     """The three channels of colours ``x`` in the type ``t``: scalars of a colour (3,),
     columns (k,) of colours (k, 3) one per point, or with ``index`` (k,) of colours (D, 3)
     one per material, each point's row gathered (rounded to ``t`` first, per material: the
-    same values as rounding each point's)."""
+    same values as rounding each point's; a channel equal in every material: its scalar)."""
     if index is None:
         return [_channel(x, ch, t) for ch in range(3)]
     x = x.astype(t)
-    return [np.take(x[:, ch], index) for ch in range(3)]
+    # a channel the materials share (often: default ambient, no emission) stays a scalar
+    same = (x == x[:1]).all(axis=0)
+    return [x[0, ch] if same[ch] else np.take(x[:, ch], index) for ch in range(3)]
 
 
 def _channel(x: np.ndarray, ch: int, t):

@@ -174,14 +174,20 @@ class ShadingInputs:
         """The one material every face shows on the sides it is lit from (front, and back
         under two-sided lighting), or None when faces differ: then the shaders pass each
         point's material (``surface_material`` of its ``palette_rows``)."""
-        rows = range(len(self.materials))
-        if self.face_material is not None and len(self.materials) > 1:
-            counts = np.bincount(self.face_material, minlength=len(self.materials))
-            rows = np.flatnonzero(counts)
-        used = tuple(self.materials[i] for i in rows)
+        n = len(self.materials)
+        if n == 1:
+            used = self.materials + (self.back_materials if self.light_model.two_side else ())
+            return used[0] if all(m == used[0] for m in used) else None
+        rows = np.arange(n)
+        if self.face_material is not None:
+            rows = np.flatnonzero(np.bincount(self.face_material, minlength=n))
         if self.light_model.two_side:
-            used += tuple(self.back_materials[i] for i in rows)
-        return used[0] if all(m == used[0] for m in used) else None
+            rows = np.concatenate([rows, rows + n])
+        # compared by their rows of the distinct materials (which palette lighting needs
+        # anyway), not material by material
+        key, table = self._palette_key
+        used = np.take(key, rows)
+        return table[int(used[0])] if (used == used[0]).all() else None
 
     def palette_rows(self, faces: np.ndarray, back: np.ndarray | bool = False) -> np.ndarray:
         """(k,) rows of the palette ``materials + back_materials`` for points on ``faces``
