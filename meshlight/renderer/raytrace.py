@@ -245,7 +245,9 @@ class _Tracer:
         d = d.reshape(-1, 3)
         n = len(d)
         t_min, t_max = self._clip(d)
-        colour = np.zeros((n, 3))
+        # every covered sample's row is written by the primary wave (and added to by the
+        # later ones), every other one is the background at the end: no zeros needed
+        colour = np.empty((n, 3))
         covered = np.zeros(n, dtype=bool)
         self._time("build", t0)
         depth_z = None
@@ -512,8 +514,8 @@ class _Tracer:
         scene = self.scene
         if scene.fog is not None and covered.any():
             colour[covered] = apply_fog(colour[covered], depth_z, scene.fog)
+        colour[~covered] = self.background  # (in [0, 1]: the clip keeps it)
         np.clip(colour, 0.0, 1.0, out=colour)
-        colour[~covered] = self.background
         if s == 1:
             return colour.reshape(H, W, 3), covered.reshape(H, W).astype(np.float64)
         rgb = colour.reshape(H, s, W, s, 3).mean(axis=(1, 3))
