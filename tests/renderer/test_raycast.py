@@ -294,6 +294,28 @@ def test_big_batches_in_threaded_chunks_give_the_same_answer():
     np.testing.assert_array_equal(scene.occluded(o, d, t_max=2.5), shadow)
 
 
+def test_rays_in_any_memory_layout_give_the_same_bits():
+    """Column-major rays (as the ray tracer's) and rays given as one broadcast origin hit
+    exactly as C-ordered copies do: lengths are summed in one order for every layout."""
+    mesh = sphere("icosahedron", level=3)
+    o, d = toward_unit_ball(2000, seed=4)
+    d *= np.random.default_rng(5).uniform(0.5, 3.0, (len(d), 1))  # not unit: normalised
+    scene = RayScene(mesh)
+    rows = scene.intersect(o, d, precise=True)  # (float64 from the unit directions)
+    cols = scene.intersect(np.asfortranarray(o), np.asfortranarray(d), precise=True)
+    for name in ("distance", "object", "face", "barycentric"):
+        np.testing.assert_array_equal(getattr(cols, name), getattr(rows, name))
+    far = np.full(len(d), 2.5)
+    np.testing.assert_array_equal(
+        scene.occluded(np.asfortranarray(o), np.asfortranarray(d), t_max=far),
+        scene.occluded(o, d, t_max=far),
+    )
+    one = scene.intersect(o[0], d)  # one origin, broadcast: Embree reads one row
+    copies = scene.intersect(np.repeat(o[:1], len(d), axis=0), d)
+    for name in ("distance", "object", "face", "barycentric"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(copies, name))
+
+
 def test_a_scene_is_cast_against_its_prepared_mesh():
     scene = Scene.from_dict({"mesh": {"sphere": {"base": "octahedron", "level": 2, "radius": 2.0}}})
     hits = meshlight.raycast(scene, [0.0, 0.0, 10.0], [0.0, 0.0, -1.0])
