@@ -1,22 +1,24 @@
 """Time meshlight.simplify against the raw backend calls, and refine_silhouette.
 
-    .venv/bin/python benchmarks/simplify.py [--repeats 7] [--ratio 0.05] [--strict]
+    .venv/bin/python benchmarks/simplify.py [--repeats 7] [--ratio 0.05] [--methods fast] [--strict]
 
 For each backend, on the Stanford bunny (56k faces, ``meshlight sample bunny``) and an
 icosphere of level 6 (82k faces): ``meshlight.simplify`` (clean-up, the input checks, the
 backend, compaction, Euler / boundary bookkeeping, normals) against the backend called as
 its users call it on the same arrays (fast-simplification's ``simplify``; pymeshlab's
 MeshSet with the same filter and options; libigl's ``qslim``), interleaved call by call
-after one warm-up of each, and the median and min of the per-pair time ratios
-meshlight / raw. Target (issue 15): at most 1.2 for every backend (``--strict`` exits 1
-when a median misses it). Then ``refine_silhouette`` of the simplified bunny against the
-original and of an icosahedron level 1 against its sphere, with the time of one
-rasterization of the result for scale.
+after one warm-up of each: the median of the per-pair ratios meshlight / raw and the ratio
+of the minima, of wall and of CPU time (the CPU time survives a loaded machine better).
+Target (issue 15): at most 1.2 for every backend (``--strict`` exits 1 when a median of
+the wall ratios misses it; ``--methods fast`` times one backend). Then
+``refine_silhouette`` of the simplified bunny against the original and of an icosahedron
+level 1 against its sphere, with the time of one rasterization of the result for scale.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -36,17 +38,25 @@ def _median(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def _interleaved(ours, raw, repeats: int) -> tuple[list[float], list[float]]:
-    """Per-call times of ours() and raw(), alternating (which goes first alternates too), after
-    one warm-up of each: both see the same machine load."""
+def _interleaved(ours, raw, repeats: int) -> dict[str, tuple[list[float], list[float]]]:
+    """Per-call wall and CPU times of ours() and raw(), alternating (which goes first
+    alternates too), after one warm-up of each: both see the same machine load. Returns
+    {"wall": (ours, raw), "cpu": (ours, raw)} in seconds."""
     ours(), raw()
-    t_ours, t_raw = [], []
+    times: dict[str, tuple[list[float], list[float]]] = {"wall": ([], []), "cpu": ([], [])}
     for i in range(repeats):
-        for fn, out in ((ours, t_ours), (raw, t_raw))[:: 1 if i % 2 else -1]:
-            t0 = time.perf_counter()
+        for fn, k in ((ours, 0), (raw, 1))[:: 1 if i % 2 else -1]:
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
-            out.append(time.perf_counter() - t0)
-    return t_ours, t_raw
+            times["cpu"][k].append(time.process_time() - c0)
+            times["wall"][k].append(time.perf_counter() - t0)
+    return times
+
+
+def _ratios(t_ours: list[float], t_raw: list[float]) -> tuple[float, float]:
+    """(median of the per-pair ratios, ratio of the minima) ours / raw."""
+    pairs = [a / b for a, b in zip(t_ours, t_raw, strict=True)]
+    return statistics.median(pairs), min(t_ours) / min(t_raw)
 
 
 def _raw_calls(V, F, target):
@@ -79,7 +89,9 @@ def main() -> int:
     p.add_argument("--repeats", type=int, default=7)
     p.add_argument("--ratio", type=float, default=0.05)
     p.add_argument("--strict", action="store_true", help="exit 1 if a median misses 1.2")
+    p.add_argument("--methods", default="fast,meshlab,igl", help="backends to time")
     args = p.parse_args()
+    methods = args.methods.split(",")
 
     from meshlight.analysis.simplify_rows import framing_scene
     from meshlight.camera import CameraMatrices
@@ -93,28 +105,33 @@ def main() -> int:
     bunny = load_mesh(sample_path("bunny"))
     meshes = {"bunny": bunny, "icosphere L6": sphere("icosahedron", level=6)}
     print(f"simplify to {args.ratio:g} of the faces; meshlight / raw call, {args.repeats} pairs")
+    print(f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(
         f"{'mesh':14s} {'method':8s} {'meshlight med/min (s)':>22s} {'raw med/min (s)':>17s}"
-        f" {'ratio med/min':>14s}"
+        f" {'wall ratio':>16s} {'CPU ratio':>16s}"
     )
     missed = []
     for label, mesh in meshes.items():
         V, F = mesh.vertices, mesh.faces
         target = int(round(args.ratio * len(F)))
         for method, raw in _raw_calls(V, F, target).items():
-            t_ours, t_raw = _interleaved(
+            if method not in methods:
+                continue
+            times = _interleaved(
                 lambda m=method, g=mesh, n=target: simplify(g, faces=n, method=m), raw, args.repeats
             )
-            ratios = [a / b for a, b in zip(t_ours, t_raw, strict=True)]
-            med, low = statistics.median(ratios), min(ratios)
+            t_ours, t_raw = times["wall"]
+            med, low = _ratios(t_ours, t_raw)
+            cpu_med, cpu_low = _ratios(*times["cpu"])
             print(
                 f"{label:14s} {method:8s} {statistics.median(t_ours):11.3f} /{min(t_ours):7.3f}"
                 f"   {statistics.median(t_raw):8.3f} /{min(t_raw):7.3f}"
-                f"   {med:6.2f} /{low:5.2f}"
+                f"   {med:6.2f} /{low:5.2f}    {cpu_med:6.2f} /{cpu_low:5.2f}"
             )
             if med > TARGET:
                 missed.append(f"{label} {method}: median ratio {med:.2f} > {TARGET}")
-    print(f"target: meshlight / raw <= {TARGET} for every backend (medians)")
+    print(f"target: meshlight / raw <= {TARGET} for every backend (medians of the pairs)")
+    print("ratios: median of the per-pair ratios / ratio of the minima, wall and CPU time")
     for line in missed:
         print("missed:", line)
 

@@ -77,7 +77,10 @@ def clean(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, in
 
     Returns (V (k, 3), F (m', 3), welded vertex count, dropped face count).
     """
-    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) if len(V) else 0.0
+    # the extent on contiguous columns (reductions down the strided columns of (n, 3) took
+    # 2-3 ms on 41k vertices); max and min are exact either way
+    X = np.ascontiguousarray(np.asarray(V, dtype=np.float64).T)
+    diag = float(np.linalg.norm(X.max(axis=1) - X.min(axis=1))) if len(V) else 0.0
     Vw, Fw, _ = weld(V, F, WELD_TOLERANCE * diag)
     welded = len(V) - len(Vw)
     # per coordinate on contiguous columns: arithmetic on the strided columns of (m, 3)
@@ -91,7 +94,7 @@ def clean(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, in
     twice_area = np.sqrt(cx * cx + cy * cy + cz * cz)
     distinct = (C[0] != C[1]) & (C[1] != C[2]) & (C[2] != C[0])
     keep = distinct & (twice_area > ZERO_AREA * diag * diag)
-    Fk = Fw[keep]
+    Fk = Fw if keep.all() else Fw[keep]  # (the usual case: a gather of every face)
     Vc, Fc = compact(Vw, Fk)
     return Vc, Fc, welded, int((~keep).sum())
 

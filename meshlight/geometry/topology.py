@@ -104,16 +104,25 @@ def edge_census(F) -> tuple[int, np.ndarray]:
     F = _faces(F)
     if not F.size:
         return 0, np.empty((0, 2), dtype=np.int64)
-    a, b = _half_edges(F)
-    n = _n_ids(F)
-    keys = np.minimum(a, b) * n + np.maximum(a, b)
+    n, m = _n_ids(F), len(F)
+    # 32-bit keys where they fit (n^2 < 2^32, up to 65k vertices): the key arithmetic and
+    # the sort move half the bytes (the sort 3.2 -> 1.5 ms for 246k edges), on contiguous
+    # columns (no rolled copy of F); sorted, the same keys as face by face in int64
+    small = n * n <= np.iinfo(np.uint32).max
+    C = np.ascontiguousarray(F.T, dtype=np.uint32 if small else np.int64)  # (3, m)
+    keys = np.empty(3 * m, dtype=C.dtype)
+    for j, (p, q) in enumerate(((0, 1), (1, 2), (2, 0))):  # the three edges of every face
+        edge = keys[j * m : (j + 1) * m]
+        np.minimum(C[p], C[q], out=edge)
+        edge *= n
+        edge += np.maximum(C[p], C[q])
     keys.sort()
     start = np.empty(len(keys), dtype=bool)
     start[0] = True
     np.not_equal(keys[1:], keys[:-1], out=start[1:])
     first = np.flatnonzero(start)
     once = np.diff(first, append=len(keys)) == 1
-    single = keys[first[once]]
+    single = keys[first[once]].astype(np.int64)
     return len(first), np.stack([single // n, single % n], axis=1)
 
 
@@ -330,7 +339,7 @@ def _close_pairs(V: np.ndarray, tol: float) -> np.ndarray:
     u = np.array([0.5377, 0.8329, 0.1312])  # (a direction along no axis or diagonal)
     u /= np.linalg.norm(u)
     p = V[:, 0] * u[0] + V[:, 1] * u[1] + V[:, 2] * u[2]  # (not BLAS: its threads stall)
-    order = np.argsort(p, kind="stable")
+    order = np.argsort(p)  # (the order of ties changes neither the candidates nor the pairs)
     sp_ = p[order]
     slack = tol + 8 * np.finfo(float).eps * float(np.abs(V).max())
     near = np.diff(sp_) <= slack

@@ -152,8 +152,11 @@ def test_weld_finds_exactly_the_pairs_a_tree_over_all_points_finds(case):
 
 def test_edge_census_agrees_with_the_edge_face_counts():
     rng = np.random.default_rng(3)
-    for F in (SQUARE, rng.integers(0, 30, (200, 3)), np.empty((0, 3), int), TETRA):
+    # 32-bit keys up to 65536 vertices (65536^2 > 2^32 - 1 takes 64-bit keys)
+    wide = [rng.integers(0, n, (3000, 3)) for n in (65535, 65536, 70000)]
+    for F in (SQUARE, rng.integers(0, 30, (200, 3)), np.empty((0, 3), int), TETRA, *wide):
         n_edges, boundary = topo.edge_census(F)
+        assert boundary.dtype == np.int64
         E, counts = topo.edge_face_counts(F) if len(F) else (np.empty((0, 2), int), [])
         assert n_edges == len(E)
         np.testing.assert_array_equal(boundary, E[np.asarray(counts) == 1].reshape(-1, 2))
