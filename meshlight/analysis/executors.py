@@ -7,7 +7,9 @@ when the row never returned (its process died, it passed its time limit, the clu
 Rows are independent, so a row's numbers do not depend on where or in which order it ran.
 
 - ``LocalExecutor(jobs)``: ``jobs`` worker processes (fresh interpreters, so no state leaks
-  from the driver and a driver script needs no ``if __name__ == "__main__"`` guard). A row's
+  from the driver and a driver script needs no ``if __name__ == "__main__"`` guard). Rows
+  whose tasks (dicts) share an ``"affinity"`` go to one worker one after the other where
+  the workers allow (``_take``), so what a worker keeps from one row serves the next. A row's
   time limit starts when it is sent to a worker that has imported its functions (start-up
   never counts); a row past it is stopped by killing its worker, which is replaced; a worker
   that dies takes only its current row with it (one that dies starting, the next row).
@@ -134,6 +136,7 @@ class _Worker:
         self.conn = Connection(ours.detach())
         self.ready = False
         self.key: str | None = None
+        self.group: str | None = None  # the affinity of its latest row
         self.started = time.monotonic()  # of the process, then of its current row
 
     def stop(self, kill: bool = False) -> None:
@@ -147,6 +150,27 @@ class _Worker:
             self.process.kill()
         self.process.wait()
         self.conn.close()
+
+
+def _affinity(task: Any) -> str | None:
+    return task.get("affinity") if isinstance(task, dict) else None
+
+
+def _take(pending: deque, group: str | None, busy: set) -> tuple[str, Any]:
+    """Remove and return the next ``(key, task)`` for a worker whose latest row had the
+    affinity ``group``: the first pending row of that group, else the first of a group no
+    other worker is on (``busy``), else the first pending row. Rows of one affinity (a
+    tessellation's) so run one after the other on one worker, where its caches (the
+    prepared mesh, the images already compared) serve them; a worker with no group of its
+    own left helps with another's, so none idles."""
+    pick = None
+    if group is not None:
+        pick = next((i for i, (_, t) in enumerate(pending) if _affinity(t) == group), None)
+    if pick is None:
+        pick = next((i for i, (_, t) in enumerate(pending) if _affinity(t) not in busy), 0)
+    item = pending[pick]
+    del pending[pick]
+    return item
 
 
 class LocalExecutor:
@@ -177,9 +201,10 @@ class LocalExecutor:
             while pending or any(w.key is not None for w in workers):
                 for w in workers:
                     if w.ready and w.key is None and pending:
-                        key, task = pending.popleft()
+                        busy = {o.group for o in workers if o is not None and o.key is not None}
+                        key, task = _take(pending, w.group, busy)
                         w.conn.send((key, task))
-                        w.key, w.started = key, time.monotonic()
+                        w.key, w.started, w.group = key, time.monotonic(), _affinity(task)
                 now = time.monotonic()
                 deadlines = [
                     w.started + (limit if w.ready else START_LIMIT_S)

@@ -115,7 +115,6 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
     """
     from ..assembly import build_world, prepare_mesh, render
     from ..scene import Scene
-    from .metrics import compare_with_band_map
 
     global _warmed
     scene = Scene.from_dict(task["scene"], base_dir=task["base_dir"], source=task["source"])
@@ -155,9 +154,7 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
         deadline.check()
     reference, arrays = _reference(scene, task["scene"], loop_levels is not None)
     deadline.check()
-    metrics, bands = compare_with_band_map(
-        image, reference, scene, ppd=params["ppd"], silhouette=_silhouette, arrays=arrays
-    )
+    metrics, images = _compared(image, reference, arrays, scene, params["ppd"], task["images"])
     if scene.objects:
         mesh = mesh.merged.mesh  # every object's faces, in world coordinates
     q = _quality(mesh)
@@ -176,8 +173,38 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
     out.update({k: _scalar(v) for k, v in metrics.items() if not k.startswith("_")})
     out.update({f"q_{k}": _scalar(v) for k, v in _flatten(q).items() if k != "name"})
     if task["images"]:
-        out["_images"] = _row_images(image, bands)
+        out["_images"] = images
     return out
+
+
+#: the latest rows' metrics and images by what they are computed from: (digest of the
+#: image's colours and coverage and of the viewing numbers, the reference, (metrics, PNGs)).
+#: About half the default study's rows render an image another row of the same level
+#: rendered (flat shading does not read the normals weighting; a refinement that splits
+#: nothing leaves the mesh as it was): their metrics are the same function of the same
+#: arrays. A level's rows (24) are kept.
+_COMPARED: list[tuple[bytes, Any, tuple[dict[str, Any], dict[str, bytes]]]] = []
+_KEEP_COMPARED = 24
+
+
+def _compared(image, reference, arrays, scene, ppd: float, images: bool):
+    """(metrics, PNG bytes of the image and its band map if ``images``, else {}):
+    ``metrics.compare_with_band_map`` and ``_row_images``, computed again only for an image
+    (or reference) none of the latest rows had."""
+    from .metrics import compare_with_band_map
+
+    key = digest(image.rgb, image.mask)
+    key += repr((float(ppd), scene.image.samples, scene.image.width, images)).encode()
+    for k, ref, (metrics, pngs) in _COMPARED:
+        if k == key and ref is reference:
+            return dict(metrics), dict(pngs)
+    metrics, bands = compare_with_band_map(
+        image, reference, scene, ppd=ppd, silhouette=_silhouette, arrays=arrays
+    )
+    pngs = _row_images(image, bands) if images else {}
+    _COMPARED.append((key, reference, (metrics, pngs)))
+    del _COMPARED[:-_KEEP_COMPARED]
+    return dict(metrics), dict(pngs)
 
 
 #: the latest prepared mesh: (its key, (mesh, the timings of each of its preparations)).

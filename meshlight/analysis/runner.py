@@ -30,6 +30,7 @@ import json
 import math
 import os
 import socket
+import threading
 import time
 import traceback
 from collections.abc import Callable
@@ -116,6 +117,8 @@ class StudyType:
     lead results.csv. ``summarise(spec, rows) -> dict``: entries added to results.json.
     ``present(out, spec, rows, missing, summary) -> Presented``: the charts and the report.
     ``rows`` are table rows (RowRecord.flat) in spec order; ``missing`` the ids not computed.
+    ``warm()``: imports what ``present`` will (matplotlib, the report's modules), run in a
+    thread of the driver while the rows run (``warm_up``).
     """
 
     name: str
@@ -123,6 +126,7 @@ class StudyType:
     present: Callable[..., Presented]
     columns: tuple[str, ...] = ()
     summarise: Callable[[Any, list[dict[str, Any]]], dict[str, Any]] | None = None
+    warm: Callable[[], None] | None = None
 
 
 @dataclass(frozen=True)
@@ -180,6 +184,7 @@ def run(
         if progress:
             progress(done, total)
         if todo:
+            warm_up(kind)
             work = [(t.id, t.to_dict()) for t in todo]
             row_fns = sorted({task["row_fn"] for _, task in work})  # imported before the rows
             with closing(ex.run(TASK_FN, work, spec.timeout_s, preload=row_fns)) as results:
@@ -197,6 +202,26 @@ def run(
         if ex is not None and executor is None:
             ex.close()
     return rebuild(kind, out)
+
+
+def warm_up(kind: StudyType) -> threading.Thread | None:
+    """Start ``kind.warm`` in a daemon thread (None when it has none): the driver only waits
+    for its workers while the rows run, and the presentation's imports (matplotlib alone
+    about a second) were otherwise part of the wait from the last row to the report."""
+    if kind.warm is None:
+        return None
+    thread = threading.Thread(
+        target=_quietly, args=(kind.warm,), name="meshlight-warm", daemon=True
+    )
+    thread.start()
+    return thread
+
+
+def _quietly(fn: Callable[[], None]) -> None:
+    try:
+        fn()
+    except Exception:  # (a missing extra, say: the presentation reports its own errors)
+        pass
 
 
 def _open_folder(kind: StudyType, spec, out: Path, resume: bool):

@@ -38,12 +38,23 @@ def _present(out: Path, spec: StudySpec, rows, missing, summary) -> Presented:
     return Presented(charts, report)
 
 
+def _warm() -> None:
+    """Import what ``_present`` uses (``runner.warm_up`` runs this while the rows run)."""
+    from ..geometry import sphere  # noqa: F401  (the report's valence table)
+    from . import recommend, report, report_html  # noqa: F401
+    from .charts import make_charts  # noqa: F401
+    from .figures import figure
+
+    figure()  # matplotlib's Figure and the Agg canvas
+
+
 TESSELLATION = StudyType(
     name="tessellation",
     read=StudySpec.from_stored,
     present=_present,
     columns=PARAM_KEYS,
     summarise=_summarise,
+    warm=_warm,
 )
 
 

@@ -167,6 +167,7 @@ class RowTask:
     images: bool
     synthetic: dict[str, Any] = field(default_factory=dict)
     source: str = "<study>"
+    affinity: str = ""  # the tessellation: rows of one run on one worker where they can
 
     @property
     def row_fn(self) -> str:
@@ -187,6 +188,7 @@ class RowTask:
             "timeout_s": self.timeout_s,
             "images": self.images,
             "synthetic": self.synthetic,
+            "affinity": self.affinity,
         }
 
 
@@ -307,7 +309,23 @@ class StudySpec:
 
     def rows(self) -> list[RowTask]:
         """Every combination of the axes, as row tasks in a stable order: the tessellations,
-        then each named axis in table order, then the free axes."""
+        then each named axis in table order, then the free axes.
+
+        Made once for the latest spec's content (the thresholds aside: they make no row):
+        reading, running and rebuilding a study each ask for them, and every row's scene
+        goes through the scene parser (about 1.5 ms a row)."""
+        stored = {k: v for k, v in self.to_dict().items() if k != "thresholds"}
+        key = json.dumps(stored, sort_keys=True, default=str)
+        if key not in _ROWS:
+            tasks = self._rows()
+            _ROWS.clear()
+            _ROWS[key] = tasks
+        tasks = _ROWS[key]
+        if tasks and tasks[0].source != f"{self.source} row 0":  # the same study read elsewhere
+            return [dataclasses.replace(t, source=f"{self.source} row {t.index}") for t in tasks]
+        return list(tasks)
+
+    def _rows(self) -> list[RowTask]:
         free = self.free_axes()
         others = [a for a in ax.AXES if a.role not in (ax.SURFACE, ax.TESSELLATION)]
         combos = itertools.product(
@@ -343,6 +361,7 @@ class StudySpec:
                     images=self.images,
                     synthetic=self.synthetic,
                     source=f"{self.source} row {index}",
+                    affinity=json.dumps(tess, sort_keys=True),
                 )
             )
         ids = [t.id for t in tasks]
@@ -361,6 +380,10 @@ class StudySpec:
         except MeshlightError as exc:
             raise MeshlightError(f"{exc} (row parameters: {_short(params)})") from None
         return parsed.to_dict()
+
+
+#: the latest spec's rows (StudySpec.rows), by the spec's stored content
+_ROWS: dict[str, list[RowTask]] = {}
 
 
 def row_hash(

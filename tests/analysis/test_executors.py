@@ -84,3 +84,22 @@ def test_workers_that_cannot_start_cost_one_row_each_and_the_run_ends():
     assert set(got) == {"a", "b", "c"}
     assert all(f.status == "error" and "died while starting" in f.message for f in got.values())
     assert _children() == before
+
+
+def test_a_worker_takes_its_own_affinity_first_then_a_free_one_then_any():
+    from collections import deque
+
+    from meshlight.analysis.executors import _take
+
+    def rows(*groups):
+        return deque((f"{g}{i}", {"affinity": g}) for i, g in enumerate(groups))
+
+    pending = rows("a", "a", "b", "b", "c")
+    assert _take(pending, None, set())[0] == "a0"  # a new worker: the first row
+    assert _take(pending, None, {"a"})[0] == "b2"  # another: a group nobody is on
+    assert _take(pending, "a", {"b"})[0] == "a1"  # its own group's next row
+    assert _take(pending, "a", {"b"})[0] == "c4"  # its group done: a free one
+    assert _take(pending, "c", {"b"})[0] == "b3"  # nothing free: helps with b
+    assert not pending
+    plain = deque([("x", 1.0), ("y", 2.0)])  # tasks without an affinity: in order
+    assert [_take(plain, None, set())[0] for _ in range(2)] == ["x", "y"]

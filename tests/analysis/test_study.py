@@ -415,32 +415,41 @@ width = 48
 height = 48
 [axes]
 base = ["icosahedron"]
-level = [1, 2]
-normals = ["max"]
+level = [1]
+normals = ["uniform", "max"]
 refine_silhouette = ["none", 0.5]
 shading = ["flat", "phong"]
 reflection = ["blinn-phong", "phong"]
 """
 
 
-def test_rows_of_one_mesh_share_its_preparation_and_keep_their_values(tmp_path, monkeypatch):
+def test_rows_share_preparations_and_comparisons_and_keep_their_values(tmp_path, monkeypatch):
     import meshlight.assembly
-    from meshlight.analysis import measure
+    from meshlight.analysis import measure, metrics
 
     tasks = [t.to_dict() for t in _spec(tmp_path, REAL_ROWS).rows()]
     measure._PREPARED.clear()
+    measure._COMPARED.clear()
+    compared = []
+    compare = metrics.compare_with_band_map
+    monkeypatch.setattr(
+        metrics, "compare_with_band_map", lambda *a, **k: compared.append(1) or compare(*a, **k)
+    )
     shared = {}
     for t in tasks:  # in the study's order: 4 rows (shading x reflection) per mesh
         record = run_task(t)
         assert record.ok, record.error
         shared[t["id"]] = record
+    # flat shading does not read the normals weighting: its images repeat, compared once
+    assert len(compared) < len(tasks)
     calls = []
     prepare = meshlight.assembly.prepare_mesh
     monkeypatch.setattr(
         meshlight.assembly, "prepare_mesh", lambda *a, **k: calls.append(1) or prepare(*a, **k)
     )
     for t in tasks:
-        measure._PREPARED.clear()  # every row prepares its own mesh, as before the memo
+        measure._PREPARED.clear()  # every row prepares its own mesh, as before the memos
+        measure._COMPARED.clear()  # and compares its image afresh
         record = run_task(t)
         values = {k: v for k, v in record.values.items() if not k.startswith("time_")}
         assert values == {
