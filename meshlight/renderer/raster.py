@@ -364,13 +364,15 @@ def rasterize_in(
     rd = default_renderer() if renderer is None else renderer
     faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
     tri, A, back = (np.concatenate([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
-    slot, own = _candidates_at(want, done)
-    slot, own = _nearest_at(slot, own, want.members, cs, tri, A, back, W)
+    slot, own = _candidates_at(want, done, rd)
+    slot, own = _nearest_at(slot, own, want.members, cs, tri, A, back, W, rd)
     local, vis = _rows_of(own, len(tri), rd)
     return slot, _fragments(want.members[slot], local, vis, tri, A, back, cs, faces, W, H, rd)
 
 
-def _candidates_at(want: PixelSet, done: list[_RangeScan]) -> tuple[np.ndarray, np.ndarray]:
+def _candidates_at(
+    want: PixelSet, done: list[_RangeScan], rd: Renderer
+) -> tuple[np.ndarray, np.ndarray]:
     """The scanned ranges' candidates at the pixels of ``want``: (slot (q,) int64 each one's
     row of ``want.members``, own (q,) int64 its triangle, a row of the ranges' kept
     triangles, concatenated). A span start .. start + counts - 1 holds the slots
@@ -393,22 +395,33 @@ def _candidates_at(want: PixelSet, done: list[_RangeScan]) -> tuple[np.ndarray, 
             n.append(count[k])
             span_own.append(np.take(sp.own, k).astype(np.int64) + off)
     if lo:  # every span's slots at once, as running sums (``_expand_spans``)
-        n = np.concatenate(n)
+        n = _joined(n, rd)
         total = int(n.sum())
-        slot.append(np.empty(total, dtype=np.int64))
-        own.append(np.empty(total, dtype=np.int64))
-        _expand_spans(np.concatenate(lo), np.concatenate(span_own), n, slot[-1], own[-1])
-    if not slot:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return np.concatenate(slot), np.concatenate(own)
+        slot.append(rd.empty(total, np.int64))
+        own.append(rd.empty(total, np.int64))
+        _expand_spans(_joined(lo, rd), _joined(span_own, rd), n, slot[-1], own[-1])
+    return _joined(slot, rd), _joined(own, rd)
 
 
-def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int):
+def _joined(parts: list[np.ndarray], rd: Renderer) -> np.ndarray:
+    """The int64 arrays ``parts`` end to end, in pooled memory (``rd.empty``: a fresh
+    array of a lookup's size page-faults its memory in every frame, a seventh of the
+    lookup's time): the one part itself if there is one."""
+    if len(parts) == 1:
+        return parts[0]
+    out = rd.empty(sum(len(q) for q in parts), np.int64)
+    if parts:
+        np.concatenate(parts, out=out)
+    return out
+
+
+def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Renderer):
     """GL_LESS over candidates at the pixels ``wanted`` (their rows ``slot``, their triangles
     ``own``: rows of tri, A, back), as ``_visibility`` resolves them: the winners (slot,
     own), each slot once. The same depth keys from the same planes (computed only for the
     triangles that need a depth: triangle by triangle, so the same numbers); fragments
-    beyond the far plane dropped under the same condition."""
+    beyond the far plane dropped under the same condition. The big temporaries are pooled
+    (``rd.empty``: see ``_joined``)."""
     if len(slot) == 0:
         return slot, own
     far = bool((cs.Z > 1.0 - 1e-6).any())
@@ -424,10 +437,14 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int):
         c = p - r * W
         return (q[0] + c * q[1] + r * q[2]) * _DEPTH_SCALE
 
+    def contested():
+        at = np.take(count, slot, out=rd.empty(len(slot), np.int64))
+        return np.flatnonzero(np.greater(at, 1, out=rd.empty(len(slot), bool)))
+
     if far:
         seen[own] = True
     else:
-        multi = np.flatnonzero(np.take(count, slot) > 1)
+        multi = contested()
         seen[own[multi]] = True  # only the contested pixels' triangles need a depth
     rows = np.flatnonzero(seen)
     T = _ccw(cs, tri[rows], back[rows])
@@ -438,18 +455,24 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int):
         near = depth(slice(None)) <= _DEPTH_SCALE
         slot, own = slot[near], own[near]
         count = np.bincount(slot, minlength=len(wanted))
-        multi = np.flatnonzero(np.take(count, slot) > 1)
+        multi = contested()
     d = depth(multi)
     np.maximum(d, 0.0, out=d)
     key = d.astype(np.int64)
     key <<= 32
     key |= own[multi]
-    zbuf = np.full(len(wanted), _EMPTY, dtype=np.int64)
+    zbuf = rd.empty(len(wanted), np.int64)
+    zbuf.fill(_EMPTY)
     s = slot[multi]
     np.minimum.at(zbuf, s, key)
-    win = np.ones(len(slot), dtype=bool)
+    win = rd.empty(len(slot), bool)
+    win.fill(True)
     win[multi[np.take(zbuf, s) != key]] = False
-    return slot[win], own[win]
+    kept = int(np.count_nonzero(win))
+    return (
+        np.compress(win, slot, out=rd.empty(kept, np.int64)),
+        np.compress(win, own, out=rd.empty(kept, np.int64)),
+    )
 
 
 def _raster_range(
