@@ -251,16 +251,25 @@ def _light_window(view: LightView, points: np.ndarray, size: int):
     if np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
         # an orthographic view (directional light): w is exactly 1, so skipping its row and
         # the division by it (a third of the work) gives the same bits
-        clip, inv, ahead = transform_rows(m, points.T, 3), 1.0, None  # (no BLAS: lights.py)
+        x, y, z = transform_rows(m, points.T, 3)  # (no BLAS: see lights.py)
+        ahead = None
     else:
-        clip = transform_rows(m, points.T, 4)  # (4, k) rows
-        ahead = clip[3] > 0.0
+        x, y, z, w = transform_rows(m, points.T, 4)
+        ahead = w > 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
-            inv = np.where(ahead, 1.0 / clip[3], 0.0)
-    x = (clip[0] * inv + 1.0) * (0.5 * size)
-    y = (1.0 - clip[1] * inv) * (0.5 * size)
-    r = np.clip((clip[2] * inv + 1.0) * 0.5, 0.0, 1.0)
-    return x, y, r, ahead
+            inv = np.where(ahead, 1.0 / w, 0.0)
+        for q in (x, y, z):
+            q *= inv
+    # (x_ndc + 1) size / 2, (1 - y_ndc) size / 2, (z_ndc + 1) / 2: in place in the rows
+    # (fresh ones), the same operations in the same order as written out
+    x += 1.0
+    x *= 0.5 * size
+    np.subtract(1.0, y, out=y)
+    y *= 0.5 * size
+    z += 1.0
+    z *= 0.5
+    np.clip(z, 0.0, 1.0, out=z)
+    return x, y, z, ahead
 
 
 def _texels(x: np.ndarray, y: np.ndarray, ahead: np.ndarray | None, size: int):
@@ -281,7 +290,12 @@ def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> 
     size = depth.size
     x, y, r, ahead = _light_window(view, points, size)
     offsets = np.arange(pcf) - 0.5 * (pcf - 1)
-    looks = [_texels(x + ox, y + oy, ahead, size) for oy in offsets for ox in offsets]
+    # (an offset of 0 is not added: x + 0 differs from x only at -0, which floors alike)
+    looks = [
+        _texels(x + ox if ox else x, y + oy if oy else y, ahead, size)
+        for oy in offsets
+        for ox in offsets
+    ]
     inside, at = zip(*looks, strict=True)
     # every comparison's texel in one lookup: the map is rendered once, at all of them
     stored = depth.depth(np.concatenate(at)).reshape(len(at), len(points))
