@@ -73,15 +73,16 @@ def perspective(fovy_deg: float, aspect: float, near: float, far: float) -> np.n
     return m
 
 
-def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = False):
+def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = False, out=None):
     """The first ``rows`` rows of m (4, 4) applied to points given as rows xyz (3, n):
-    (rows, n). rotate_only: directions (the upper 3 x 3 only). Written out per row rather
-    than as a matrix product, so it never waits on BLAS threads (which stall badly when the
-    machine is busy); strided rows (``points.T``) are read as they are, without a copy, a
-    block of ``_BLOCK`` points at a time (all rows of a block while it is in the cache:
-    2.5x faster than row by row over a million points)."""
+    (rows, n) float64, into ``out`` (rows, n) if given. rotate_only: directions (the upper
+    3 x 3 only). Written out per row rather than as a matrix product, so it never waits on
+    BLAS threads (which stall badly when the machine is busy); strided rows (``points.T``)
+    are read as they are, without a copy, a block of ``_BLOCK`` points at a time (all rows
+    of a block while it is in the cache: 2.5x faster than row by row over a million
+    points)."""
     n = xyz.shape[1]
-    out = np.empty((rows, n))
+    out = np.empty((rows, n)) if out is None else out
     tmp = np.empty(min(n, _BLOCK))
     for s0 in range(0, n, _BLOCK):
         block = slice(s0, min(s0 + _BLOCK, n))

@@ -430,12 +430,30 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Rende
         return slot, own
     seen = np.zeros(len(tri), dtype=bool)
 
-    def depth(sel):
-        q = np.take(planes, np.take(local, own[sel]), axis=1)
-        p = wanted[slot[sel]]
-        r = np.floor((p + 0.5) * (1.0 / W))
-        c = p - r * W
-        return (q[0] + c * q[1] + r * q[2]) * _DEPTH_SCALE
+    def pooled(a, rows, dtype=np.int64):
+        # a gather into pooled memory (fresh arrays of the candidates' size page-faulted in
+        # every frame); mode "clip" (the rows are valid) gathers unbuffered
+        return np.take(a, rows, out=rd.empty(len(rows), dtype), mode="clip")
+
+    def depth(o, s):
+        """(k,) the depth values (before the key's rounding) of candidates of triangles o
+        (k,) (rows of tri) at slots s (k,): q0 + c q1 + r q2 of each one's depth plane at
+        its pixel's column c and row r, in that order (the same bits as written out)."""
+        row = pooled(local, o)
+        p = pooled(wanted, s)
+        r, c, d, g = (rd.empty(len(o)) for _ in range(4))
+        np.add(p, 0.5, out=r)
+        r *= 1.0 / W
+        np.floor(r, out=r)
+        np.multiply(r, W, out=c)
+        np.subtract(p, c, out=c)
+        np.take(planes[0], row, out=d, mode="clip")
+        for coef, x in ((planes[1], c), (planes[2], r)):
+            np.take(coef, row, out=g, mode="clip")
+            g *= x
+            d += g
+        d *= _DEPTH_SCALE
+        return d
 
     def contested():
         at = np.take(count, slot, out=rd.empty(len(slot), np.int64))
@@ -445,29 +463,33 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Rende
         seen[own] = True
     else:
         multi = contested()
-        seen[own[multi]] = True  # only the contested pixels' triangles need a depth
+        own_multi = pooled(own, multi)
+        seen[own_multi] = True  # only the contested pixels' triangles need a depth
     rows = np.flatnonzero(seen)
     T = _ccw(cs, tri[rows], back[rows])
     screen = screen_planes([cs.X[t] for t in T], [cs.Y[t] for t in T], A[rows])
     planes = depth_plane([cs.Z[t] for t in T], screen)
     local = np.cumsum(seen) - 1
     if far:
-        near = depth(slice(None)) <= _DEPTH_SCALE
+        near = depth(own, slot) <= _DEPTH_SCALE
         slot, own = slot[near], own[near]
         count = np.bincount(slot, minlength=len(wanted))
         multi = contested()
-    d = depth(multi)
+        own_multi = pooled(own, multi)
+    s = pooled(slot, multi)
+    d = depth(own_multi, s)
     np.maximum(d, 0.0, out=d)
-    key = d.astype(np.int64)
+    key = rd.empty(len(d), np.int64)
+    np.copyto(key, d, casting="unsafe")  # (d.astype(np.int64), in pooled memory)
     key <<= 32
-    key |= own[multi]
+    key |= own_multi
     zbuf = rd.empty(len(wanted), np.int64)
     zbuf.fill(_EMPTY)
-    s = slot[multi]
     np.minimum.at(zbuf, s, key)
     win = rd.empty(len(slot), bool)
     win.fill(True)
-    win[multi[np.take(zbuf, s) != key]] = False
+    lost = np.not_equal(pooled(zbuf, s), key, out=rd.empty(len(s), bool))
+    win[multi[lost]] = False
     kept = int(np.count_nonzero(win))
     return (
         np.compress(win, slot, out=rd.empty(kept, np.int64)),

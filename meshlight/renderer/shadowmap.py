@@ -39,7 +39,7 @@ import numpy as np
 from ..camera import transform_rows
 from ..scene import ShadowMapSpec
 from ..scene.tables import DEPTH_UNIT
-from .context import Renderer
+from .context import Renderer, default_renderer
 from .lights import EyeLight, EyeLights, dot
 from .pixelsets import PixelSet
 from .raster import rasterize_in
@@ -92,16 +92,21 @@ class DepthMap:
 
         Each call renders the map at these texels only (``raster.rasterize_in``: the same
         triangle at each texel and the same depth plane as the full depth render, bit for
-        bit), so a lookup costs what its texels cost, not what the map's millions do."""
-        size = self.size
-        want = PixelSet.of(texels, size * size)
-        slot, frags = rasterize_in(
-            self.clip, self.faces, size, size, want, False, renderer=self.renderer
-        )
-        stored = np.ones(len(want.members))  # one per distinct texel (no map-sized table)
+        bit), so a lookup costs what its texels cost, not what the map's millions do. Its
+        arrays are the renderer's pooled memory (``rd.empty``)."""
+        size, rd = self.size, self.rd
+        want = PixelSet.of(texels, size * size, rd.empty)
+        slot, frags = rasterize_in(self.clip, self.faces, size, size, want, False, renderer=rd)
+        stored = rd.empty(len(want.members))  # one per distinct texel (no map-sized table)
+        stored.fill(1.0)
         if len(frags.pixels):
             stored[slot] = self._quantised(frags)
-        return np.take(stored, want.rank(texels))
+        return np.take(stored, want.rank(texels), out=rd.empty(len(texels)), mode="clip")
+
+    @property
+    def rd(self) -> Renderer:
+        """The renderer whose memory and tuning the map uses (the default one if None)."""
+        return default_renderer() if self.renderer is None else self.renderer
 
     def _quantised(self, frags) -> np.ndarray:
         """(P,) the offset, clamped, 24-bit depth at each of the fragments' texels."""
@@ -110,11 +115,19 @@ class DepthMap:
         q[0] += self.slope_bias * slope + self.bias * DEPTH_UNIT
         # texel row and column in float64, exactly (the rasterizer's way; faster than an
         # integer divmod): (p + 0.5) / size is at least 0.5 / size from an integer
-        p = frags.pixels
-        r = np.floor((p + 0.5) * (1.0 / self.size))
-        c = p - r * self.size
-        row = frags.pixel_tri
-        z = np.take(q[0], row) + c * np.take(q[1], row) + r * np.take(q[2], row)
+        # (each step into pooled memory, in the order written out: the same bits)
+        p, row, empty = frags.pixels, frags.pixel_tri, self.rd.empty
+        r, c, z, g = (empty(len(p)) for _ in range(4))
+        np.add(p, 0.5, out=r)
+        r *= 1.0 / self.size
+        np.floor(r, out=r)
+        np.multiply(r, self.size, out=c)
+        np.subtract(p, c, out=c)
+        np.take(q[0], row, out=z, mode="clip")
+        for coef, x in ((q[1], c), (q[2], r)):
+            np.take(coef, row, out=g, mode="clip")
+            g *= x
+            z += g
         np.clip(z, 0.0, 1.0, out=z)
         z *= DEPTH_LEVELS
         np.rint(z, out=z)
@@ -243,18 +256,19 @@ def shadow_maps(
     return out
 
 
-def _light_window(view: LightView, points: np.ndarray, size: int):
+def _light_window(view: LightView, points: np.ndarray, size: int, rd: Renderer):
     """Points (k, 3) in the light's window: (x, y) (k,) texel coordinates (rows from the
     top), r (k,) window depth clamped to [0, 1], and ahead (k,) bool in front of the light
-    (None: all, an orthographic view)."""
+    (None: all, an orthographic view); in ``rd``'s pooled memory."""
     m = view.matrix
+    k = len(points)
     if np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
         # an orthographic view (directional light): w is exactly 1, so skipping its row and
         # the division by it (a third of the work) gives the same bits
-        x, y, z = transform_rows(m, points.T, 3)  # (no BLAS: see lights.py)
+        x, y, z = transform_rows(m, points.T, 3, out=rd.empty((3, k)))  # (no BLAS: lights.py)
         ahead = None
     else:
-        x, y, z, w = transform_rows(m, points.T, 4)
+        x, y, z, w = transform_rows(m, points.T, 4, out=rd.empty((4, k)))
         ahead = w > 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = np.where(ahead, 1.0 / w, 0.0)
@@ -272,36 +286,46 @@ def _light_window(view: LightView, points: np.ndarray, size: int):
     return x, y, z, ahead
 
 
-def _texels(x: np.ndarray, y: np.ndarray, ahead: np.ndarray | None, size: int):
+def _texels(x: np.ndarray, y: np.ndarray, ahead: np.ndarray | None, size: int, rd: Renderer):
     """The texels under light-window points x, y (k,): (inside (k,) bool on the map and
-    ahead, texel (k,) int64 flat index, 0 where not inside)."""
-    col, row = np.floor(x), np.floor(y)
-    inside = (col >= 0) & (col < size) & (row >= 0) & (row < size)
+    ahead, texel (k,) int64 flat index, 0 where not inside); in ``rd``'s pooled memory."""
+    k = len(x)
+    col, row = np.floor(x, out=rd.empty(k)), np.floor(y, out=rd.empty(k))
+    inside, test = rd.empty(k, bool), rd.empty(k, bool)
+    np.greater_equal(col, 0, out=inside)
+    for q, op, bound in ((col, np.less, size), (row, np.greater_equal, 0), (row, np.less, size)):
+        inside &= op(q, bound, out=test)
     if ahead is not None:
         inside &= ahead
     row *= size
     row += col
-    np.putmask(row, ~inside, 0.0)
-    return inside, row.astype(np.int64)
+    np.putmask(row, np.logical_not(inside, out=test), 0.0)
+    texel = rd.empty(k, np.int64)
+    np.copyto(texel, row, casting="unsafe")  # (row.astype(np.int64), pooled)
+    return inside, texel
 
 
 def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> np.ndarray:
     """(k,) the fraction of the pcf x pcf texel comparisons that find points (k, 3) lit."""
-    size = depth.size
-    x, y, r, ahead = _light_window(view, points, size)
+    size, rd, n = depth.size, depth.rd, len(points)
+    x, y, r, ahead = _light_window(view, points, size, rd)
     offsets = np.arange(pcf) - 0.5 * (pcf - 1)
     # (an offset of 0 is not added: x + 0 differs from x only at -0, which floors alike)
     looks = [
-        _texels(x + ox if ox else x, y + oy if oy else y, ahead, size)
+        _texels(x + ox if ox else x, y + oy if oy else y, ahead, size, rd)
         for oy in offsets
         for ox in offsets
     ]
     inside, at = zip(*looks, strict=True)
     # every comparison's texel in one lookup: the map is rendered once, at all of them
-    stored = depth.depth(np.concatenate(at)).reshape(len(at), len(points))
-    lit = np.zeros(len(points))
-    for k in range(len(at)):
-        lit += ~inside[k] | (r <= stored[k])
+    at = at[0] if len(at) == 1 else np.concatenate(at, out=rd.empty(len(at) * n, np.int64))
+    stored = depth.depth(at).reshape(len(inside), n)
+    lit, hit = rd.empty(n), rd.empty(n, bool)
+    lit.fill(0.0)
+    for k in range(len(inside)):
+        np.less_equal(r, stored[k], out=hit)
+        hit |= ~inside[k]
+        lit += hit
     lit *= 1.0 / (pcf * pcf)
     return lit
 

@@ -86,7 +86,9 @@ def _full_depth(dm: DepthMap) -> np.ndarray:
 def test_maps_rendered_where_looked_up_are_the_full_maps(light, spec):
     sc = Scene.from_dict({"lights": [light], "shadow_map": spec})
     lights = eye_space_lights(sc.lights, np.eye(4))
-    (sm,) = shadow_maps(MESH.vertices, MESH.faces, lights, sc.shadow_map)
+    # (a poisoning renderer: the lookups' pooled arrays are written before they are read)
+    poisoned = Renderer(poison=True)
+    (sm,) = shadow_maps(MESH.vertices, MESH.faces, lights, sc.shadow_map, poisoned)
     rng = np.random.default_rng(3)
     for dm in sm.maps:
         full = _full_depth(dm)
@@ -104,7 +106,7 @@ class _Full:
     """A map held as one full depth render: its lookups read the full array."""
 
     def __init__(self, dm: DepthMap) -> None:
-        self.size = dm.size
+        self.size, self.rd = dm.size, dm.rd  # (the lookups' memory: the map's renderer)
         self.full = _full_depth(dm).reshape(-1)
 
     def depth(self, texels: np.ndarray) -> np.ndarray:
