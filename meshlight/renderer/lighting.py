@@ -22,6 +22,7 @@ before calling (one-sided lighting lights back faces with +n, as OpenGL does).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +44,8 @@ def light(
     visibility: np.ndarray | None = None,
     jitter: np.ndarray | None = None,
     separate_specular: bool = False,
+    chunk: int | None = None,
+    empty: Callable[[tuple[int, int], np.dtype], np.ndarray] = np.empty,
 ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Lit colours (k, 3) in [0, 1] of k points with unit normals, all in eye space.
 
@@ -72,6 +75,11 @@ def light(
     does with the fixed-function equation).
     jitter: (k, 2) in [0, 1) or None: where each point samples the strata of area lights
     (``lights.Surface``).
+    ``chunk``: the points are lit in blocks of at most this many (None: each run in one
+    block), each block's colours written into the result: a speed knob only
+    (``Tuning.light_chunk``), the equation is elementwise, so every bit is the same.
+    ``empty(shape, dtype)``: where the result's memory comes from (C-contiguous arrays,
+    uninitialised; e.g. a ``Renderer``'s pooled ``empty``).
     """
     if reflection not in REFLECTIONS:
         raise MeshlightError(f"reflection must be one of {REFLECTIONS}, got {reflection!r}")
@@ -85,48 +93,79 @@ def light(
         raise MeshlightError(
             f"light: points_eye and normals_eye must both be (k, 3), got {p.shape}, {nrm.shape}"
         )
-    if not (np.isfinite(p).all() and np.isfinite(nrm).all()):
-        raise MeshlightError("light: points_eye / normals_eye contain NaN or inf")
     k = len(p)
     if visibility is not None:
         visibility = _visibility(visibility, k, len(lights), dt)
     runs = _runs(material, k)
     phong = reflection == "phong"
 
-    out = np.empty((3, k), dtype=dt).T  # column-major: one contiguous column per channel
-    secondary = np.zeros((3, k), dtype=dt).T if separate_specular else out
-
-    v = None  # local viewer: (k, 3) unit vectors from the point to the eye
-    n_dot_v = None
-    if light_model.local_viewer:
-        v = -p
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / np.sqrt(rowdot(v, v))
-        inv[~np.isfinite(inv)] = 0.0
-        v *= inv[:, None]
-        if phong:
-            n_dot_v = rowdot(nrm, v)
+    # column-major: one contiguous column per channel. Pooled memory (``empty``) is mapped
+    # already: fresh pages of a frame's colours cost a page fault per 4 kB
+    out = empty((3, k), dt).T
+    secondary = out
+    if separate_specular:
+        secondary = empty((3, k), dt).T
+        secondary.fill(0.0)
 
     # each run of points in one material lit on views of the points and of the output: the
-    # equation is elementwise, so a point's colour is the same bit for bit in any run (each
-    # EyeLight made once, not once a run)
+    # equation is elementwise, so a point's colour is the same bit for bit in any run or
+    # block (each EyeLight made once, not once a run). Blocks, because the ~110 passes'
+    # (k,) temporaries of a whole frame fall out of the L2 cache (Tuning.light_chunk)
     lights = list(lights)
     for (run, _), terms in zip(runs, _terms(runs, lights, light_model, dt.type), strict=True):
-        part = Surface(p[run], nrm[run], None if jitter is None else jitter[run])
-        _light_run(
-            part,
-            lights,
-            terms,
-            phong,
-            None if visibility is None else visibility[run],
-            (None, None) if v is None else (v[run], None if n_dot_v is None else n_dot_v[run]),
-            out[run],
-            secondary[run],
-        )
-    np.clip(out, 0.0, 1.0, out=out)
+        for block in _blocks(run, chunk):
+            # checked block by block: no (k, 3) boolean temporaries (fresh pages each call)
+            if not (_finite(p[block]) and _finite(nrm[block])):
+                raise MeshlightError("light: points_eye / normals_eye contain NaN or inf")
+            part = Surface(p[block], nrm[block], None if jitter is None else jitter[block])
+            _light_run(
+                part,
+                lights,
+                terms if block == run else terms.part(block.start - run.start, len(part.normals)),
+                phong,
+                None if visibility is None else visibility[block],
+                _viewer(part, light_model.local_viewer, phong),
+                out[block],
+                secondary[block],
+            )
+            # clamped while the block is in the cache
+            np.clip(out[block], 0.0, 1.0, out=out[block])
+            if separate_specular:
+                np.clip(secondary[block], 0.0, 1.0, out=secondary[block])
     if separate_specular:
-        return out, np.clip(secondary, 0.0, 1.0, out=secondary)
+        return out, secondary
     return out
+
+
+def _finite(a: np.ndarray) -> bool:
+    """Whether every element of ``a`` (k, 3) is finite. A broadcast of one row (stride 0:
+    points the kernel ignores) is checked by its row: NumPy would walk it 3 elements at a
+    time."""
+    if a.strides[0] == 0:
+        a = a[:1]
+    return bool(np.isfinite(a).all())
+
+
+def _blocks(run: slice, chunk: int | None) -> list[slice]:
+    """The run ``run`` (a slice with a stop, no step) cut into slices of at most ``chunk``
+    points (None: the run itself)."""
+    if chunk is None or run.stop - run.start <= chunk:
+        return [run]
+    return [slice(a, min(a + chunk, run.stop)) for a in range(run.start, run.stop, chunk)]
+
+
+def _viewer(surface: Surface, local_viewer: bool, phong: bool):
+    """(v, n . v) of the surface's points: v (k, 3) unit vectors from the point to a local
+    viewer (0 at the eye itself), n . v (k,) for Phong reflection only; (None, None) for
+    the infinite viewer."""
+    if not local_viewer:
+        return None, None
+    v = -surface.points
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.sqrt(rowdot(v, v))
+    inv[~np.isfinite(inv)] = 0.0
+    v *= inv[:, None]
+    return v, rowdot(surface.normals, v) if phong else None
 
 
 @dataclass(frozen=True)
@@ -140,6 +179,23 @@ class _Terms:
     base: list
     lights: list[tuple[list, list, list | None]]
     shininess: float | np.ndarray
+
+    def part(self, start: int, n: int) -> _Terms:
+        """The terms of the run's points start .. start + n: per-point columns cut to
+        them, scalars kept."""
+        rows = slice(start, start + n)
+
+        def cut(x):
+            return x[rows] if isinstance(x, np.ndarray) else x
+
+        def cut3(xs):
+            return None if xs is None else [cut(x) for x in xs]
+
+        return _Terms(
+            base=cut3(self.base),
+            lights=[tuple(cut3(t) for t in li) for li in self.lights],
+            shininess=cut(self.shininess),
+        )
 
 
 def _terms(runs, lights, light_model: LightModel, t) -> list[_Terms]:

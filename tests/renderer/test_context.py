@@ -138,6 +138,7 @@ def test_no_memory_mode_or_tuning_changes_a_pixel(shading, samples, tables):
         threaded_pixels=1,
         triangle_range=97,
         pixel_chunk=101,
+        light_chunk=103,
         span_cells=64,
         merge_rows=0,
         gathered_compose=0,

@@ -549,6 +549,47 @@ def test_per_point_materials_light_each_point_as_its_own_material(dtype, reflect
         light(p[1:], n[1:], lights, indexed, lm, reflection)
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("reflection", ["blinn-phong", "phong"])
+@pytest.mark.parametrize("local_viewer", [False, True])
+def test_blocks_of_points_change_no_bit(dtype, reflection, local_viewer):
+    # Tuning.light_chunk: the points lit in blocks (of 1, of 7, whole) give the same bits,
+    # in every form of material, with visibility, jitter and a separate specular colour
+    from meshlight.renderer.materials import MaterialIndex, MaterialRuns, SurfaceMaterial
+    from meshlight.scene import AreaSpec
+
+    rng = np.random.default_rng(7)
+    k = 300
+    p = (rng.uniform(-1, 1, size=(k, 3)) - (0, 0, 3)).astype(dtype)
+    n = unit(rng.normal(size=(k, 3))).astype(dtype)
+    area = AreaSpec(shape="rectangle", size=(0.5, 0.5), samples=4)
+    lights = eye_space_lights(
+        [
+            Light(position=(-1, 1, 1, 0), ambient=(0.1, 0.0, 0.05)),
+            Light(position=(0.5, 0.5, 0, 1), spot_cutoff=60, spot_exponent=3,
+                  spot_direction=(0, -0.2, -1), attenuation=(0.5, 0.3, 0.1)),
+            Light(position=(0, 2, 0, 1), area=area, specular=(0.5, 0.5, 0.5)),
+        ],
+        I4,
+    )  # fmt: skip
+    lm = LightModel(ambient=(0.1, 0.2, 0.3), local_viewer=local_viewer)
+    index = np.sort(rng.integers(0, len(PALETTE), size=k))
+    forms = [
+        PALETTE[1],
+        SurfaceMaterial.gather(PALETTE, index),
+        MaterialIndex.of(PALETTE, index),
+        MaterialRuns(PALETTE, np.bincount(index, minlength=len(PALETTE))),
+    ]
+    vis = rng.uniform(0, 1, size=(k, len(lights))).astype(dtype)
+    jitter = rng.uniform(0, 1, size=(k, 2))
+    for material in forms:
+        for separate in (False, True):
+            whole = light(p, n, lights, material, lm, reflection, vis, jitter, separate)
+            for chunk in (1, 7, 64):
+                got = light(p, n, lights, material, lm, reflection, vis, jitter, separate, chunk)
+                np.testing.assert_array_equal(got, whole)
+
+
 def test_material_runs_must_cover_the_points():
     from meshlight.renderer.materials import MaterialRuns
 

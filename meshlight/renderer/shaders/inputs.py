@@ -278,6 +278,8 @@ class ShadingInputs:
             self.render.reflection,
             visibility,
             separate_specular=separate_specular,
+            chunk=self.frags.renderer.tuning.light_chunk,
+            empty=self.frags.renderer.empty,
         )
         return np.concatenate(out, axis=1) if separate_specular else out
 
@@ -348,8 +350,8 @@ class ShadingInputs:
         if bool((key[1:] >= key[:-1]).all()):
             return self.light(points, normals, visibility, runs, **options)
         order = np.argsort(key, kind="stable")
-        if not self.needs_points:  # the kernel ignores the positions
-            pts = np.zeros((3, len(key)), dtype=np.result_type(points, np.float32)).T
+        if not self.needs_points:  # the kernel ignores the positions: a view of one point
+            pts = np.broadcast_to(np.zeros(3, np.result_type(points, np.float32)), (len(key), 3))
         else:
             pts = np.take(np.asarray(points).T, order, axis=1).T  # one gather per row
         nrm = np.take(np.asarray(normals).T, order, axis=1).T

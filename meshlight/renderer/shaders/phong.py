@@ -34,7 +34,9 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
         table = np.ascontiguousarray(mesh.points.T)
         pts = at_pixels(frags, table, frags.tri_corners, interpolation, np.float32)
     else:
-        pts = np.zeros(nrm.shape[::-1], dtype=np.float32)
+        # ignored by the kernel: a view of one zero point (a (P, 3) array of zeros would
+        # fault its pages in when the kernel checks them)
+        pts = np.broadcast_to(np.zeros(3, dtype=np.float32), nrm.shape[::-1])
     material = inputs.pixel_runs  # the pixels in runs of one material (by_material)
     if material is None and inputs.per_point_material:
         colours = None
