@@ -20,9 +20,15 @@ steadier figure then, and so is the process's CPU time ("cpu ratio": the same ra
 --stages: where a map 2048 frame's time goes instead: timers around the shadow path's
 functions (``stage_table``), each stage's median and minimum time per frame.
 
+--skip: what leaving the pixels that face away from the light out of the lookups
+(``ShadingInputs.lit_pixel_visibility``) gains, for lights at several heights: the share of
+pixels facing away, and the CPU time of map 2048 frames that leave them out however few
+they are against frames that never do (interleaved; median of the per-pair ratios and the
+ratio of the minima): the evidence for ``MIN_SKIPPED``.
+
 Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--strict] [--stages]
-[--target-only] (--strict: exit status 1 if the target is missed; --target-only: the
-unshadowed and map 2048 rows only).
+[--target-only] [--skip] (--strict: exit status 1 if the target is missed; --target-only:
+the unshadowed and map 2048 rows only).
 """
 
 from __future__ import annotations
@@ -54,13 +60,13 @@ def sphere_on_floor(level: int = 5) -> Mesh:
     return World((WorldObject(ball, lift), WorldObject(floor))).merged.mesh
 
 
-def scene(shadows: str, size: int = 2048) -> Scene:
+def scene(shadows: str, size: int = 2048, light=(0.3, 1.0, 0.2, 0.0)) -> Scene:
     return Scene.from_dict(
         {
             "image": {"width": 512, "height": 512},
             "camera": {"eye": [0.0, 2.5, 4.0], "target": [0.0, 0.3, 0.0], "fovy": 40.0},
             "render": {"shading": "phong", "shadows": shadows},
-            "lights": [{"position": [0.3, 1.0, 0.2, 0.0], "ambient": [0.1] * 3}],
+            "lights": [{"position": list(light), "ambient": [0.1] * 3}],
             "shadow_map": {"size": size},
         }
     )
@@ -139,16 +145,58 @@ def stages(mesh: Mesh, frames: int) -> None:
         print(f"{label:<32}{statistics.median(ts) * 1e3:>8.2f} /{min(ts) * 1e3:>6.2f}")
 
 
+def skip_study(mesh: Mesh, frames: int) -> None:
+    """Print, for directional lights at several heights, the share of pixels facing away and
+    the CPU ratio of map 2048 frames leaving them out of the lookups (``MIN_SKIPPED`` 0) to
+    frames looking every pixel up (``MIN_SKIPPED`` above 1), interleaved."""
+    from meshlight.renderer.shaders import inputs
+
+    saved, facing_away = inputs.MIN_SKIPPED, inputs.facing_away
+    shares = []
+
+    def counted(normals, lights):
+        away = facing_away(normals, lights)
+        shares.append(float(away.mean()))
+        return away
+
+    print(f"map 2048 frames, skipping pixels facing away / not ({frames} pairs), CPU time:")
+    print(f"{'light (x, y, z, 0)':<26}{'facing away':>12}{'ratio med/min':>16}")
+    inputs.facing_away = counted
+    try:
+        for height in (1.0, 0.15, -0.3):
+            light = (0.3, height, 0.2, 0.0)
+            sc = scene("map", 2048, light)
+            cpu = {0.0: [], 2.0: []}
+            for share in cpu:  # warm-up
+                inputs.MIN_SKIPPED = share
+                render_mesh(sc, mesh)
+            for _ in range(frames):
+                for share, ts in cpu.items():
+                    inputs.MIN_SKIPPED = share
+                    c0 = time.process_time()
+                    render_mesh(sc, mesh)
+                    ts.append(time.process_time() - c0)
+            pair = statistics.median(a / b for a, b in zip(cpu[0.0], cpu[2.0], strict=True))
+            low = min(cpu[0.0]) / min(cpu[2.0])
+            print(f"{str(light):<26}{shares[-1]:>12.3f}{pair:>10.3f} /{low:>6.3f}")
+    finally:
+        inputs.MIN_SKIPPED, inputs.facing_away = saved, facing_away
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--strict", action="store_true", help="exit 1 if the target is missed")
     ap.add_argument("--stages", action="store_true", help="time the map frame's stages")
     ap.add_argument("--target-only", action="store_true", help="only none and map 2048")
+    ap.add_argument("--skip", action="store_true", help="skipping pixels facing away")
     args = ap.parse_args(argv)
     mesh = sphere_on_floor()
     if args.stages:
         stages(mesh, args.repeats)
+        return 0
+    if args.skip:
+        skip_study(mesh, args.repeats)
         return 0
     rows = [
         ("none", scene("none")),

@@ -15,6 +15,7 @@ from meshlight.mesh import Mesh
 from meshlight.renderer import gl_replay
 from meshlight.renderer.gl_shadow_replay import render_shadowed_opengl
 from meshlight.renderer.pipeline import render_mesh, render_world
+from meshlight.renderer.shaders import inputs
 from meshlight.renderer.world import World, WorldObject
 from meshlight.scene import Material, Scene
 
@@ -215,3 +216,36 @@ def test_the_maps_shadow_on_the_floor_is_the_exact_conic(light):
     differ = truth != mapped
     assert differ.sum() < 0.005 * floor_px.sum(), (differ.sum(), floor_px.sum())  # 0 measured
     assert not (differ & ~edge).any()
+
+
+@pytest.mark.parametrize("shadows", ["map", "ray"])
+@pytest.mark.parametrize("two_side", [False, True])
+def test_pixels_facing_away_from_the_lights_are_not_looked_up_and_keep_their_colours(
+    shadows, two_side, monkeypatch
+):
+    """Phong looks the visibility up only where a normal faces a light: the same colours as
+    looking it up everywhere. A low light from the side (much of the sphere faces away) and
+    a floor seen from its back (two-sided lighting lights it with the negated normal, which
+    faces away from the light; one-sided, with the normal as given, which faces it)."""
+    flipped = floor()
+    flipped = Mesh(flipped.vertices, flipped.faces[:, ::-1], flipped.normals)
+    world = World((*WORLD.objects[:1], WorldObject(flipped)))
+    low = {"position": [1.0, 0.3, 0.2, 0.0], "ambient": [0.1] * 3, "specular": [0.5] * 3}
+    sc = scene(low, shadows=shadows).with_overrides(
+        {"light_model.two_side": two_side, "material.specular": [0.5] * 3}
+    )
+    skipped = []
+    facing_away = inputs.facing_away
+
+    def counted(normals, lights):
+        away = facing_away(normals, lights)
+        skipped.append(int(away.sum()))
+        return away
+
+    monkeypatch.setattr(inputs, "facing_away", counted)
+    monkeypatch.setattr(inputs, "MIN_SKIPPED", 0.0)  # left out however few they are
+    fast = render_world(sc, world).rgb
+    monkeypatch.setattr(inputs, "facing_away", lambda normals, lights: None)
+    assert np.array_equal(fast, render_world(sc, world).rgb)
+    # the sphere's far side, and under two-sided lighting the floor's back too
+    assert skipped[0] > (PX * PX // 2 if two_side else 100)

@@ -375,10 +375,36 @@ class ShadingInputs:
         positions interpolated perspective-correct), or None without ``shadow``."""
         if self.shadow is None:
             return None
+        return self.shadow(self._pixel_points)
+
+    @cached_property
+    def _pixel_points(self) -> np.ndarray:
+        """(P, 3) float64 column-major: every covered pixel's eye-space surface point."""
         table = np.ascontiguousarray(self.mesh.points.T)
         frags = self.frags
-        pts = at_pixels(frags, table, frags.tri_corners, "perspective", np.float64)
-        return self.shadow(pts)
+        return at_pixels(frags, table, frags.tri_corners, "perspective", np.float64)
+
+    def lit_pixel_visibility(self, normals: np.ndarray) -> np.ndarray | None:
+        """``pixel_visibility`` for a shader lighting every pixel with its own unit normal,
+        ``normals`` (3, P) (channel-major, as given to the lighting: negated on the back side
+        under two-sided lighting), looked up only at the pixels some light can reach: a
+        pixel facing away from every light (``facing_away``) gets 1 without a lookup. That
+        gives the same colours: facing away, a light adds its ambient term alone
+        (``lighting._light_run``: n . l clamped and the specular f_i are 0, and the
+        visibility only multiplies them). Only when at least ``MIN_SKIPPED`` of the pixels
+        face away: the gather of the others' points and the scatter of their visibility
+        cost about what fewer lookups save below that."""
+        if self.shadow is None:
+            return None
+        away = facing_away(normals, self.lights)
+        if away is None or np.count_nonzero(away) < MIN_SKIPPED * len(away):
+            return self.pixel_visibility
+        look = np.flatnonzero(~away)
+        out = np.ones((len(away), len(self.lights)))
+        if len(look):
+            pts = np.take(self._pixel_points.T, look, axis=1).T  # one gather per channel
+            out[look] = self.shadow(pts)
+        return out
 
     def light_split(
         self,
@@ -417,6 +443,31 @@ class ShadingInputs:
             out = np.add(out[:, :3], out[:, 3:])
             np.clip(out, 0.0, 1.0, out=out)
         return out
+
+
+MIN_SKIPPED = 0.05
+"""The share of pixels facing away from every light from which ``lit_pixel_visibility``
+leaves them out of the lookups: at 2% the gather and scatter about cancel what the fewer
+lookups save, at 93% a map 2048 frame takes 0.69x the CPU (``benchmarks/shadows.py --skip``)."""
+
+FACING_MARGIN = 1e-3
+"""n . l below -FACING_MARGIN (unit vectors) is facing away from a light for sure: far past
+the rounding of the lighting kernel's own n . l (float32: about 1e-7), whose sign decides."""
+
+
+def facing_away(normals: np.ndarray, lights: EyeLights) -> np.ndarray | None:
+    """(P,) bool: where unit ``normals`` (3, P) (eye space) face away from every one of
+    ``lights`` by more than ``FACING_MARGIN``; None when a light is not directional (a
+    positional light's direction differs from point to point: not tested, every point is
+    taken to face it)."""
+    if len(lights) == 0 or any(li.kind != "directional" for li in lights):
+        return None
+    away = np.ones(normals.shape[1], dtype=bool)
+    for li in lights:
+        d = li.position[:3] / np.linalg.norm(li.position[:3])
+        n_dot_l = normals[0] * d[0] + normals[1] * d[1] + normals[2] * d[2]
+        away &= n_dot_l < -FACING_MARGIN
+    return away
 
 
 Shader = Callable[[ShadingInputs], np.ndarray]

@@ -1,7 +1,8 @@
 """Phong shading: the normals (renormalised) and eye-space positions interpolated and lit at
 every covered pixel (deferred: each visible pixel once). Two-sided lighting lights a
 back-facing pixel with the negated normal and the back material. Shadows: each pixel lit
-with its own visibility."""
+with its own visibility, looked up only where a light can reach it (its normal facing the
+light: ``ShadingInputs.lit_pixel_visibility``)."""
 
 from __future__ import annotations
 
@@ -45,4 +46,4 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
             colours = at_pixels(frags, table, frags.tri_corners, interpolation, np.float64)
         rows = np.take(inputs.palette_rows(frags.tri_face, frags.tri_back), frags.pixel_tri)
         material = inputs.point_material(rows, colours)
-    return inputs.light(pts, nrm.T, inputs.pixel_visibility, material)
+    return inputs.light(pts, nrm.T, inputs.lit_pixel_visibility(nrm), material)
