@@ -276,7 +276,7 @@ def _silhouette(mask: np.ndarray, outline, samples: int) -> dict[str, float]:
 def digest(*arrays: np.ndarray | None) -> bytes:
     """A digest of arrays' dtypes, shapes and contents (None counts): equal arrays, equal
     digests."""
-    h = hashlib.blake2b(digest_size=20)
+    h = hashlib.sha256()  # (SHA extensions: twice as fast as blake2b on a row's image)
     for a in arrays:
         if a is None:
             h.update(b"none")
