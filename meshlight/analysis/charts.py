@@ -26,7 +26,7 @@ from typing import Any
 
 from ..vocabulary import SHADINGS
 from .convergence import series_order, theoretical_silhouette_px
-from .figures import figure, plain_log_ticks, save_png
+from .figures import Chart, draw_charts, plain_log_ticks
 from .rows import (
     BAND_MAP_FULL_SCALE,
     METRICS,
@@ -52,13 +52,13 @@ from .words import config_words, fineness_label, variant_label
 
 
 def make_charts(rows: list[dict[str, Any]], charts_dir: Path, images_dir: Path) -> dict[str, Path]:
-    """Draw every chart the rows allow, for each surface; returns name -> PNG path (charts
-    without data are left out)."""
-    out = {}
+    """Draw every chart the rows allow, for each surface (side by side: ``draw_charts``);
+    returns name -> PNG path (charts without data are left out)."""
+    charts: list[Chart] = []
     for i, surface in enumerate(surfaces_in_order(ok_rows(rows))):
         prefix = f"{surface_slug(surface)}-" if i else ""
-        out.update(_surface_charts(on_surface(rows, surface), charts_dir, images_dir, prefix))
-    return out
+        charts += _surface_charts(on_surface(rows, surface), charts_dir, images_dir, prefix)
+    return draw_charts(charts)
 
 
 def surface_slug(surface: str) -> str:
@@ -69,27 +69,33 @@ def surface_slug(surface: str) -> str:
     return "-".join([kind, *rest.split(":")]) if rest else kind
 
 
-def _surface_charts(rows, charts_dir: Path, images_dir: Path, prefix: str) -> dict[str, Path]:
+def _surface_charts(rows, charts_dir: Path, images_dir: Path, prefix: str) -> list[Chart]:
+    """The charts of one surface's rows, to draw (``figures.Chart``)."""
     rows = primary_rows(rows)
     if not rows:
-        return {}
+        return []
     charts_dir.mkdir(parents=True, exist_ok=True)
     conditions = ", ".join(f"{k} {rows[0].get(k)}" for k in condition_keys(rows))
-    out = {}
-    for name, draw in (
-        ("convergence", _convergence),
-        ("sbc", _sbc),
-        ("pareto", _pareto),
-        ("silhouette", _silhouette),
-        ("contact_sheet", lambda fig, r: _contact_sheet(fig, r, images_dir)),
-    ):
-        fig = figure()
-        if draw(fig, rows):
+
+    def chart(draw):
+        def drawn(fig) -> bool:
+            if not draw(fig, rows):
+                return False
             fig.text(0.995, 0.005, conditions, ha="right", va="bottom", fontsize=7, color="0.4")
-            path = charts_dir / f"{prefix}{name}.png"
-            save_png(fig, path)
-            out[f"{prefix}{name}"] = path
-    return out
+            return True
+
+        return drawn
+
+    return [
+        (f"{prefix}{name}", charts_dir / f"{prefix}{name}.png", chart(draw))
+        for name, draw in (
+            ("convergence", _convergence),
+            ("sbc", _sbc),
+            ("pareto", _pareto),
+            ("silhouette", _silhouette),
+            ("contact_sheet", lambda fig, r: _contact_sheet(fig, r, images_dir)),
+        )
+    ]
 
 
 def _panels(fig, rows):

@@ -178,13 +178,14 @@ def run(
     # the workers (or the Dask scheduler) first: a bad address or a failed start leaves
     # no study.json behind
     ex = (executor or make_executor(jobs, dask)) if todo else None
+    warm = None
     try:
         if not resume:
             _start_folder(kind, spec, out)
         if progress:
             progress(done, total)
         if todo:
-            warm_up(kind)
+            warm = warm_up(kind)
             work = [(t.id, t.to_dict()) for t in todo]
             row_fns = sorted({task["row_fn"] for _, task in work})  # imported before the rows
             with closing(ex.run(TASK_FN, work, spec.timeout_s, preload=row_fns)) as results:
@@ -201,6 +202,8 @@ def run(
     finally:
         if ex is not None and executor is None:
             ex.close()
+    if warm is not None:
+        warm.join()  # (the presentation may fork: no thread of ours left running)
     return rebuild(kind, out)
 
 

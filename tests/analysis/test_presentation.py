@@ -144,3 +144,36 @@ def test_chart_legends_sit_outside_the_data():
             assert fig.bbox.contains(box.x0, box.y0) and fig.bbox.contains(box.x1, box.y1)
             for ax in data:
                 assert not box.overlaps(ax.get_window_extent(renderer)), draw.__name__
+
+
+def test_charts_drawn_side_by_side_are_the_charts_drawn_one_by_one(tmp_path, monkeypatch):
+    from meshlight.analysis import figures
+
+    def line(k):
+        def draw(fig) -> bool:
+            if k == 2:
+                return False  # nothing to show: no file
+            fig.subplots().plot([0, 1, 2], [0, k, 2 * k])
+            return True
+
+        return draw
+
+    def charts(folder):
+        folder.mkdir()
+        return [(f"c{k}", folder / f"c{k}.png", line(k)) for k in range(4)]
+
+    monkeypatch.setattr(figures, "_forks", lambda n: 1)
+    serial = figures.draw_charts(charts(tmp_path / "serial"))
+    monkeypatch.setattr(figures, "_forks", lambda n: min(2, n))
+    forked = figures.draw_charts(charts(tmp_path / "forked"))
+    assert list(serial) == list(forked) == ["c0", "c1", "c3"]
+    for name in serial:
+        assert serial[name].read_bytes() == forked[name].read_bytes()
+    assert figures._shares([1.4, 0.6, 0.6, 0.45, 0.35], 2) == [[0, 4], [1, 2, 3]]
+
+    def broken(fig) -> bool:
+        raise RuntimeError("no such data")
+
+    with pytest.raises(RuntimeError, match="no such data"):  # raised here, not lost in a child
+        figures.draw_charts([("a", tmp_path / "a.png", line(1)), ("b", tmp_path / "b.png", broken)])
+    assert not (tmp_path / "a.png").exists() and not (tmp_path / "b.png").exists()
