@@ -13,14 +13,16 @@ other processes on a shared machine). The load average is printed before and aft
 With --frames LEVEL SIZE, whole Phong frames instead (``meshlight.render`` of an icosphere
 of that level, the default scene at SIZE x SIZE) through renderers whose ``Tuning`` differ
 only in ``light_chunk`` (2^30: one block), interleaved frame by frame; it prints the same
-ratios of the frame's wall time and of its "shade" stage (interpolation and lighting).
+ratios of the frame's wall time and of its "shade" stage (interpolation and lighting), and
+the median page faults of a frame (one block / blocked). --specular: benchmarks/objects.py's
+two lights (directional and point) and a specular material.
 
 Kernel cases: "directional" (the default scene: one directional light, infinite viewer, white
 specular), "point" (a point light with attenuation and a local viewer: per-point light
 vectors and half vectors).
 
 Run: .venv/bin/python benchmarks/light_chunk.py [--points 185000] [--repeats 15]
-[--chunks 8192 16384 32768 65536] [--cases directional point] [--frames LEVEL SIZE]
+[--chunks 8192 16384 32768 65536] [--cases directional point] [--frames LEVEL SIZE [--specular]]
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from __future__ import annotations
 import argparse
 import gc
 import os
+import resource
 import statistics
 import time
 
@@ -91,13 +94,21 @@ def _pairs(args, chunk: int, repeats: int):
     return wall, cpu, lo
 
 
-def _frame_pairs(level: int, size: int, chunk: int, repeats: int):
-    """Per frame pair (whole, blocked): wall ratios, "shade" ratios, and the minima (s)."""
+_SPECULAR = {  # benchmarks/objects.py's lights, and a shiny material
+    "lights": [{"position": [1.0, 1.0, 2.0, 0.0]}, {"position": [-1, 0.5, 2, 1]}],
+    "material": {"specular": [0.5, 0.5, 0.5], "shininess": 16.0},
+}
+
+
+def _frame_pairs(level: int, size: int, chunk: int, repeats: int, specular: bool):
+    """Per frame pair (whole, blocked): wall ratios, "shade" ratios, the minima (s), and
+    the page faults (ru_minflt) of each side's frames."""
     scene = Scene.from_dict(
         {
             "mesh": {"sphere": {"base": "icosahedron", "level": level}},
             "image": {"width": size, "height": size},
             "render": {"shading": "phong"},
+            **(_SPECULAR if specular else {}),
         }
     )
     mesh = prepare_mesh(scene)
@@ -105,34 +116,41 @@ def _frame_pairs(level: int, size: int, chunk: int, repeats: int):
     images = [render(scene, mesh, renderer=rd).rgb for rd in renderers]  # warm-up
     if not np.array_equal(*images):
         raise SystemExit(f"frames: chunk {chunk} changed the image")
-    wall, shade = [], []
+    wall, shade, faults = [], [], [[], []]
     lo = {"wall": [np.inf, np.inf], "shade": [np.inf, np.inf]}
     for _ in range(repeats):
         times = []
-        for rd in renderers:
+        for side, rd in enumerate(renderers):
             gc.collect()
             timings: dict[str, float] = {}
+            f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
             t0 = time.perf_counter()
             render(scene, mesh, timings=timings, renderer=rd)
             times.append((time.perf_counter() - t0, timings["shade"]))
+            faults[side].append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
         (w_whole, s_whole), (w_block, s_block) = times
         wall.append(w_block / w_whole)
         shade.append(s_block / s_whole)
         lo["wall"] = [min(lo["wall"][0], w_whole), min(lo["wall"][1], w_block)]
         lo["shade"] = [min(lo["shade"][0], s_whole), min(lo["shade"][1], s_block)]
-    return wall, shade, lo
+    return wall, shade, lo, [statistics.median(f) for f in faults]
 
 
-def _frames(level: int, size: int, chunks: list[int], repeats: int) -> None:
-    print(f"Phong frames, level {level}, {size}^2, {repeats} interleaved pairs")
-    print(f"{'chunk':>7}{'frame ratio':>18}{'shade ratio':>18}{'shade ms':>10}{'ms':>8}")
+def _frames(level: int, size: int, chunks: list[int], repeats: int, specular: bool) -> None:
+    lit = "two lights, specular" if specular else "the default light and material"
+    print(f"Phong frames, level {level}, {size}^2, {lit}; {repeats} interleaved pairs")
+    print(
+        f"{'chunk':>7}{'frame ratio':>18}{'shade ratio':>18}{'shade ms':>10}{'ms':>8}"
+        f"{'page faults':>16}"
+    )
     for chunk in chunks:
-        wall, shade, lo = _frame_pairs(level, size, chunk, repeats)
+        wall, shade, lo, faults = _frame_pairs(level, size, chunk, repeats, specular)
         print(
             f"{chunk:>7}"
             f"{statistics.median(wall):>10.3f} ({lo['wall'][1] / lo['wall'][0]:.3f})"
             f"{statistics.median(shade):>10.3f} ({lo['shade'][1] / lo['shade'][0]:.3f})"
-            f"{lo['shade'][0] * 1e3:>10.2f}{lo['shade'][1] * 1e3:>8.2f}",
+            f"{lo['shade'][0] * 1e3:>10.2f}{lo['shade'][1] * 1e3:>8.2f}"
+            f"{faults[0]:>8.0f}{faults[1]:>8.0f}",
             flush=True,
         )
 
@@ -144,10 +162,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chunks", type=int, nargs="+", default=[8192, 16384, 32768, 65536])
     ap.add_argument("--cases", nargs="+", default=list(_SCENES), choices=list(_SCENES))
     ap.add_argument("--frames", type=int, nargs=2, metavar=("LEVEL", "SIZE"))
+    ap.add_argument("--specular", action="store_true", help="frames: two lights, specular")
     args = ap.parse_args(argv)
     if args.frames:
         print(f"load {os.getloadavg()[0]:.1f}")
-        _frames(*args.frames, args.chunks, args.repeats)
+        _frames(*args.frames, args.chunks, args.repeats, args.specular)
         print(f"load {os.getloadavg()[0]:.1f}")
         return 0
     print(f"{args.points} points, {args.repeats} interleaved pairs; load {os.getloadavg()[0]:.1f}")

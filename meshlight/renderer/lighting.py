@@ -107,31 +107,33 @@ def light(
         secondary = empty((3, k), dt).T
         secondary.fill(0.0)
 
-    # each run of points in one material lit on views of the points and of the output: the
-    # equation is elementwise, so a point's colour is the same bit for bit in any run or
-    # block (each EyeLight made once, not once a run). Blocks, because the ~110 passes'
-    # (k,) temporaries of a whole frame fall out of the L2 cache (Tuning.light_chunk)
+    # the points lit block by block on views of the points and of the output (the equation
+    # is elementwise, so a point's colour is the same bit for bit in any block or run): a
+    # light's geometry once per block, its material terms once per run inside it. Blocks
+    # keep the temporaries small: a whole frame's come as fresh pages each call
+    # (Tuning.light_chunk). Each EyeLight is made once, not once a block.
     lights = list(lights)
-    for (run, _), terms in zip(runs, _terms(runs, lights, light_model, dt.type), strict=True):
-        for block in _blocks(run, chunk):
-            # checked block by block: no (k, 3) boolean temporaries (fresh pages each call)
-            if not (_finite(p[block]) and _finite(nrm[block])):
-                raise MeshlightError("light: points_eye / normals_eye contain NaN or inf")
-            part = Surface(p[block], nrm[block], None if jitter is None else jitter[block])
-            _light_run(
-                part,
-                lights,
-                terms if block == run else terms.part(block.start - run.start, len(part.normals)),
-                phong,
-                None if visibility is None else visibility[block],
-                _viewer(part, light_model.local_viewer, phong),
-                out[block],
-                secondary[block],
-            )
-            # clamped while the block is in the cache
-            np.clip(out[block], 0.0, 1.0, out=out[block])
-            if separate_specular:
-                np.clip(secondary[block], 0.0, 1.0, out=secondary[block])
+    terms = _terms(runs, lights, light_model, dt.type)
+    step = max(1, k if chunk is None else chunk)
+    for block, pieces in _pieces([r for r, _ in runs], terms, k, step):
+        # checked block by block: no (k, 3) boolean temporaries (fresh pages each call)
+        if not (_finite(p[block]) and _finite(nrm[block])):
+            raise MeshlightError("light: points_eye / normals_eye contain NaN or inf")
+        part = Surface(p[block], nrm[block], None if jitter is None else jitter[block])
+        _light_block(
+            part,
+            lights,
+            pieces,
+            phong,
+            None if visibility is None else visibility[block],
+            _viewer(part, light_model.local_viewer, phong),
+            out[block],
+            secondary[block],
+        )
+        # clamped while the block is in the cache
+        np.clip(out[block], 0.0, 1.0, out=out[block])
+        if separate_specular:
+            np.clip(secondary[block], 0.0, 1.0, out=secondary[block])
     if separate_specular:
         return out, secondary
     return out
@@ -146,12 +148,19 @@ def _finite(a: np.ndarray) -> bool:
     return bool(np.isfinite(a).all())
 
 
-def _blocks(run: slice, chunk: int | None) -> list[slice]:
-    """The run ``run`` (a slice with a stop, no step) cut into slices of at most ``chunk``
-    points (None: the run itself)."""
-    if chunk is None or run.stop - run.start <= chunk:
-        return [run]
-    return [slice(a, min(a + chunk, run.stop)) for a in range(run.start, run.stop, chunk)]
+def _pieces(runs: list[slice], terms: list[_Terms], k: int, step: int):
+    """The k points in blocks of ``step`` (the last may be shorter), each with the parts of
+    the ``runs`` (slices of the points, in order, with their ``terms``) inside it:
+    [(block, [(slice of the block's points, their terms), ...]), ...]."""
+    blocks = [(slice(a, min(a + step, k)), []) for a in range(0, k, step)]
+    for run, t in zip(runs, terms, strict=True):
+        for i in range(run.start // step, (run.stop - 1) // step + 1):
+            block, pieces = blocks[i]
+            lo, hi = max(run.start, block.start), min(run.stop, block.stop)
+            whole = lo == run.start and hi == run.stop
+            cut = slice(lo - block.start, hi - block.start)
+            pieces.append((cut, t if whole else t.part(lo - run.start, hi - lo)))
+    return blocks
 
 
 def _viewer(surface: Surface, local_viewer: bool, phong: bool):
@@ -255,53 +264,63 @@ def _terms_of(m: SurfaceMaterial | MaterialIndex, lights, light_model: LightMode
     return _Terms(base, per_light, shininess)
 
 
-def _light_run(
+def _light_block(
     surface: Surface,
     lights,
-    terms: _Terms,
+    pieces: list[tuple[slice, _Terms]],
     phong,
     visibility,
     viewer,
     out,
     secondary,
 ) -> None:
-    """The equation, unclamped, for the points of ``surface`` in a material's ``terms``:
-    into ``out`` (k, 3) (and the specular terms into ``secondary``, which is ``out`` itself
-    for a single colour). ``visibility`` (k, L) or None; ``viewer`` (v, n . v) of a local
-    viewer (``light``), or (None, None)."""
+    """The equation, unclamped, for the points of ``surface`` in runs of one material each
+    (``pieces``: a slice of the points and its material's ``terms``): into ``out`` (k, 3)
+    (and the specular terms into ``secondary``, which is ``out`` itself for a single
+    colour). ``visibility`` (k, L) or None; ``viewer`` (v, n . v) of a local viewer
+    (``light``), or (None, None). How each light reaches the points (n . l, the half
+    vector's base) is worked out once for all the pieces."""
     nrm = surface.normals
     v, n_dot_v = viewer
-    shininess = terms.shininess
-    for ch in range(3):
-        out[:, ch] = terms.base[ch]
+    for r, terms in pieces:
+        for ch in range(3):
+            out[r, ch] = terms.base[ch]
 
-    for i, (li, (amb, dif, spe)) in enumerate(zip(lights, terms.lights, strict=True)):
+    for i, li in enumerate(lights):
         inc = li.reach(surface)
         factor = inc.factor  # attenuation x spot factor (k,), None for 1
         n_dot_l = inc.n_dot_l
-        spec = None
-        if spe is not None:  # before n . l is clamped: f_i = 1 iff n . l > 0
-            spec = _specular(nrm, inc, v, n_dot_v, shininess, phong)
-            if factor is not None:
-                spec *= factor
+        base = lit = None
+        if any(terms.lights[i][2] is not None for _, terms in pieces):
+            # before n . l is clamped: f_i = 1 iff n . l > 0
+            base, lit = _specular_base(nrm, inc, v, n_dot_v, phong)
         np.maximum(n_dot_l, 0.0, out=n_dot_l)
         if factor is not None:
             n_dot_l *= factor
-        if visibility is not None:
-            seen = visibility[:, i]
+        seen = None if visibility is None else visibility[:, i]
+        if seen is not None:
             n_dot_l *= seen
-            if spec is not None:
-                spec *= seen
-        # out += factor amb + (n . l)+ factor dif + spec factor spe, channel by channel
-        for ch in range(3):
-            o = out[:, ch]
-            if factor is None:
-                o += amb[ch]
-            else:
-                o += factor * amb[ch]
-            o += n_dot_l * dif[ch]
-            if spec is not None:
-                secondary[:, ch] += spec * spe[ch]
+        for r, terms in pieces:
+            amb, dif, spe = terms.lights[i]
+            f = None if factor is None else factor[r]
+            spec = None
+            if spe is not None:
+                spec = _shine(base[r], lit[r], terms.shininess)
+                if f is not None:
+                    spec *= f
+                if seen is not None:
+                    spec *= seen[r]
+            # out += factor amb + (n . l)+ factor dif + spec factor spe, channel by channel
+            nl = n_dot_l[r]
+            for ch in range(3):
+                o = out[r, ch]
+                if f is None:
+                    o += amb[ch]
+                else:
+                    o += f * amb[ch]
+                o += nl * dif[ch]
+                if spec is not None:
+                    secondary[r, ch] += spec * spe[ch]
 
 
 def _visibility(visibility, k: int, n_lights: int, dt) -> np.ndarray:
@@ -373,10 +392,9 @@ def _channel(x: np.ndarray, ch: int, t):
     return t(x[ch]) if x.ndim == 1 else x[:, ch].astype(t)
 
 
-def _specular(nrm, inc: Incidence, v, n_dot_v, shininess, phong: bool) -> np.ndarray:
-    """f_i (base)+^shininess (k,) for one light; base n . h (Blinn) or r . v (Phong).
-
-    shininess: a float for every point, or (k,) one per point.
+def _specular_base(nrm, inc: Incidence, v, n_dot_v, phong: bool):
+    """(base, lit) of one light's specular term: base (k,) (n . h)+ (Blinn) or (r . v)+
+    (Phong), lit (k,) bool n . l > 0 (f_i); ``_shine`` raises base to a shininess.
 
     inc: how the light reaches the points (``to_light`` per point, or one ``direction``);
     v (k, 3) unit vectors to a local viewer, or None for the infinite one (0, 0, 1), with
@@ -386,8 +404,6 @@ def _specular(nrm, inc: Incidence, v, n_dot_v, shininess, phong: bool) -> np.nda
     k = len(nrm)
     n_dot_l, lvec, ldir = inc.n_dot_l, inc.to_light, inc.direction
     lit = n_dot_l > 0.0
-    if isinstance(shininess, float) and shininess == 0.0:
-        return lit.astype(dt)
     if phong:  # r . v = 2 (n . l)(n . v) - l . v
         if v is None:
             lz = lvec[:, 2] if lvec is not None else dt.type(ldir[2])
@@ -414,6 +430,14 @@ def _specular(nrm, inc: Incidence, v, n_dot_v, shininess, phong: bool) -> np.nda
         spec = rowdot(nrm, h)
         spec *= hinv
     np.maximum(spec, 0.0, out=spec)
-    power_inplace(spec, shininess)
-    spec *= lit
-    return spec
+    return spec, lit
+
+
+def _shine(base: np.ndarray, lit: np.ndarray, shininess) -> np.ndarray:
+    """f_i (base)+^shininess (n,) of a run's points from their ``_specular_base`` (base,
+    lit) (n,) (base overwritten); shininess a float for every point, or (n,) one each."""
+    if isinstance(shininess, float) and shininess == 0.0:
+        return lit.astype(base.dtype)
+    power_inplace(base, shininess)
+    base *= lit
+    return base

@@ -55,13 +55,14 @@ class Tuning:
       besides the image: fewer page faults, a lower peak of memory).
     - ``light_chunk``: points per block of the lighting kernel (``lighting.light``; Phong
       lights every covered pixel in one call). Its 15-110 elementwise passes make (k,)
-      temporaries; a 2048 x 2048 frame's (12 MB each) come as fresh pages every call,
-      blocks reuse the same heap memory. A block costs about 60-70 us of NumPy calls, so
-      small ones lose. Measured (``benchmarks/light_chunk.py --frames``, Phong level 5,
-      load ~3; frame time blocked / one block, median (ratio of minima)): at 512 x 512,
-      8 k 1.13 (1.23), 16 k 1.05 (1.05), 32 k 1.02 (1.01), 64 k 1.02 (0.99); at 2048 x
-      2048, 16 k 0.92 (0.92), 64 k 0.96 (0.98), 256 k 0.96 (0.94): 64 k, no loss at 512
-      and a gain at 2048.
+      temporaries; over a whole frame's pixels glibc hands them out as fresh pages (a
+      page fault per 4 kB) every call, blocks reuse the same heap memory. A block costs
+      about 30-70 us of NumPy calls, so small ones lose. In-frame kernel of a 185 k-pixel
+      Phong frame, two lights, specular (objects.py's merged mesh; one chunk size per
+      process, load ~3): one block 871 page faults and 8.0-8.7 ms, 64 k 288 and 5.0 ms,
+      32 k 27 and 4.7 ms, 16 k 0 and 5.1-5.5 ms, 8 k 0 and 6.8 ms. Whole frames
+      (``benchmarks/light_chunk.py --frames``, which interleaves the sizes in one process,
+      so one heap serves both) differ by less than their noise (+-5 %) at 512 x 512.
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
@@ -73,7 +74,7 @@ class Tuning:
     threaded_pixels: int = 1_000_000
     triangle_range: int = 1 << 16
     pixel_chunk: int = 1 << 16
-    light_chunk: int = 1 << 16
+    light_chunk: int = 1 << 15
     span_cells: int = 1 << 16
     merge_rows: int = 4096
     gathered_compose: int = 1 << 19
