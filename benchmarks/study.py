@@ -3,6 +3,9 @@
     git worktree add --detach /tmp/study-base 0fbbb7b   # the commit before issue 15's speed work
     .venv/bin/python benchmarks/study.py /tmp/study-base [--rounds 3] [--full] [--jobs 1,2]
 
+Without a checkout it makes that worktree itself (in a temporary folder, removed after the
+run), and says so and stops where the repository does not hold the commit.
+
 Each run is one ``meshlight.analysis.study.study(spec, out, jobs=N)`` in a fresh Python
 process that imports meshlight from the checkout under test (PYTHONPATH; the baseline's
 own code, workers included), into a new folder. The study is ``data/studies/default.toml``
@@ -37,6 +40,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent.parent
 TARGET_J1 = 3.0  # rows/s at --jobs 1 against the baseline
 TARGET_J2 = 1.7  # rows/s at --jobs 2 against --jobs 1
+BASELINE = "0fbbb7b"  # the commit before issue 15's speed work
 
 #: the child: run one study with the checkout on sys.path and print its times as JSON
 _CHILD = r"""
@@ -118,12 +122,29 @@ def _load() -> str:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("baseline", type=Path, help="checkout of the baseline commit")
+    p.add_argument("baseline", type=Path, nargs="?", help="checkout of the baseline commit")
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--jobs", default="1,2", help="comma-separated --jobs values")
     p.add_argument("--full", action="store_true", help="all 408 rows of the default study")
     args = p.parse_args()
-    checkouts = {"baseline": args.baseline.resolve(), "this": HERE}
+    if args.baseline is not None:
+        return compare(args, args.baseline.resolve())
+    with tempfile.TemporaryDirectory(prefix="study-base-") as tmp:
+        base = Path(tmp) / "checkout"
+        git = ["git", "-C", str(HERE), "worktree"]
+        made = subprocess.run([*git, "add", "--detach", str(base), BASELINE], capture_output=True)
+        if made.returncode != 0:
+            print(f"no baseline: this repository cannot check out {BASELINE}; give a checkout")
+            return 0
+        try:
+            return compare(args, base)
+        finally:
+            subprocess.run([*git, "remove", "--force", str(base)], capture_output=True)
+
+
+def compare(args, baseline: Path) -> int:
+    """Time the study at ``baseline`` against this checkout (see the module docstring)."""
+    checkouts = {"baseline": baseline, "this": HERE}
     jobs_list = [int(j) for j in args.jobs.split(",")]
     runs: dict[tuple[str, int], list[dict]] = {(c, j): [] for c in checkouts for j in jobs_list}
     print(f"load average at start: {_load()} ({os.cpu_count()} cores)")
