@@ -40,6 +40,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
@@ -144,6 +145,23 @@ class EyeLight:
     attenuation: np.ndarray
     area: AreaSample | None = None
 
+    @cached_property
+    def direction(self) -> np.ndarray:
+        """(3,) the unit vector of ``position``'s xyz: a directional light's direction
+        towards it (made once per light, not once per block of points it lights)."""
+        d = self.position[:3] / np.linalg.norm(self.position[:3])
+        d.flags.writeable = False  # shared by every block's Incidence
+        return d
+
+    @cached_property
+    def directional_spot(self) -> float:
+        """A directional light's spot factor, one for every point (see ``directional``)."""
+        if self.spot_cos_cutoff == -1.0:
+            return 1.0
+        c = float(-(self.direction @ self.spot_direction))  # >= cos(cutoff) >= 0 inside
+        e = self.spot_exponent
+        return 0.0 if c < self.spot_cos_cutoff else (1.0 if e == 0.0 else c**e)
+
     def reach(self, surface: Surface) -> Incidence:
         """How this light reaches the surface's points (its kind's function)."""
         return LIGHT_KINDS[self.kind].reach(surface, self)
@@ -203,7 +221,13 @@ class EyeLights:
         )
 
     def __iter__(self) -> Iterator[EyeLight]:
-        return (self[i] for i in range(len(self)))
+        return iter(self._each)
+
+    @cached_property
+    def _each(self) -> tuple[EyeLight, ...]:
+        # made once: each light's derived values (EyeLight's cached properties) then are
+        # worked out once per frame, not once per call of the kernel
+        return tuple(self[i] for i in range(len(self)))
 
     def moved(self, rigid: np.ndarray) -> EyeLights:
         """The same lights moved by a rigid motion ``rigid`` (4, 4) (the inverse view takes
@@ -336,14 +360,10 @@ def directional(surface: Surface, li: EyeLight) -> Incidence:
     (cutoff other than 180) gives one factor for every point, (-l . s)^exponent inside the
     cone and 0 outside, as the GL specification's spot formula and Mesa take it for w = 0
     (l is the same everywhere)."""
-    d = li.position[:3] / np.linalg.norm(li.position[:3])
+    d = li.direction
     factor = None
-    if li.spot_cos_cutoff != -1.0:
-        c = float(-(d @ li.spot_direction))  # >= cos(cutoff) >= 0 inside the cone
-        e = li.spot_exponent
-        spot = 0.0 if c < li.spot_cos_cutoff else (1.0 if e == 0.0 else c**e)
-        if spot != 1.0:
-            factor = np.full(len(surface.normals), spot, dtype=surface.normals.dtype)
+    if li.directional_spot != 1.0:
+        factor = np.full(len(surface.normals), li.directional_spot, dtype=surface.normals.dtype)
     return Incidence(n_dot_l=dot(surface.normals, d), direction=d, factor=factor)
 
 
