@@ -188,13 +188,22 @@ def _perspective(half_angle: float, near: float, far: float) -> np.ndarray:
     return m
 
 
+def bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo (3,), hi (3,)): the least and greatest coordinates of points (n, 3), n >= 1."""
+    # a column at a time: NumPy reduces an (n, 3) array along axis 0 three values at a time,
+    # 25x slower here (1 ms a frame for 10 k vertices); min and max are exact, so the same
+    lo = np.array([points[:, i].min() for i in range(3)])
+    hi = np.array([points[:, i].max() for i in range(3)])
+    return lo, hi
+
+
 def _near_far(origin: np.ndarray, points: np.ndarray, depth: np.ndarray) -> tuple[float, float]:
     """Near and far planes for a light at ``origin`` whose occluders' vertices have view
     depths ``depth``: far 1% beyond the deepest, near below the occluders' box (so no
     occluder is clipped) and at least far / 1000 (the depth precision)."""
     far = 1.01 * float(depth.max()) if len(depth) else 1.0
     far = far if far > 0.0 else 1.0
-    lo, hi = points.min(axis=0), points.max(axis=0)
+    lo, hi = bounds(points)
     gap = float(np.linalg.norm(np.maximum(np.maximum(lo - origin, origin - hi), 0.0)))
     return max(far * 1e-3, 0.5 * gap / np.sqrt(3.0)), far
 
@@ -205,7 +214,8 @@ def light_matrices(light: EyeLight, points: np.ndarray) -> tuple[LightView, ...]
     if light.kind == "directional":
         f = -light.position[:3] / np.linalg.norm(light.position[:3])
         frame = _frame(f)
-        centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+        lo, hi = bounds(points)
+        centre = 0.5 * (lo + hi)
         q = transform_rows(_view(frame, centre), points.T, 3)  # (3, n) light view
         lo, hi = q.min(axis=1), q.max(axis=1)
         pad = 0.01 * np.maximum(hi - lo, (hi - lo).max()) + 1e-12 * (1.0 + np.abs(centre).max())
@@ -218,7 +228,8 @@ def light_matrices(light: EyeLight, points: np.ndarray) -> tuple[LightView, ...]
         proj = _perspective(np.radians(cutoff + 1.0), near, far)
         return (LightView(proj @ _view(_frame(f), origin), f),)
     d = points - origin
-    near, far = _near_far(origin, points, np.abs(d).max(axis=1))
+    a = np.abs(d)  # (the largest of each row's three column by column: see bounds)
+    near, far = _near_far(origin, points, np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2]))
     proj = _perspective(np.pi / 4.0, near, far)
     return tuple(LightView(proj @ _view(_frame(a), origin), a) for a in CUBE_AXES)
 

@@ -26,7 +26,7 @@ from ..scene import Scene
 from .context import Renderer
 from .lights import EyeLights
 from .shaders.inputs import Visibility
-from .shadowmap import shadow_maps, visibility
+from .shadowmap import bounds, shadow_maps, visibility
 
 RAY_OFFSET = 1e-5
 """Shadow rays start this fraction of the occluders' bounding-box diagonal off the surface."""
@@ -57,9 +57,10 @@ def ray_visibility(points: np.ndarray, faces: np.ndarray, lights: EyeLights) -> 
     from .raycast import RayScene  # the optional engine, loaded only for ray shadows
 
     scene = RayScene(Mesh(points, faces, name="occluders"))
-    diagonal = (
-        float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))) if len(points) else 1.0
-    )
+    diagonal = 1.0
+    if len(points):
+        lo, hi = bounds(points)
+        diagonal = float(np.linalg.norm(hi - lo))
     t_min = RAY_OFFSET * diagonal
 
     def vis(p: np.ndarray) -> np.ndarray:

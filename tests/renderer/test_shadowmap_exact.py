@@ -16,6 +16,7 @@ from meshlight.renderer.shadowmap import (
     DEPTH_LEVELS,
     DepthMap,
     ShadowMap,
+    bounds,
     shadow_maps,
     visibility,
 )
@@ -124,3 +125,10 @@ def test_a_pixel_sets_membership_and_rank_are_numpys():
         assert np.array_equal(ps.members, members)
         assert np.array_equal(ps.contains(q[q < n]), np.isin(q[q < n], members))
         assert np.array_equal(ps.rank(q), np.searchsorted(members, q))
+
+
+def test_bounds_are_numpys_minima_and_maxima_along_the_rows():
+    rng = np.random.default_rng(7)
+    for p in (rng.normal(size=(1000, 3)), MESH.vertices, rng.normal(size=(1, 3))):
+        lo, hi = bounds(p)
+        assert np.array_equal(lo, p.min(axis=0)) and np.array_equal(hi, p.max(axis=0))
