@@ -15,7 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from .context import Renderer
-from .planes import depth_plane
+from .planes import depth_plane, pixel_rows_columns, plane_at
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,20 +108,11 @@ class Fragments:
         def run(sl: slice) -> None:
             t = self.pixel_tri[sl]
             p = self.pixels[sl]
-            r, c, v, g = (rd.empty(len(t)) for _ in range(4))
-            np.add(p, 0.5, out=r)
-            r *= 1.0 / W  # floor is exact: the fraction lies in [0.5 / W, 1 - 0.5 / W]
-            np.floor(r, out=r)
-            np.multiply(r, W, out=c)
-            np.subtract(p, c, out=c)
+            r, c = pixel_rows_columns(p, W, rd.empty)
+            v, g = rd.empty(len(t)), rd.empty(len(t))
 
             def plane(q, o):
-                # mode "clip" (the rows are valid): an unbuffered gather into o
-                np.take(q[0], t, out=o, mode="clip")
-                for coef, x in ((q[1], c), (q[2], r)):
-                    np.take(coef, t, out=g, mode="clip")
-                    np.multiply(g, x, out=g)
-                    np.add(o, g, out=o)
+                plane_at(q, t, c, r, o, g)
 
             inv = None
             if denominator is not None:

@@ -49,6 +49,32 @@ def screen_planes(X, Y, A, out=None) -> np.ndarray:
     return planes
 
 
+def pixel_rows_columns(pixels, width: int, empty) -> tuple[np.ndarray, np.ndarray]:
+    """Row r and column c (float64, both (P,)) of flat pixel indices ``pixels`` (P,) of an
+    image ``width`` wide, from ``empty`` (``Renderer.empty``). In float64, exactly (faster
+    than an integer divmod): (p + 0.5) / width lies at least 0.5 / width from an integer,
+    so its floor is the row."""
+    r, c = empty(len(pixels)), empty(len(pixels))
+    np.add(pixels, 0.5, out=r)
+    r *= 1.0 / width
+    np.floor(r, out=r)
+    np.multiply(r, width, out=c)
+    np.subtract(pixels, c, out=c)
+    return r, c
+
+
+def plane_at(q, rows, c, r, out, scratch) -> np.ndarray:
+    """The planes q (3, T) of triangles ``rows`` (P,) (valid rows of q) at columns c and rows
+    r (P,): q0 + c q1 + r q2 into ``out`` (P,), in that order (every caller gets the same
+    bits); ``scratch`` (P,) float64 is overwritten. Mode "clip" gathers unbuffered."""
+    np.take(q[0], rows, out=out, mode="clip")
+    for coef, x in ((q[1], c), (q[2], r)):
+        np.take(coef, rows, out=scratch, mode="clip")
+        np.multiply(scratch, x, out=scratch)
+        np.add(out, scratch, out=out)
+    return out
+
+
 def depth_plane(Z, screen, out=None) -> np.ndarray:
     """(3, t) window-z plane: z_0 + (z_1 - z_0) b_1 + (z_2 - z_0) b_2 (exactly z_0 where the
     corners' depths are equal, so equal-depth triangles tie exactly). Z: three (t,) rows of

@@ -50,7 +50,15 @@ from .clip import FRUSTUM, NEEDS_CLIP, clip_triangles, cutting_planes, guard_ban
 from .context import Renderer, default_renderer
 from .fragments import Fragments
 from .pixelsets import PixelSet
-from .planes import DEPTH_BITS, HALF, ONE, depth_plane, screen_planes
+from .planes import (
+    DEPTH_BITS,
+    HALF,
+    ONE,
+    depth_plane,
+    pixel_rows_columns,
+    plane_at,
+    screen_planes,
+)
 
 _DEPTH_SCALE = float(1 << DEPTH_BITS)
 _EMPTY = np.iinfo(np.int64).max
@@ -440,18 +448,8 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Rende
         (k,) (rows of tri) at slots s (k,): q0 + c q1 + r q2 of each one's depth plane at
         its pixel's column c and row r, in that order (the same bits as written out)."""
         row = pooled(local, o)
-        p = pooled(wanted, s)
-        r, c, d, g = (rd.empty(len(o)) for _ in range(4))
-        np.add(p, 0.5, out=r)
-        r *= 1.0 / W
-        np.floor(r, out=r)
-        np.multiply(r, W, out=c)
-        np.subtract(p, c, out=c)
-        np.take(planes[0], row, out=d, mode="clip")
-        for coef, x in ((planes[1], c), (planes[2], r)):
-            np.take(coef, row, out=g, mode="clip")
-            g *= x
-            d += g
+        r, c = pixel_rows_columns(pooled(wanted, s), W, rd.empty)
+        d = plane_at(planes, row, c, r, rd.empty(len(o)), rd.empty(len(o)))
         d *= _DEPTH_SCALE
         return d
 

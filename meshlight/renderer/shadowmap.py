@@ -42,6 +42,7 @@ from ..scene.tables import DEPTH_UNIT
 from .context import Renderer, default_renderer
 from .lights import EyeLight, EyeLights, dot
 from .pixelsets import PixelSet
+from .planes import pixel_rows_columns, plane_at
 from .raster import rasterize_in
 
 SPOT_MAP_CUTOFF = 60.0
@@ -113,21 +114,10 @@ class DepthMap:
         q = np.array(frags.tri_depth)  # z = q0 + c q1 + r q2 per texel column c and row r
         slope = np.maximum(np.abs(q[1]), np.abs(q[2]))
         q[0] += self.slope_bias * slope + self.bias * DEPTH_UNIT
-        # texel row and column in float64, exactly (the rasterizer's way; faster than an
-        # integer divmod): (p + 0.5) / size is at least 0.5 / size from an integer
-        # (each step into pooled memory, in the order written out: the same bits)
-        p, row, empty = frags.pixels, frags.pixel_tri, self.rd.empty
-        r, c, z, g = (empty(len(p)) for _ in range(4))
-        np.add(p, 0.5, out=r)
-        r *= 1.0 / self.size
-        np.floor(r, out=r)
-        np.multiply(r, self.size, out=c)
-        np.subtract(p, c, out=c)
-        np.take(q[0], row, out=z, mode="clip")
-        for coef, x in ((q[1], c), (q[2], r)):
-            np.take(coef, row, out=g, mode="clip")
-            g *= x
-            z += g
+        # each step into pooled memory, in the rasterizer's order: the same bits
+        p, empty = frags.pixels, self.rd.empty
+        r, c = pixel_rows_columns(p, self.size, empty)
+        z = plane_at(q, frags.pixel_tri, c, r, empty(len(p)), empty(len(p)))
         np.clip(z, 0.0, 1.0, out=z)
         z *= DEPTH_LEVELS
         np.rint(z, out=z)
