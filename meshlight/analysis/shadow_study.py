@@ -19,7 +19,7 @@ import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from ..errors import MeshlightError
 from . import runner
@@ -58,25 +58,6 @@ def full_tasks() -> list[dict[str, Any]]:
     ]
 
 
-@dataclass(frozen=True)
-class ShadowTask:
-    """One row: its ``id``, ``index``, parameters and time limit."""
-
-    id: str
-    index: int
-    params: dict[str, Any]
-    timeout_s: float
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "row_fn": ROW_FN,
-            "id": self.id,
-            "index": self.index,
-            "params": self.params,
-            "timeout_s": self.timeout_s,
-        }
-
-
 def _check_task(i: int, t: Any, source: str) -> dict[str, Any]:
     from ..scene import ShadowMapSpec
 
@@ -102,6 +83,7 @@ class ShadowSpec(TaskList):
     timeout_s: float = 120.0
     name: str = "shadows"
     source: str = "the shadow study"
+    row_fn: ClassVar[str] = ROW_FN
 
     def __post_init__(self):
         self.check_timeout()
@@ -118,11 +100,8 @@ class ShadowSpec(TaskList):
         """The whole grid (``full_tasks()``)."""
         return cls(tuple(full_tasks()), timeout_s, name="shadows (full grid)")
 
-    def rows(self) -> list[ShadowTask]:
-        return [
-            ShadowTask(f"{i:03d}-shadow", i, dict(t), self.timeout_s)
-            for i, t in enumerate(self.tasks)
-        ]
+    def row_id(self, i: int, task: dict[str, Any]) -> str:
+        return f"{i:03d}-shadow"
 
 
 def _present(out: Path, spec: ShadowSpec, rows, missing, summary) -> Presented:

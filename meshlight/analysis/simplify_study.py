@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from ..errors import MeshlightError
 from ..vocabulary import SIMPLIFY_METHODS as METHODS
@@ -91,25 +91,6 @@ def quick_tasks() -> list[dict[str, Any]]:
 
 
 @dataclass(frozen=True)
-class SimplifyTask:
-    """One row: its ``id`` (place and kind), ``index``, row parameters and time limit."""
-
-    id: str
-    index: int
-    params: dict[str, Any]
-    timeout_s: float
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "row_fn": ROW_FN,
-            "id": self.id,
-            "index": self.index,
-            "params": self.params,
-            "timeout_s": self.timeout_s,
-        }
-
-
-@dataclass(frozen=True)
 class SimplifySpec(TaskList):
     """The study: its row parameters in order (``tasks``), each row's time limit in seconds
     (``timeout_s``), and its ``name``; ``source`` names it in messages."""
@@ -118,6 +99,7 @@ class SimplifySpec(TaskList):
     timeout_s: float = 300.0
     name: str = "simplification"
     source: str = "the simplification study"
+    row_fn: ClassVar[str] = ROW_FN
 
     def __post_init__(self):
         self.check_timeout()
@@ -140,11 +122,8 @@ class SimplifySpec(TaskList):
         """The small study (``quick_tasks()``)."""
         return cls(tuple(quick_tasks()), timeout_s, name="simplification (quick)")
 
-    def rows(self) -> list[SimplifyTask]:
-        return [
-            SimplifyTask(f"{i:03d}-{t['kind']}", i, dict(t), self.timeout_s)
-            for i, t in enumerate(self.tasks)
-        ]
+    def row_id(self, i: int, task: dict[str, Any]) -> str:
+        return f"{i:03d}-{task['kind']}"
 
 
 def _present(out: Path, spec: SimplifySpec, rows, missing, summary) -> Presented:
