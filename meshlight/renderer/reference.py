@@ -277,6 +277,16 @@ def first_visible(
     return t, hit, hit & front_root[first]
 
 
+def _image_buffers(width: int, height: int, s: int):
+    """(rgb (H, W, 3), mask (H, W), n_dot_v (H W,), depth (H W,), rows): the reference's
+    outputs to fill and how many image rows of s x s samples one chunk of rays traces."""
+    rgb = np.empty((height, width, 3))
+    mask = np.empty((height, width))
+    n_dot_v = np.zeros(height * width)
+    depth = np.zeros(height * width)
+    return rgb, mask, n_dot_v, depth, max(1, _CHUNK_RAYS // (width * s * s))
+
+
 def render_reference(scene, surface=None, meshes=None) -> ReferenceImage:
     """The exact image of ``scene``'s surface: see the module docstring.
 
@@ -310,11 +320,7 @@ def render_reference(scene, surface=None, meshes=None) -> ReferenceImage:
     timings = {"trace": 0.0, "shade": 0.0}
 
     _, dirs = cam.pixel_rays(s)  # (H s, W s, 3) world
-    rgb = np.empty((height, width, 3))
-    mask = np.empty((height, width))
-    n_dot_v = np.zeros(height * width)
-    depth = np.zeros(height * width)
-    rows = max(1, _CHUNK_RAYS // (width * s * s))
+    rgb, mask, n_dot_v, depth, rows = _image_buffers(width, height, s)
     for r0 in range(0, height, rows):
         r1 = min(height, r0 + rows)
         t0 = time.perf_counter()
@@ -476,11 +482,7 @@ def _render_world_reference(scene, meshes=None) -> ReferenceImage:
         return surfaces[j].hit_normals(p) if j < len(surfaces) else mesh_normals[at]
 
     _, dirs = cam.pixel_rays(s)
-    rgb = np.empty((height, width, 3))
-    mask = np.empty((height, width))
-    n_dot_v = np.zeros(height * width)
-    depth = np.zeros(height * width)
-    rows = max(1, _CHUNK_RAYS // (width * s * s))
+    rgb, mask, n_dot_v, depth, rows = _image_buffers(width, height, s)
     for r0 in range(0, height, rows):
         r1 = min(height, r0 + rows)
         t0 = time.perf_counter()
