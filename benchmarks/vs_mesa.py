@@ -23,8 +23,8 @@ VBO upload and glReadPixels included); its peak resident memory (VmHWM) after th
 after the mesh alone.
 
 Run: .venv/bin/python benchmarks/vs_mesa.py [--repeats 9] [--quick] [--no-level8] [--strict]
-[--no-memory] (--quick: levels 0, 5 and one 2048 case, 5 repeats, no memory line; --strict:
-exit 1 if a target is missed).
+[--no-memory | --memory-only] (--quick: levels 0, 5 and one 2048 case, 5 repeats, no memory
+line; --memory-only: the memory line alone; --strict: exit 1 if a target is missed).
 """
 
 from __future__ import annotations
@@ -88,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-level8", action="store_true", help="skip the level-8 cases")
     ap.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
     ap.add_argument("--no-memory", action="store_true", help="skip the peak memory line")
+    ap.add_argument("--memory-only", action="store_true", help="only the peak memory line")
     args = ap.parse_args(argv)
     ok, why = opengl_available()
     if not ok:
@@ -103,10 +104,14 @@ def main(argv: list[str] | None = None) -> int:
         cases += [(lv, 512, "phong") for lv in (5, 6, 7, *high)]
         cases += [(5, 2048, "gouraud"), (5, 2048, "phong")]
     print(f"Mesa: {why}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', '(default)')}")
-    print(f"{repeats} interleaved pairs per case after one warm-up; load {os.getloadavg()[0]:.1f}")
-    print("seconds: median (minimum); ratio = meshlight / Mesa: median of the pairs' ratios")
-    print("(ratio of the minima)\n")
-    print(f"{'case':<24}{'faces':>9}{'meshlight':>20}{'Mesa':>20}{'ratio':>16}   target")
+    print(f"load {os.getloadavg()[0]:.1f}")
+    if args.memory_only:
+        cases = []
+    else:
+        print(f"{repeats} interleaved pairs per case after one warm-up")
+        print("seconds: median (minimum); ratio = meshlight / Mesa: median of the pairs' ratios")
+        print("(ratio of the minima)\n")
+        print(f"{'case':<24}{'faces':>9}{'meshlight':>20}{'Mesa':>20}{'ratio':>16}   target")
     results = {}
     for level, size, shading in cases:
         r = results[level, size, shading] = _interleaved(_scene(level, size, shading), repeats)
@@ -119,12 +124,14 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
     missed = [k for k, r in results.items() if _verdict(r, _target(*k, results)).endswith("MISSED")]
-    if not (args.quick or args.no_memory or args.no_level8):
+    if args.memory_only or not (args.quick or args.no_memory or args.no_level8):
         mem = {who: _peak_memory(who, 8, 2048) for who in ("meshlight", "mesa")}
         ml, gl = (mem[w]["after_frames_kb"] / 1024 for w in ("meshlight", "mesa"))
         ok = ml <= 1.2 * gl
+        if cases:
+            print()
         print(
-            f"\npeak memory, 2048^2 level 8 gouraud (VmHWM, MB, after the mesh -> after two "
+            f"peak memory, 2048^2 level 8 gouraud (VmHWM, MB, after the mesh -> after two "
             f"frames): meshlight {mem['meshlight']['after_mesh_kb'] / 1024:.0f} -> {ml:.0f}, "
             f"Mesa {mem['mesa']['after_mesh_kb'] / 1024:.0f} -> {gl:.0f}; ratio {ml / gl:.2f}"
             f"   <= 1.20 {'ok' if ok else 'MISSED'}"

@@ -9,7 +9,8 @@ keep the process default). The ``Fragments`` a renderer makes keep it, so interp
 shading them draw on the same memory and tuning.
 
 State kept here, and only here: the buffer pool (recycled memory, never results), a
-cached arange and the helper threads. Nothing module-level is mutable except which renderer
+cached arange and the helper threads. A big frame gives its freed heap memory back between
+stages (``Renderer.trim``). Nothing module-level is mutable except which renderer
 is current.
 """
 
@@ -27,6 +28,7 @@ from functools import cache
 import numpy as np
 
 from .buffers import BufferPool
+from .heap import trim
 from .tuning import Tuning
 
 _IOTA_MAX = 1 << 21  # elements of the cached arange (16 MB)
@@ -86,6 +88,12 @@ class Renderer:
         if self.poison:
             _poison(a)
         return a
+
+    def trim(self, samples: int) -> None:
+        """Between two stages of a frame of ``samples`` samples: give the heap's freed
+        memory back to the OS if the frame is big (``Tuning.trim_samples``; ``heap.trim``)."""
+        if samples >= self.tuning.trim_samples:
+            trim()
 
     def iota(self, n: int) -> np.ndarray:
         """``np.arange(n)`` (intp), read-only, from a cached arange of up to 2^21 elements

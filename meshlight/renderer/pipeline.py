@@ -11,7 +11,9 @@ even on faces clipped at the near plane).
 Memory and tuning: a ``Renderer`` (``context.py``; by default ``default_renderer()``)
 gives the big per-frame arrays (the image's rgb and mask included) from its bounded buffer
 pool, so a stream of renders of one scene reuses the same memory instead of page-faulting
-it in every frame; an image the caller keeps is never touched by later renders.
+it in every frame; an image the caller keeps is never touched by later renders. A big
+frame gives the heap's freed memory back to the OS after rasterizing and before composing
+(``Renderer.trim``): else the holes of one stage stay resident beside the next one's arrays.
 """
 
 from __future__ import annotations
@@ -86,15 +88,15 @@ def render_mesh(
     t0 = time.perf_counter()
     cam = CameraMatrices.from_camera(scene.camera, W * s, H * s)
     xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
-    clip = transform_rows(cam.projection @ cam.view, xyz, 4)
-    frags = rasterize(
-        clip.T,
+    frags = rasterize(  # (the clip coordinates are the rasterizer's only: freed with it)
+        transform_rows(cam.projection @ cam.view, xyz, 4).T,
         mesh.faces,
         W * s,
         H * s,
         cull_backfaces=scene.render.cull_backfaces and not two_side,
         renderer=rd,
     )
+    rd.trim(W * s * H * s)  # (a big frame: the scan's freed temporaries go back to the OS)
     t1 = time.perf_counter()
 
     eye = EyeMesh(mesh.vertices, mesh.faces, mesh.normals, mesh.normal_faces, cam.view)
@@ -134,6 +136,7 @@ def render_mesh(
     # the image is not added to them at the peak of memory
     del frags, inputs, eye, shadow
     t3 = time.perf_counter()
+    rd.trim(W * s * H * s)  # and the shading's, before the image is made beside them
     rgb, mask = _compose(pixels, colours, scene.image.background[:3], W, H, s, rd)
     t4 = time.perf_counter()
     _add(timings, "rasterize", t1 - t0)

@@ -270,11 +270,12 @@ def rasterize(
     offsets = np.cumsum([0] + [len(d.tri) for d in done]).tolist()
     boxes = [(b, off) for d, off in zip(done, offsets, strict=False) for b in d.boxes]
     spans = [(sp, off) for d, off in zip(done, offsets, strict=False) for sp in d.spans]
+    del done  # (each part of the scan is dropped once written out: they do not add up)
     n = sum(len(b.at) for b, _ in boxes) + sum(sp.total for sp, _ in spans)
     pix = rd.empty(n, np.int64)
     own = rd.empty(n, np.int64)
     at = 0
-    for b, offset in boxes:
+    for b, offset in _drained(boxes):
         q = len(b.at)
         _write_boxes(b, pix[at : at + q], own[at : at + q], offset)
         at += q
@@ -287,12 +288,21 @@ def rasterize(
         seen[rows_own] = True
     local = np.cumsum(seen) - 1
     np.take(local, own[:at], out=own[:at], mode="clip")
-    for (sp, _), rows_own in zip(spans, span_own, strict=True):
+    for (sp, _), rows_own in _drained(list(zip(spans, span_own, strict=True))):
         end = at + sp.total
         _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
         at = end
+    del spans, span_own
     pix, own, vis = _visibility(pix, own, np.flatnonzero(seen), cs, tri, A, back, W, H, rd)
     return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd)
+
+
+def _drained(items: list):
+    """The items of ``items`` in order, each removed from the list as it is handed out (so
+    it is freed once its user drops it, not when the whole list goes)."""
+    items.reverse()
+    while items:
+        yield items.pop()
 
 
 def _scanned(clip, faces, width: int, height: int, cull_backfaces: bool, rd: Renderer):

@@ -63,6 +63,12 @@ class Tuning:
       32 k 27 and 4.7 ms, 16 k 0 and 5.1-5.5 ms, 8 k 0 and 6.8 ms. Whole frames
       (``benchmarks/light_chunk.py --frames``, which interleaves the sizes in one process,
       so one heap serves both) differ by less than their noise (+-5 %) at 512 x 512.
+    - ``trim_samples``: frames of at least this many samples (width x height x samples^2)
+      give the heap's freed memory back to the OS between their stages (``heap.trim``,
+      ``Renderer.trim``), so one stage's freed temporaries do not stay resident beside the
+      next stage's arrays: at 2048 x 2048 and 1.3 M faces the peak (VmHWM) fell from 640 to
+      about 460 MB, for 20-30 ms of a 1-1.5 s frame. Smaller frames skip it (the pool and the
+      heap's kept memory save them their page faults).
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
@@ -78,6 +84,7 @@ class Tuning:
     span_cells: int = 1 << 16
     merge_rows: int = 4096
     gathered_compose: int = 1 << 19
+    trim_samples: int = 1 << 21
     threaded_rays: int = 1 << 18
     ray_chunk: int = 1 << 17
 

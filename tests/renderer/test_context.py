@@ -4,6 +4,7 @@ is made the default only inside ``as_default``, and no tuning or memory mode cha
 from __future__ import annotations
 
 import os
+import platform
 import subprocess
 import sys
 
@@ -142,6 +143,7 @@ def test_no_memory_mode_or_tuning_changes_a_pixel(shading, samples, tables):
         span_cells=64,
         merge_rows=0,
         gathered_compose=0,
+        trim_samples=1,
     )
     poisoned = Renderer(busy, pool=BufferPool(max_bytes=64 << 20, min_bytes=KB), poison=True)
     other = scene.with_overrides({"render.shading": "phong", "image.samples": 1})
@@ -150,3 +152,39 @@ def test_no_memory_mode_or_tuning_changes_a_pixel(shading, samples, tables):
         image = render(scene, mesh, renderer=renderer)
         assert np.array_equal(image.rgb, plain.rgb) and np.array_equal(image.mask, plain.mask)
     assert plain.mask.sum() > 1000
+
+
+def test_only_a_big_frame_trims_the_heap_after_rasterizing_and_before_composing(monkeypatch):
+    from meshlight.renderer import context
+
+    calls = []
+    monkeypatch.setattr(context, "trim", lambda: calls.append(1))
+    scene = _scene("gouraud", 2)  # 96 x 80 at 2 x 2 samples: 30 720 samples
+    for at_least, trims in ((30_721, 0), (30_720, 2)):
+        calls.clear()
+        render(scene, renderer=Renderer(Tuning(trim_samples=at_least)))
+        assert len(calls) == trims
+
+
+GLIBC = sys.platform.startswith("linux") and platform.libc_ver()[0] == "glibc"
+
+
+@pytest.mark.skipif(not GLIBC, reason="malloc_trim is glibc's")
+def test_trim_gives_the_holes_of_freed_arrays_back_to_the_os():
+    # 512 arrays of 64 kB (below glibc's smallest mmap threshold: in the heap), every other
+    # one freed: 16 MB of holes between live arrays, resident until trim gives them back
+    code = (
+        "import numpy as np\n"
+        "from meshlight.renderer.heap import trim\n"
+        "def rss():\n"
+        "    with open('/proc/self/status') as f:\n"
+        "        return next(int(s.split()[1]) for s in f if s.startswith('VmRSS:'))\n"
+        "held = [np.ones(8 << 10) for _ in range(512)]\n"
+        "del held[::2]\n"
+        "before = rss()\n"
+        "released = trim()\n"
+        "print(released, before - rss())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    released, freed_kb = out.stdout.split()
+    assert released == "True" and int(freed_kb) > 12 << 10
