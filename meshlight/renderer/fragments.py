@@ -121,9 +121,10 @@ class Fragments:
                 np.reciprocal(inv, out=inv)
             for i, q in enumerate(flat):
                 plane(q, v)
-                if inv is not None:
-                    v *= inv
-                out[i, sl] = v
+                if inv is None:
+                    out[i, sl] = v
+                else:  # the product in float64, rounded to dtype as it is stored
+                    np.multiply(v, inv, out=out[i, sl])
 
         step = rd.tuning.pixel_chunk
         chunks = [slice(s, min(s + step, P)) for s in range(0, P, step)]

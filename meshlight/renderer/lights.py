@@ -39,8 +39,8 @@ on the column-major arrays the shaders pass.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, replace
-from functools import cached_property
+from dataclasses import dataclass, fields, replace
+from functools import cached_property, lru_cache
 from types import MappingProxyType
 
 import numpy as np
@@ -276,10 +276,38 @@ def eye_space_lights(lights: Sequence[Light], view: np.ndarray) -> EyeLights:
     the full matrix, the spot direction (and an area light's normal and up) by its upper
     3x3; "eye" lights are taken as they are. An area light becomes one light per stratum
     (see the module doc), its colours divided among them.
+
+    Scene lights are frozen tables: the result for the same lights and view (a stream of
+    frames of one scene) is made once and shared (``_shared_eye_lights``), its arrays
+    read-only.
     """
     view = np.asarray(view, dtype=np.float64)
     if view.shape != (4, 4) or not np.isfinite(view).all():
         raise MeshlightError(f"eye_space_lights: view must be a finite (4, 4) matrix, got {view}")
+    lights = tuple(lights)
+    try:
+        key = hash(lights)
+    except TypeError:  # (not scene tables)
+        key = None
+    if key is None:
+        return _eye_space_lights(lights, view)
+    return _shared_eye_lights(lights, view.tobytes())
+
+
+@lru_cache(maxsize=16)
+def _shared_eye_lights(lights: tuple[Light, ...], view: bytes) -> EyeLights:
+    """``_eye_space_lights`` of hashable lights and a view's bytes, kept for the next
+    frames, every array read-only (so no caller can change what the others see)."""
+    out = _eye_space_lights(lights, np.frombuffer(view).reshape(4, 4))
+    for f in fields(out):
+        a = getattr(out, f.name)
+        if isinstance(a, np.ndarray):
+            a.flags.writeable = False
+    return out
+
+
+def _eye_space_lights(lights: tuple[Light, ...], view: np.ndarray) -> EyeLights:
+    """``eye_space_lights``, made afresh (view a finite (4, 4) matrix)."""
     n = len(lights)
     pos = np.array([li.position for li in lights], dtype=np.float64).reshape(n, 4)
     spot = np.array([li.spot_direction for li in lights], dtype=np.float64).reshape(n, 3)

@@ -330,8 +330,10 @@ def _scanned(clip, faces, width: int, height: int, cull_backfaces: bool, rd: Ren
     # in cache) run in a few threads when there are many (NumPy releases the GIL)
     t = cs.tris.shape[1]
     n_ranges = max(1, -(-t // rd.tuning.triangle_range))
-    cuts = np.linspace(0, t, n_ranges + 1).astype(np.int64).tolist()
-    ranges = list(zip(cuts[:-1], cuts[1:], strict=True))
+    ranges = [(0, t)]
+    if n_ranges > 1:
+        cuts = np.linspace(0, t, n_ranges + 1).astype(np.int64).tolist()
+        ranges = list(zip(cuts[:-1], cuts[1:], strict=True))
 
     def work(r):
         return _raster_range(cs, r[0], r[1], cull_backfaces, W, H, rd)

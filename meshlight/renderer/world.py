@@ -28,9 +28,12 @@ from ..transforms import singular
 from .raycast import RayScene
 
 IDENTITY = np.eye(4)
+IDENTITY.flags.writeable = False  # (every object placed as it is shares it)
 
 
 def _model_matrix(model, name: str) -> np.ndarray:
+    if model is IDENTITY:
+        return IDENTITY
     m = np.asarray(model, dtype=np.float64)
     if m.shape != (4, 4):
         raise MeshlightError(f"{name}: the model matrix must be 4 x 4, got shape {m.shape}")
@@ -54,7 +57,7 @@ class WorldObject:
     a ``name`` for messages (default: the mesh's)."""
 
     mesh: Mesh
-    model: np.ndarray = field(default_factory=lambda: IDENTITY.copy())
+    model: np.ndarray = field(default_factory=lambda: IDENTITY)
     material: Material | None = None
     back_material: Material | None = None
     name: str = ""
@@ -79,7 +82,7 @@ class WorldObject:
     @property
     def is_identity(self) -> bool:
         """Whether the model is the identity (the object is placed as it is)."""
-        return bool(np.array_equal(self.model, IDENTITY))
+        return self.model is IDENTITY or bool(np.array_equal(self.model, IDENTITY))
 
     @cached_property
     def normal_matrix(self) -> np.ndarray:
