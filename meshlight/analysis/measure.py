@@ -3,8 +3,8 @@ study's row kinds name (``study_spec.ROW_FUNCTIONS``).
 
 Each is ``function(task: dict, deadline) -> values`` (``runner.run_task`` makes the row
 record around it; ``deadline.check()`` between stages raises when the row passes its time
-limit). ``values`` is a flat dict of the row's columns (``rows.py``); the PNG bytes of the
-row's images may come back under ``"_images"`` (name -> bytes).
+limit). ``values`` is a flat dict of the row's columns (``rows.py``); the row's images may
+come back under ``"_images"`` (name -> uint8 pixels, which the driver writes as PNG).
 
 - ``render_row``: the real row. prepare_mesh (``repeats`` times, each timed; the rows of one
   mesh, which follow each other, share it) -> render (``repeats`` times; per-stage median
@@ -23,7 +23,6 @@ row's images may come back under ``"_images"`` (name -> bytes).
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import math
 import statistics
@@ -178,33 +177,34 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
 
 
 #: the latest rows' metrics and images by what they are computed from: (digest of the
-#: image's colours and coverage and of the viewing numbers, the reference, (metrics, PNGs)).
+#: image's colours and coverage and of the viewing numbers, the reference, (metrics,
+#: 8-bit images)).
 #: About half the default study's rows render an image another row of the same level
 #: rendered (flat shading does not read the normals weighting; a refinement that splits
 #: nothing leaves the mesh as it was): their metrics are the same function of the same
 #: arrays. A level's rows (24) are kept.
-_COMPARED: list[tuple[bytes, Any, tuple[dict[str, Any], dict[str, bytes]]]] = []
+_COMPARED: list[tuple[bytes, Any, tuple[dict[str, Any], dict[str, np.ndarray]]]] = []
 _KEEP_COMPARED = 24
 
 
 def _compared(image, reference, arrays, scene, ppd: float, images: bool):
-    """(metrics, PNG bytes of the image and its band map if ``images``, else {}):
+    """(metrics, the 8-bit image and band map if ``images``, else {}):
     ``metrics.compare_with_band_map`` and ``_row_images``, computed again only for an image
     (or reference) none of the latest rows had."""
     from .metrics import compare_with_band_map
 
     key = digest(image.rgb, image.mask)
     key += repr((float(ppd), scene.image.samples, scene.image.width, images)).encode()
-    for k, ref, (metrics, pngs) in _COMPARED:
+    for k, ref, (metrics, pixels) in _COMPARED:
         if k == key and ref is reference:
-            return dict(metrics), dict(pngs)
+            return dict(metrics), dict(pixels)
     metrics, bands = compare_with_band_map(
         image, reference, scene, ppd=ppd, silhouette=_silhouette, arrays=arrays
     )
-    pngs = _row_images(image, bands) if images else {}
-    _COMPARED.append((key, reference, (metrics, pngs)))
+    pixels = _row_images(image, bands) if images else {}
+    _COMPARED.append((key, reference, (metrics, pixels)))
     del _COMPARED[:-_KEEP_COMPARED]
-    return dict(metrics), dict(pngs)
+    return dict(metrics), dict(pixels)
 
 
 #: the latest prepared mesh: (its key, (mesh, the timings of each of its preparations)).
@@ -400,20 +400,13 @@ def _radius(scene) -> float:
     return math.nan
 
 
-def _row_images(image, bands: np.ndarray) -> dict[str, bytes]:
-    """PNG bytes of the rendered image and of its band map (H, W): |K * D| / mean(Y_exact
-    over M) (``metrics.compare_with_band_map``)."""
-    from PIL import Image as PILImage
+def _row_images(image, bands: np.ndarray) -> dict[str, np.ndarray]:
+    """8-bit pixels (``runner.to_8bit``) of the rendered image and of its band map (H, W):
+    |K * D| / mean(Y_exact over M) (``metrics.compare_with_band_map``) over
+    ``BAND_MAP_FULL_SCALE``."""
+    from .runner import to_8bit
 
-    out = {}
-    for name, arr in (
-        ("image", np.clip(image.rgb, 0, 1)),
-        ("bands", np.clip(bands / BAND_MAP_FULL_SCALE, 0, 1)),
-    ):
-        buf = io.BytesIO()
-        PILImage.fromarray(np.round(arr * 255).astype(np.uint8)).save(buf, format="PNG")
-        out[name] = buf.getvalue()
-    return out
+    return {"image": to_8bit(image.rgb), "bands": to_8bit(bands / BAND_MAP_FULL_SCALE)}
 
 
 def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:

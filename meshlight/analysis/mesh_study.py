@@ -312,20 +312,12 @@ def heat(x: np.ndarray) -> np.ndarray:
     return np.clip(3.0 * x[..., None] - np.array([0.0, 1.0, 2.0]), 0.0, 1.0)
 
 
-def _images(image, reference, with_reference: bool) -> dict[str, bytes]:
-    import io
-
-    from PIL import Image as PILImage
-
-    arrays = {"image": np.clip(image.rgb, 0, 1), "error": heat(error_map(image, reference))}
+def _images(image, reference, with_reference: bool) -> dict[str, np.ndarray]:
+    """8-bit pixels (``runner.to_8bit``) of the image, its error map and the reference."""
+    images = {"image": image.rgb, "error": heat(error_map(image, reference))}
     if with_reference:
-        arrays["reference"] = np.clip(reference.rgb, 0, 1)
-    out = {}
-    for name, arr in arrays.items():
-        buf = io.BytesIO()
-        PILImage.fromarray(np.round(arr * 255).astype(np.uint8)).save(buf, format="PNG")
-        out[name] = buf.getvalue()
-    return out
+        images["reference"] = reference.rgb
+    return {name: runner.to_8bit(values) for name, values in images.items()}
 
 
 # ---- the study type -------------------------------------------------------------------------

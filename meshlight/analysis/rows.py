@@ -5,8 +5,9 @@ A row has two forms:
 
 - ``RowRecord``: what a worker returns and ``rows/<id>.json`` stores: ``id``, ``index``, the
   axis ``params``, ``status`` ("ok" | "error" | "timeout"), ``error``, the measured
-  ``values`` and where it ran (``wall_s``, ``host``, ``pid``); ``images`` (PNG bytes) travel
-  with it to the driver, which writes them to ``images/``.
+  ``values`` and where it ran (``wall_s``, ``host``, ``pid``); ``images`` (name -> uint8
+  pixels, ``runner.to_8bit``) travel with it to the driver, which writes them as PNG to
+  ``images/``.
 - a table row, ``RowRecord.flat()``: one flat dict of id, index, status, error, the params,
   the values and the run columns. results.csv / results.json hold these, and the queries
   below, the recommendation, the charts and the report read them.
@@ -23,11 +24,14 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..vocabulary import SHADINGS
 from . import axes as _axes
 from .axes import FREE_PREFIX
+
+if TYPE_CHECKING:
+    import numpy as np
 
 STAGES = ("build", "normals", "rasterize", "shade")
 #: metric name -> column of analysis.metrics.compare's flat dict
@@ -113,7 +117,7 @@ class RowRecord:
     wall_s: float | None = None
     host: str | None = None
     pid: int | None = None
-    images: dict[str, bytes] = field(default_factory=dict, repr=False, compare=False)
+    images: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:

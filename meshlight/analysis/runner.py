@@ -17,6 +17,9 @@ A spec is any object with ``name``, ``source``, ``timeout_s``, ``to_dict()`` and
 row tasks with ``id``, ``index``, ``params`` and ``to_dict()``, a plain dict holding
 ``row_fn`` (the ``package.module:function`` that measures the row, ``fn(task, deadline) ->
 values``) and ``timeout_s``. ``run_task`` (in the worker) calls it and makes the row record.
+A row's images come back as 8-bit pixels (``to_8bit``) and the driver encodes them as PNG
+(``png_bytes``) while the worker measures the next row: the encoding (about 4 ms an image)
+was a tenth of a study row's time in the worker.
 A row is recomputed by ``resume`` only when it has no successful record (missing, or
 recorded as failed); a row that raises or passes its time limit is recorded with its error
 and the study goes on.
@@ -38,6 +41,8 @@ from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..errors import MeshlightError
 from ..files import atomic_write_bytes
@@ -289,13 +294,30 @@ def clear(out_dir: str | Path) -> None:
 
 
 # ---- the row files --------------------------------------------------------------------------
+def to_8bit(values: np.ndarray) -> np.ndarray:
+    """uint8 pixels (the shape of ``values``) of values in [0, 1] (clamped), rounded half to
+    even: round(clip(v, 0, 1) * 255)."""
+    pixels = np.clip(values, 0.0, 1.0)
+    pixels *= 255.0
+    return np.rint(pixels, out=pixels).astype(np.uint8)
+
+
+def png_bytes(pixels: np.ndarray) -> bytes:
+    """PNG of uint8 pixels (H, W) grey or (H, W, 3) RGB (Pillow's defaults)."""
+    from PIL import Image as PILImage
+
+    buf = io.BytesIO()
+    PILImage.fromarray(pixels).save(buf, format="PNG")
+    return buf.getvalue()
+
+
 def write_row(out: Path, record: RowRecord) -> None:
-    """Write one row record (and its images) atomically into the study folder."""
+    """Write one row record (and its images, as PNG) atomically into the study folder."""
     if record.images:
         (out / "images").mkdir(exist_ok=True)
-        for name, data in record.images.items():
+        for name, pixels in record.images.items():
             suffix = "" if name == "image" else f"-{name}"
-            atomic_write_bytes(out / "images" / f"{record.id}{suffix}.png", data)
+            atomic_write_bytes(out / "images" / f"{record.id}{suffix}.png", png_bytes(pixels))
     (out / "rows").mkdir(exist_ok=True)
     atomic_write_bytes(out / "rows" / f"{record.id}.json", dumps(record.to_dict()).encode())
 

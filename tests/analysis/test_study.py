@@ -6,6 +6,7 @@ import csv
 import json
 import math
 
+import numpy as np
 import pytest
 
 from meshlight.analysis.measure import sphere_counts
@@ -455,7 +456,9 @@ def test_rows_share_preparations_and_comparisons_and_keep_their_values(tmp_path,
         assert values == {
             k: v for k, v in shared[t["id"]].values.items() if not k.startswith("time_")
         }
-        assert record.images == shared[t["id"]].images
+        images, before = record.images, shared[t["id"]].images
+        assert images.keys() == before.keys()
+        assert all(np.array_equal(images[k], before[k]) for k in images)
         assert all(record.values[f"time_{s}"] > 0 for s in ("build", "rasterize", "shade"))
     assert len(calls) == 2 * len(tasks)  # repeats = 2 preparations a row without the memo
     calls.clear()
