@@ -42,6 +42,7 @@ class BufferPool:
         self.min_bytes = min_bytes
         self._lock = threading.Lock()
         self._buffers: list[np.ndarray] = []  # flat uint8, least recently used first
+        self._sizes: list[int] = []  # their sizes in bytes, in the same order
         # the count of a buffer only the list refers to, as ``_free`` sees it (2 on CPython
         # 3.11: the list's and the argument's), measured rather than assumed, and checked to
         # grow by one for each further reference
@@ -67,25 +68,31 @@ class BufferPool:
         nbytes = math.prod(shape) * dtype.itemsize
         if not (self.recycles and self.min_bytes <= nbytes <= self.max_bytes // 4):
             return np.empty(shape, dtype)
+        top = nbytes + nbytes // 4 + 4096
         with self._lock:
+            # the smallest free buffer that fits, the least recently used of equal ones; the
+            # sizes are searched first (a list of ints: a frame's 150 requests over 60
+            # buffers cost 3.5 ms when every buffer's size and count were read)
             best, best_size = -1, 0
-            for i in range(len(self._buffers)):  # (no loop variable may refer to a buffer)
-                size = self._buffers[i].nbytes
-                fits = nbytes <= size <= nbytes + nbytes // 4 + 4096
-                if fits and (best < 0 or size < best_size) and self._free(i):
+            fits = [i for i, size in enumerate(self._sizes) if nbytes <= size <= top]
+            for i in fits:  # (no loop variable may refer to a buffer)
+                size = self._sizes[i]
+                if (best < 0 or size < best_size) and self._free(i):
                     best, best_size = i, size
             if best < 0:
                 buf = np.empty(-(-nbytes // 4096) * 4096, np.uint8)
                 self._make_room(buf.nbytes)
             else:
                 buf = self._buffers.pop(best)
+                self._sizes.pop(best)
             self._buffers.append(buf)
+            self._sizes.append(buf.nbytes)
             return buf[:nbytes].view(dtype).reshape(shape)
 
     def _make_room(self, nbytes: int) -> None:
         """Forget buffers (idle ones first, least recently used first) until ``nbytes``
         more fit under ``max_bytes``."""
-        total = sum(b.nbytes for b in self._buffers) + nbytes
+        total = sum(self._sizes) + nbytes
         if total <= self.max_bytes:
             return
         n = len(self._buffers)
@@ -94,16 +101,18 @@ class BufferPool:
         for i in idle + [i for i in range(n) if i not in set(idle)]:
             if total <= self.max_bytes:
                 break
-            total -= self._buffers[i].nbytes
+            total -= self._sizes[i]
             drop.add(i)
         self._buffers[:] = [b for i, b in enumerate(self._buffers) if i not in drop]
+        self._sizes[:] = [s for i, s in enumerate(self._sizes) if i not in drop]
 
     def held_bytes(self) -> int:
         """Bytes of the buffers the pool refers to (in use or idle)."""
         with self._lock:
-            return sum(b.nbytes for b in self._buffers)
+            return sum(self._sizes)
 
     def clear(self) -> None:
         """Forget every buffer (in-use ones stay with their owners)."""
         with self._lock:
             self._buffers.clear()
+            self._sizes.clear()

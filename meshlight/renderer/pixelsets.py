@@ -1,10 +1,12 @@
 """A set of pixels of a big image with constant-time membership and rank (``PixelSet``): for
-lookups of a few pixels of a big map without a pass over all of it.
+lookups of a few pixels of a big map without a per-pixel table of the map.
 
 The set is a bitmap of 64-pixel words (an image of n pixels: n / 64 words, 1/8 byte a pixel)
 with the running count of members before each word, so a pixel's rank (the members below
 it) is a word's count plus the population count of its lower bits: two gathers and a few
-integer operations per query, whatever the image's size.
+integer operations per query, whatever the image's size. Making the set flags its pixels in
+a byte per pixel of the image, packed into the bitmap at once (a pass over n bytes: 0.3 ms
+for 4 M pixels, cheaper than sorting the 175 k pixels a map's lookups ask for).
 
 Memory: every array of a query's or a set's size comes from ``empty`` (``np.empty`` by
 default; a ``Renderer``'s pooled ``empty`` in the shadow maps' lookups, where fresh arrays
@@ -24,33 +26,49 @@ Empty = Callable[..., np.ndarray]
 class PixelSet:
     """The distinct pixels ``members`` (k,) int64 flat indices, ascending, of an image of
     ``n`` pixels (flat indices 0 .. n - 1; queries may also ask for n itself: the end of the
-    image); arrays from ``empty``."""
+    image), held as the bitmap ``words`` (n // 64 + 1,) uint64 (pixel p: bit p & 63 of word
+    p >> 6) with ``before`` (n // 64 + 1,) int64 the members below each word; made by
+    ``of`` or ``ranked``; arrays from ``empty``."""
 
-    def __init__(self, members: np.ndarray, n: int, empty: Empty = np.empty) -> None:
+    def __init__(
+        self, words: np.ndarray, before: np.ndarray, members: np.ndarray, empty: Empty = np.empty
+    ) -> None:
         self.members = members
+        self._words = words
+        self._before = before
         self._empty = empty
-        self._words = _words(members, n, empty)
-        counts = empty(len(self._words), np.int64)
-        np.copyto(counts, np.bitwise_count(self._words))
-        self._before = np.cumsum(counts, out=empty(len(counts), np.int64))
-        self._before -= counts  # members below each word
 
     @classmethod
     def of(cls, pixels: np.ndarray, n: int, empty: Empty = np.empty) -> PixelSet:
         """The set of ``pixels`` (any order, repeats allowed) in an image of ``n`` pixels."""
-        p = np.asarray(pixels).reshape(-1)
-        # int32 for images below 2^31 pixels: sorted in a third less time than int64
-        q = empty(len(p), np.int32 if n <= np.iinfo(np.int32).max else np.int64)
-        np.copyto(q, p, casting="unsafe")
-        q.sort()  # (in place: np.sort's copy and sort)
-        if len(q):
-            keep = empty(len(q), bool)
-            keep[0] = True
-            np.not_equal(q[1:], q[:-1], out=keep[1:])
-            q = np.compress(keep, q, out=empty(int(np.count_nonzero(keep)), q.dtype))
-        members = empty(len(q), np.int64)
-        np.copyto(members, q)
-        return cls(members, n, empty)
+        return cls.ranked(pixels, n, empty)[0]
+
+    @classmethod
+    def ranked(
+        cls, pixels: np.ndarray, n: int, empty: Empty = np.empty
+    ) -> tuple[PixelSet, np.ndarray]:
+        """(the set of ``pixels`` (k,) int64, any order, repeats allowed, in an image of
+        ``n`` pixels; (k,) int64 each pixel's rank in it, its row of ``members``).
+
+        No sort: a flag per pixel of the image (n bytes, from ``empty``: zeroed, set at the
+        pixels, packed into the bitmap) and the members written at their ranks, so about
+        k + n / 8 operations (a 2048 x 2048 map's 175 k lookups: 1.1 ms, 3.6 ms sorted)."""
+        p = np.asarray(pixels, dtype=np.int64).reshape(-1)
+        flags = empty(64 * (n // 64 + 1), bool)
+        flags.fill(False)
+        flags[p] = True
+        # little bit order: flag 8 j + i is bit i of byte j, so bit p & 63 of word p >> 6
+        # once the bytes are read as little-endian words (a view where that is native)
+        words = np.packbits(flags, bitorder="little").view("<u8").astype(np.uint64, copy=False)
+        counts = empty(len(words), np.int64)
+        np.copyto(counts, np.bitwise_count(words))
+        before = np.cumsum(counts, out=empty(len(counts), np.int64))
+        k = int(before[-1])
+        before -= counts
+        rank = _rank(words, before, p, empty)
+        members = empty(k, np.int64)
+        members[rank] = p  # (every member is one of the pixels: each written by all of them)
+        return cls(words, before, members, empty), rank
 
     def contains(self, p: np.ndarray) -> np.ndarray:
         """(q,) bool: whether each of pixels p (q,) int64 is a member."""
@@ -62,31 +80,21 @@ class PixelSet:
     def rank(self, p: np.ndarray) -> np.ndarray:
         """(q,) int64: the members below each of pixels p (q,) int64 (a member's row in
         ``members``)."""
-        empty, k = self._empty, len(p)
-        word = np.right_shift(p, 6, out=empty(k, np.int64))
-        # (mode "clip": the words asked for exist; it gathers without a buffer)
-        w = np.take(self._words, word, out=empty(k, np.uint64), mode="clip")
-        low = np.bitwise_and(p, 63, out=empty(k, np.int64)).view(np.uint64)
-        np.left_shift(np.uint64(1), low, out=low)
-        low -= np.uint64(1)
-        w &= low
-        out = empty(k, np.int64)
-        np.copyto(out, np.bitwise_count(w, out=empty(k, np.uint8)))
-        out += np.take(self._before, word, out=empty(k, np.int64), mode="clip")
-        return out
+        return _rank(self._words, self._before, p, self._empty)
 
 
-def _words(members: np.ndarray, n: int, empty: Empty = np.empty) -> np.ndarray:
-    """(n // 64 + 1,) uint64: the bitmap of ``members`` (k,) int64, ascending and distinct."""
-    k = len(members)
-    word = np.right_shift(members, 6, out=empty(k, np.int64))
-    bits = np.bitwise_and(members, 63, out=empty(k, np.int64)).view(np.uint64)
-    np.left_shift(np.uint64(1), bits, out=bits)
-    words = empty(n // 64 + 1, np.uint64)
-    words.fill(0)
-    if k:
-        # members are ascending and distinct: each word's bits are one run, OR-ed by it
-        starts = np.flatnonzero(word[1:] != word[:-1]) + 1
-        starts = np.concatenate([[0], starts])
-        words[word[starts]] = np.bitwise_or.reduceat(bits, starts)
-    return words
+def _rank(words: np.ndarray, before: np.ndarray, p: np.ndarray, empty: Empty) -> np.ndarray:
+    """(q,) int64: the set bits of bitmap ``words`` below each of pixels p (q,) int64, with
+    ``before`` the set bits below each word."""
+    k = len(p)
+    word = np.right_shift(p, 6, out=empty(k, np.int64))
+    # (mode "clip": the words asked for exist; it gathers without a buffer)
+    w = np.take(words, word, out=empty(k, np.uint64), mode="clip")
+    low = np.bitwise_and(p, 63, out=empty(k, np.int64)).view(np.uint64)
+    np.left_shift(np.uint64(1), low, out=low)
+    low -= np.uint64(1)
+    w &= low
+    out = empty(k, np.int64)
+    np.copyto(out, np.bitwise_count(w, out=empty(k, np.uint8)))
+    out += np.take(before, word, out=empty(k, np.int64), mode="clip")
+    return out

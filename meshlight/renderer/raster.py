@@ -532,7 +532,8 @@ def _raster_range(
     A = np.take(A, tri)
     back = A < 0
     if back.any():  # make every kept triangle counter-clockwise: swap corners 1 and 2
-        XY[1, back], XY[2, back] = XY[2, back], XY[1, back].copy()
+        Z = XY.view(np.complex128)[..., 0]  # (x, y pairs as one: 1-D masks are fast)
+        _swap_where(Z[1], Z[2], back)
         A = np.abs(A)
     # pixel bounding box (k, 2) of the candidate centres, (column, row) pairs, clamped to
     # the image; small: less than _SMALL pixels across (at most _SMALL x _SMALL centres)
@@ -726,8 +727,8 @@ def _spans(sel, XY, bmin, bmax, W, H, rd: Renderer) -> list[_Spans]:
     sc *= -ONE  # -sc, the divisor
     np.putmask(sc, sc == 0.0, -(2.0**-40))
     col = rd.iota(n)
-    a = np.argmin(sc, axis=0) * n + col
-    c = np.argmax(sc, axis=0) * n + col
+    a = _first_extreme(sc, np.less) * n + col
+    c = _first_extreme(sc, np.greater) * n + col
     b = 3 * n + 3 * col - a - c  # (the three flat indices of a column sum to 3 n + 3 col)
     setup = rd.empty((11, n))
     for i, (q, k) in enumerate(((e0, a), (dx, a), (sc, a), (e0, b), (dx, b), (sc, b), (e0, c))):
@@ -755,6 +756,16 @@ def _spans(sel, XY, bmin, bmax, W, H, rd: Renderer) -> list[_Spans]:
                 g = slice(c0, min(c0 + per, s1))
                 out.append(_span_pass(g, r0, min(band, ph - r0), tri, W, rd))
     return out
+
+
+def _first_extreme(rows: np.ndarray, better) -> np.ndarray:
+    """(n,) intp: argmin (``better`` np.less) or argmax (np.greater) of rows (3, n) along
+    axis 0, the first of equal ones as NumPy's; three times faster than its axis-0 reduction
+    (which runs three values at a time)."""
+    r0, r1, r2 = rows
+    one = better(r1, r0)
+    best = np.where(one, r1, r0)
+    return np.where(better(r2, best), 2, one.astype(np.intp))
 
 
 def _expand_spans(start, own, counts, pix_out, own_out, offset: int = 0) -> None:
@@ -855,8 +866,16 @@ def _ccw(cs: _Corners, tri, back) -> np.ndarray:
     else:
         T = cs.tris[:, tri]
     if back.any():
-        T[1, back], T[2, back] = T[2, back], T[1, back].copy()
+        _swap_where(T[1], T[2], back)
     return T
+
+
+def _swap_where(a: np.ndarray, b: np.ndarray, where: np.ndarray) -> None:
+    """Swap the entries of a and b (the same shape, in place) where ``where`` (bool,
+    broadcast to them): 5-10x faster than swapping boolean-indexed copies."""
+    a_or_b = np.where(where, b, a)
+    np.copyto(b, a, where=where)
+    np.copyto(a, a_or_b)
 
 
 def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd: Renderer):
@@ -963,7 +982,7 @@ def _fragments(
         )
     if back.any():  # back to the original corner order
         for q in (persp, iw, T):
-            q[1, ..., back], q[2, ..., back] = q[2, ..., back], q[1, ..., back].copy()
+            _swap_where(q[1], q[2], back)
     face = orig if cs.face is None else cs.face[orig]
     if clip_rows.size:  # corners of clipped triangles: barycentrics in the original face
         M = cs.clip_bary[pos[clip_rows]]  # (c, 3 new corners, 3 original corners)

@@ -96,13 +96,13 @@ class DepthMap:
         bit), so a lookup costs what its texels cost, not what the map's millions do. Its
         arrays are the renderer's pooled memory (``rd.empty``)."""
         size, rd = self.size, self.rd
-        want = PixelSet.of(texels, size * size, rd.empty)
+        want, rank = PixelSet.ranked(texels, size * size, rd.empty)
         slot, frags = rasterize_in(self.clip, self.faces, size, size, want, False, renderer=rd)
         stored = rd.empty(len(want.members))  # one per distinct texel (no map-sized table)
         stored.fill(1.0)
         if len(frags.pixels):
             stored[slot] = self._quantised(frags)
-        return np.take(stored, want.rank(texels), out=rd.empty(len(texels)), mode="clip")
+        return np.take(stored, rank, out=rd.empty(len(texels)), mode="clip")
 
     @property
     def rd(self) -> Renderer:
