@@ -23,8 +23,9 @@ VBO upload and glReadPixels included); its peak resident memory (VmHWM) after th
 after the mesh alone.
 
 Run: .venv/bin/python benchmarks/vs_mesa.py [--repeats 9] [--quick] [--no-level8] [--strict]
-[--no-memory | --memory-only] (--quick: levels 0, 5 and one 2048 case, 5 repeats, no memory
-line; --memory-only: the memory line alone; --strict: exit 1 if a target is missed).
+[--no-memory | --memory-only] [--shading phong] (--quick: levels 0, 5 and one 2048 case, 5
+repeats, no memory line; --memory-only: the memory line alone; --shading: only that shading's
+cases, no memory line; --strict: exit 1 if a target is missed).
 """
 
 from __future__ import annotations
@@ -89,6 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strict", action="store_true", help="exit 1 if a target is missed")
     ap.add_argument("--no-memory", action="store_true", help="skip the peak memory line")
     ap.add_argument("--memory-only", action="store_true", help="only the peak memory line")
+    ap.add_argument(
+        "--shading", choices=("gouraud", "phong"), help="only this shading's cases (no memory)"
+    )
     args = ap.parse_args(argv)
     ok, why = opengl_available()
     if not ok:
@@ -103,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
         cases = [(lv, 512, "gouraud") for lv in (0, 1, 2, 3, 5, 7, *high)]
         cases += [(lv, 512, "phong") for lv in (5, 6, 7, *high)]
         cases += [(5, 2048, "gouraud"), (5, 2048, "phong")]
+    if args.shading is not None:
+        cases = [c for c in cases if c[2] == args.shading]
     print(f"Mesa: {why}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', '(default)')}")
     print(f"load {os.getloadavg()[0]:.1f}")
     if args.memory_only:
@@ -124,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
     missed = [k for k, r in results.items() if _verdict(r, _target(*k, results)).endswith("MISSED")]
-    if args.memory_only or not (args.quick or args.no_memory or args.no_level8):
+    no_memory = args.quick or args.no_memory or args.no_level8 or args.shading
+    if args.memory_only or not no_memory:
         mem = {who: _peak_memory(who, 8, 2048) for who in ("meshlight", "mesa")}
         ml, gl = (mem[w]["after_frames_kb"] / 1024 for w in ("meshlight", "mesa"))
         ok = ml <= 1.2 * gl
