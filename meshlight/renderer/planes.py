@@ -88,34 +88,59 @@ def depth_plane(Z, screen, out=None) -> np.ndarray:
     return plane
 
 
-def corner_planes(planes: np.ndarray, table: np.ndarray, rows: np.ndarray, empty) -> np.ndarray:
+def corner_planes(
+    planes: np.ndarray, table: np.ndarray, rows: np.ndarray, empty, rotation=None
+) -> np.ndarray:
     """sum_k table[:, rows[k]] planes[k]: (c, 3, T) planes of a per-corner quantity.
 
-    planes (3, 3, T) weight planes; table (c, n) channel-major (contiguous rows: 1-D gathers);
-    rows (3, T) int64 each triangle's corners as columns of the table (valid columns);
-    empty: where the arrays come from (``Renderer.empty``)."""
+    planes (3, 3, T) weight planes; table (c, n) channel-major (contiguous rows: 1-D gathers),
+    or the transpose of a C-contiguous (n, c) array (a view: whole rows are gathered, no
+    copy of the table is made); rows (3, T) int64 each triangle's corners as columns of the
+    table (valid columns); empty: where the arrays come from (``Renderer.empty``).
+    rotation: None, or R (3, 3) for a vector quantity (c = 3): the planes of R @ the vector
+    instead (the sum's planes rotated: T of them, not the vectors at P pixels).
+
+    ``_CORNER_BLOCK`` triangles at a time: a block's temporaries stay in the cache through
+    every step (a million-face frame's (3, T) arrays do not)."""
     T = planes.shape[-1]
     out = empty((len(table), 3, T))
-    g = empty(T, table.dtype)
-    tmp = empty((3, T))
-    for ch, col in enumerate(table):
-        o = out[ch]
-        for k in range(3):
-            np.take(col, rows[k], out=g, mode="clip")  # unbuffered (rows are valid)
-            np.multiply(planes[k], g, out=o if k == 0 else tmp)
-            if k:
-                o += tmp
+    b = max(1, min(T, _CORNER_BLOCK))
+    tmp = empty((3, b))
+    vec = None if rotation is None else empty((3, 3, b))
+    by_row = not table.flags.c_contiguous and table.T.flags.c_contiguous
+    # a block's corner values: whole rows (3 corners, b, c), or one column at a time (b,)
+    picked = empty((3, b, len(table)) if by_row else b, table.dtype)
+    for s0 in range(0, T, b):
+        sl = slice(s0, min(s0 + b, T))
+        n = sl.stop - s0
+        tb = tmp[:, :n]
+        sums = out[:, :, sl] if vec is None else vec[:, :, :n]
+        if by_row:  # ("clip": the rows are valid; unbuffered)
+            for k in range(3):
+                np.take(table.T, rows[k, sl], axis=0, out=picked[k, :n], mode="clip")
+        for ch, col in enumerate(table):
+            o = sums[ch]
+            for k in range(3):
+                if by_row:
+                    value = picked[k, :n, ch]
+                else:
+                    value = np.take(col, rows[k, sl], out=picked[:n], mode="clip")
+                np.multiply(planes[k, :, sl], value, out=o if k == 0 else tb)
+                if k:
+                    o += tb
+        if vec is not None:
+            _rotate(rotation, sums, out[:, :, sl], tb)
     return out
 
 
-def rotate_planes(R: np.ndarray, planes: np.ndarray, empty) -> np.ndarray:
-    """Planes (3, 3, T) of a vector's x, y, z -> those of R (3, 3) @ the vector (a rotation
-    of the planes rather than of the vectors at every pixel: T of them, not P)."""
-    out = empty(planes.shape)
-    tmp = empty(planes.shape[1:])
+_CORNER_BLOCK = 1 << 14  # triangles per block of corner_planes
+
+
+def _rotate(R: np.ndarray, planes: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
+    """out[i] = sum_j R[i, j] planes[j] (planes, out (3, 3, t); tmp (3, t) scratch), the
+    terms added in order j = 0, 1, 2."""
     for i in range(3):
         np.multiply(planes[0], R[i, 0], out=out[i])
         for j in (1, 2):
             np.multiply(planes[j], R[i, j], out=tmp)
             out[i] += tmp
-    return out

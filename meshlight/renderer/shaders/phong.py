@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..interpolate import at_pixels, weight_planes
-from ..planes import corner_planes, rotate_planes
+from ..planes import corner_planes
 from .inputs import ShadingInputs
 
 
@@ -24,9 +24,10 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
         rows = np.ascontiguousarray(mesh.normal_faces[frags.tri_face].T)
     # the normal's direction needs no division by the weights' sum (positive); the planes
     # of the world-space normals are turned into eye space (T of them, not every vertex)
-    empty = frags.renderer.empty
-    world = corner_planes(planes, np.ascontiguousarray(mesh.world_normals.T), rows, empty)
-    nrm = frags.evaluate(rotate_planes(mesh.rotation, world, empty), dtype=np.float32)
+    eye = corner_planes(
+        planes, mesh.world_normals.T, rows, frags.renderer.empty, rotation=mesh.rotation
+    )
+    nrm = frags.evaluate(eye, dtype=np.float32)
     length = np.sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2])
     nrm /= np.where(length > 0, length, 1.0)
     if inputs.light_model.two_side:
