@@ -74,7 +74,7 @@ class Fragments:
     @cached_property
     def tri_depth(self) -> np.ndarray:
         """(3, T) float64: the window-z planes (see above)."""
-        z = np.take(self.vertex_z, self.tri_corners)
+        z = self.vertex_z.take(self.tri_corners)
         depth = depth_plane(z, self.tri_screen)
         depth[:, self.clip_rows] = self.clip_depth
         return depth
@@ -137,8 +137,8 @@ class Fragments:
         pixel's is the same bit for bit in any order)."""
         return replace(
             self,
-            pixels=np.take(self.pixels, order),
-            pixel_tri=np.take(self.pixel_tri, order),
+            pixels=self.pixels.take(order),
+            pixel_tri=self.pixel_tri.take(order),
         )
 
     def regrouped(self, starts: list[int], ends: list[int]) -> Fragments:
@@ -160,11 +160,11 @@ class Fragments:
 
     @cached_property
     def pixel_face(self) -> np.ndarray:
-        return np.take(self.tri_face, self.pixel_tri)
+        return self.tri_face.take(self.pixel_tri)
 
     @cached_property
     def pixel_front(self) -> np.ndarray:
-        return ~np.take(self.tri_back, self.pixel_tri)
+        return ~self.tri_back.take(self.pixel_tri)
 
     @cached_property
     def pixel_bary(self) -> np.ndarray:

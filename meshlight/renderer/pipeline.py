@@ -264,7 +264,7 @@ def _gathered(pixels, colours, bg, n: int, rd: Renderer) -> np.ndarray:
     palette[P, 3] = 0.0
     rgba = rd.empty((n, 4))
     # as 32-byte opaque items (np.void): a plain copy per row ("clip": rows are valid)
-    np.take(_rows(palette), row, out=_rows(rgba), mode="clip")
+    _rows(palette).take(row, out=_rows(rgba), mode="clip")
     return rgba
 
 

@@ -67,9 +67,9 @@ def plane_at(q, rows, c, r, out, scratch) -> np.ndarray:
     """The planes q (3, T) of triangles ``rows`` (P,) (valid rows of q) at columns c and rows
     r (P,): q0 + c q1 + r q2 into ``out`` (P,), in that order (every caller gets the same
     bits); ``scratch`` (P,) float64 is overwritten. Mode "clip" gathers unbuffered."""
-    np.take(q[0], rows, out=out, mode="clip")
+    q[0].take(rows, out=out, mode="clip")
     for coef, x in ((q[1], c), (q[2], r)):
-        np.take(coef, rows, out=scratch, mode="clip")
+        coef.take(rows, out=scratch, mode="clip")
         np.multiply(scratch, x, out=scratch)
         np.add(out, scratch, out=out)
     return out
@@ -117,14 +117,14 @@ def corner_planes(
         sums = out[:, :, sl] if vec is None else vec[:, :, :n]
         if by_row:  # ("clip": the rows are valid; unbuffered)
             for k in range(3):
-                np.take(table.T, rows[k, sl], axis=0, out=picked[k, :n], mode="clip")
+                table.T.take(rows[k, sl], axis=0, out=picked[k, :n], mode="clip")
         for ch, col in enumerate(table):
             o = sums[ch]
             for k in range(3):
                 if by_row:
                     value = picked[k, :n, ch]
                 else:
-                    value = np.take(col, rows[k, sl], out=picked[:n], mode="clip")
+                    value = col.take(rows[k, sl], out=picked[:n], mode="clip")
                 np.multiply(planes[k, :, sl], value, out=o if k == 0 else tb)
                 if k:
                     o += tb

@@ -286,14 +286,14 @@ def rasterize(
     span_own = [sp.own + offset for sp, offset in spans]  # rows of tri
     for rows_own in span_own:
         seen[rows_own] = True
-    local = np.cumsum(seen) - 1
-    np.take(local, own[:at], out=own[:at], mode="clip")
+    local = seen.cumsum() - 1
+    local.take(own[:at], out=own[:at], mode="clip")
     for (sp, _), rows_own in _drained(list(zip(spans, span_own, strict=True))):
         end = at + sp.total
         _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
         at = end
     del spans, span_own
-    pix, own, vis = _visibility(pix, own, np.flatnonzero(seen), cs, tri, A, back, W, H, rd)
+    pix, own, vis = _visibility(pix, own, seen.nonzero()[0], cs, tri, A, back, W, H, rd)
     return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd)
 
 
@@ -402,10 +402,10 @@ def _candidates_at(
     offsets = np.cumsum([0] + [len(d.tri) for d in done]).tolist()
     for d, off in zip(done, offsets, strict=False):
         for b in d.boxes:
-            p = np.take(b.start, b.at) + np.take(b.offsets, b.pos)
+            p = b.start.take(b.at) + b.offsets.take(b.pos)
             k = np.flatnonzero(want.contains(p))
             slot.append(want.rank(p[k]))
-            own.append(np.take(b.own, b.at[k]) + off)
+            own.append(b.own.take(b.at[k]) + off)
         for sp in d.spans:
             first = want.rank(sp.start)
             count = want.rank(sp.start + sp.counts)
@@ -413,7 +413,7 @@ def _candidates_at(
             k = np.flatnonzero(count)  # (most spans of a small triangle hold no wanted pixel)
             lo.append(first[k])
             n.append(count[k])
-            span_own.append(np.take(sp.own, k).astype(np.int64) + off)
+            span_own.append(sp.own.take(k).astype(np.int64) + off)
     if lo:  # every span's slots at once, as running sums (``_expand_spans``)
         n = _joined(n, rd)
         total = int(n.sum())
@@ -453,7 +453,7 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Rende
     def pooled(a, rows, dtype=np.int64):
         # a gather into pooled memory (fresh arrays of the candidates' size page-faulted in
         # every frame); mode "clip" (the rows are valid) gathers unbuffered
-        return np.take(a, rows, out=rd.empty(len(rows), dtype), mode="clip")
+        return a.take(rows, out=rd.empty(len(rows), dtype), mode="clip")
 
     def depth(o, s):
         """(k,) the depth values (before the key's rounding) of candidates of triangles o
@@ -466,7 +466,7 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Rende
         return d
 
     def contested():
-        at = np.take(count, slot, out=rd.empty(len(slot), np.int64))
+        at = count.take(slot, out=rd.empty(len(slot), np.int64))
         return np.flatnonzero(np.greater(at, 1, out=rd.empty(len(slot), bool)))
 
     if far:
@@ -515,7 +515,7 @@ def _raster_range(
     The corners stay as (3, k, 2) arrays of x, y pairs (whole pairs gather fastest).
     """
     T = cs.tris[:, lo:hi]
-    XY = np.take(cs.XY, T, axis=0, out=rd.empty((*T.shape, 2)), mode="clip")  # (3, t, 2)
+    XY = cs.XY.take(T, axis=0, out=rd.empty((*T.shape, 2)), mode="clip")  # (3, t, 2)
     # orientation: A > 0 <=> counter-clockwise in GL's window (y up) <=> front facing, for
     # A = (Y1 - Y0)(X2 - X0) - (X1 - X0)(Y2 - Y0) = -Im(conj(u) v), u = Z1 - Z0, v = Z2 - Z0
     # with Z = X + iY (exact: integer products below 2^53); pooled temporaries (the big
@@ -527,9 +527,9 @@ def _raster_range(
     np.conjugate(u, out=u)
     u *= v
     A = np.negative(u.imag, out=rd.empty(T.shape[1]))
-    tri = np.flatnonzero(A > 0 if cull_backfaces else A != 0)
-    XY = np.take(XY, tri, axis=1, out=rd.empty((3, len(tri), 2)), mode="clip")
-    A = np.take(A, tri)
+    tri = (A > 0 if cull_backfaces else A != 0).nonzero()[0]
+    XY = XY.take(tri, axis=1, out=rd.empty((3, len(tri), 2)), mode="clip")
+    A = A.take(tri)
     back = A < 0
     if back.any():  # make every kept triangle counter-clockwise: swap corners 1 and 2
         Z = XY.view(np.complex128)[..., 0]  # (x, y pairs as one: 1-D masks are fast)
@@ -592,7 +592,7 @@ def _scan(XY, bmin, bmax, small, ok, W, H, rd: Renderer):
     np.putmask(key, ~ok, n_shapes + 1)
     key = key.astype(np.int8)
     perm = np.argsort(key, kind="stable")  # a radix sort
-    bounds = np.cumsum(np.bincount(key, minlength=n_shapes + 2)).tolist()
+    bounds = np.bincount(key, minlength=n_shapes + 2).cumsum().tolist()
     boxes, spans = [], []
     if bounds[n_shapes - 1]:
         boxes = _small_boxes(perm[: bounds[n_shapes - 1]], bounds[:n_shapes], XY, bmin, W, rd)
@@ -609,15 +609,15 @@ def _small_boxes(order, bounds, XY, bmin, W, rd: Renderer) -> list[_BoxHits]:
     coordinates and edge functions are then integers below 2^23, which float32 holds
     exactly. Returns one ``_BoxHits`` per group."""
     s = len(order)
-    b0 = np.take(bmin, order, axis=0)  # (s, 2)
-    rel = np.take(XY, order, axis=1, out=rd.empty((3, s, 2)), mode="clip")
+    b0 = bmin.take(order, axis=0)  # (s, 2)
+    rel = XY.take(order, axis=1, out=rd.empty((3, s, 2)), mode="clip")
     rel -= b0 * ONE + HALF
     # x and y rows (2, 3, s), then the edges: edge k runs from corner k + 1 (S) to k + 2
     planar = rd.empty((3, 2, 3, s), np.float32)
     np.copyto(planar[0], rel.transpose(2, 0, 1))
     S, D = planar[1], planar[2]
-    np.take(planar[0], [1, 2, 0], axis=1, out=S, mode="clip")
-    np.take(planar[0], [2, 0, 1], axis=1, out=D, mode="clip")
+    planar[0].take([1, 2, 0], axis=1, out=S, mode="clip")
+    planar[0].take([2, 0, 1], axis=1, out=D, mode="clip")
     D -= S
     (Xa, Ya), (dx, dy) = S, D
     # the edge functions at the first centre and the top-left bias; E_k at centre (i, j) of
@@ -645,7 +645,7 @@ def _small_boxes(order, bounds, XY, bmin, W, rd: Renderer) -> list[_BoxHits]:
             if k:
                 inside &= tmp
         # (centre, triangle) pairs, centres row by row; int32 division is fast (libdivide)
-        at = np.flatnonzero(inside).astype(np.int32)
+        at = inside.ravel().nonzero()[0].astype(np.int32)
         pos = at // m
         at -= pos * m
         at += s0
@@ -656,9 +656,9 @@ def _small_boxes(order, bounds, XY, bmin, W, rd: Renderer) -> list[_BoxHits]:
 def _write_boxes(hits: _BoxHits, pix_out, own_out, offset: int) -> None:
     """Small boxes' hits -> their pixels in pix_out (q,) int64 and their triangles plus
     ``offset`` in own_out (q,) int64, written in place."""
-    np.take(hits.start, hits.at, out=pix_out, mode="clip")  # ("clip": valid rows; unbuffered)
-    pix_out += np.take(hits.offsets, hits.pos)
-    np.take(hits.own, hits.at, out=own_out, mode="clip")
+    hits.start.take(hits.at, out=pix_out, mode="clip")  # ("clip": valid rows; unbuffered)
+    pix_out += hits.offsets.take(hits.pos)
+    hits.own.take(hits.at, out=own_out, mode="clip")
     own_out += offset
 
 
@@ -682,11 +682,11 @@ def _spans(sel, XY, bmin, bmax, W, H, rd: Renderer) -> list[_Spans]:
     centres, for all triangles of a size class (box height, see _size_class) at once.
     Returns one ``_Spans`` per pass (see ``_span_pass``)."""
     n = len(sel)
-    cls = _size_class(np.take(bmax[:, 1], sel) - np.take(bmin[:, 1], sel) + 1.0)
+    cls = _size_class(bmax[:, 1].take(sel) - bmin[:, 1].take(sel) + 1.0)
     perm = np.argsort(cls, kind="stable")  # the triangles grouped by class
     order, cls = sel[perm], cls[perm]
     # per-triangle set-up in pooled blocks (it lives through all the passes)
-    lo, hi = np.take(bmin, order, axis=0), np.take(bmax, order, axis=0)
+    lo, hi = bmin.take(order, axis=0), bmax.take(order, axis=0)
     per = rd.empty((4, n))
     cmin, cols, rows, first = per
     np.copyto(cmin, lo[:, 0])
@@ -700,7 +700,7 @@ def _spans(sel, XY, bmin, bmax, W, H, rd: Renderer) -> list[_Spans]:
     np.multiply(rmin, W, out=first)
     first += cmin  # the box's first pixel
     work = rd.empty((4, 3, n))
-    XYo = np.take(XY, order, axis=1)
+    XYo = XY.take(order, axis=1)
     np.copyto(work[2], XYo[..., 0])
     np.copyto(work[3], XYo[..., 1])
     Xa, Ya, dx, dy = _edges(work[2].copy(), work[3].copy(), out=work)
@@ -732,11 +732,11 @@ def _spans(sel, XY, bmin, bmax, W, H, rd: Renderer) -> list[_Spans]:
     b = 3 * n + 3 * col - a - c  # (the three flat indices of a column sum to 3 n + 3 col)
     setup = rd.empty((11, n))
     for i, (q, k) in enumerate(((e0, a), (dx, a), (sc, a), (e0, b), (dx, b), (sc, b), (e0, c))):
-        np.take(q.reshape(-1), k, out=setup[i])
+        q.reshape(-1).take(k, out=setup[i])
     ea, sa, na, eb, sb, nb, ec = setup[:7]
     lob, hib, scc, nc = setup[7:]
-    np.take(dx.reshape(-1), c, out=scc)
-    np.take(sc.reshape(-1), c, out=nc)
+    dx.reshape(-1).take(c, out=scc)
+    sc.reshape(-1).take(c, out=nc)
     ec += nc  # edge c gives 1 + the last column: E + -sc over -sc is t + 1, exactly
     upper = nb > 0.0  # b bounds the span above: no lower bound, and 1 + its floor above
     lob.fill(0.0)
@@ -776,7 +776,7 @@ def _expand_spans(start, own, counts, pix_out, own_out, offset: int = 0) -> None
     made."""
     if len(start) == 0:
         return
-    at = np.cumsum(counts, dtype=np.int64)
+    at = counts.cumsum(dtype=np.int64)
     at -= counts  # where each span starts in the output
     pix_out.fill(1)
     jump = np.empty_like(start)
@@ -785,12 +785,12 @@ def _expand_spans(start, own, counts, pix_out, own_out, offset: int = 0) -> None
     jump[1:] -= counts[:-1]
     jump[1:] += 1
     pix_out[at] = jump
-    np.cumsum(pix_out, out=pix_out)
+    pix_out.cumsum(out=pix_out)
     own_out.fill(0)
     jump[0] = own[0] + offset
     np.subtract(own[1:], own[:-1], out=jump[1:])
     own_out[at] = jump
-    np.cumsum(own_out, out=own_out)
+    own_out.cumsum(out=own_out)
 
 
 def _class_groups(cls: np.ndarray, merge_rows: int):
@@ -848,13 +848,13 @@ def _span_pass(g: slice, r0, ph, tri: _SpanSetup, W, rd: Renderer) -> _Spans:
     counts, start = rd.empty((2, g.stop - g.start, ph))  # triangle by triangle
     np.copyto(counts, hi.T)
     np.copyto(start, t.T)
-    keep = np.flatnonzero(counts > 0.0)
-    counts = np.take(counts, keep).astype(np.int32)
-    start = np.take(start, keep).astype(np.int64)
+    keep = (counts > 0.0).ravel().nonzero()[0]
+    counts = counts.take(keep).astype(np.int32)
+    start = start.take(keep).astype(np.int64)
     keep = keep.astype(np.int32)
     keep //= ph
     keep += g.start
-    return _Spans(start, np.take(own, keep).astype(np.int32), counts, int(counts.sum()))
+    return _Spans(start, own.take(keep).astype(np.int32), counts, int(counts.sum()))
 
 
 def _ccw(cs: _Corners, tri, back) -> np.ndarray:
@@ -862,7 +862,7 @@ def _ccw(cs: _Corners, tri, back) -> np.ndarray:
     and 2 swapped."""
     rows = cs.tris.T  # usually the faces (m, 3) themselves: whole rows gather fastest
     if rows.flags.c_contiguous:
-        T = np.ascontiguousarray(np.take(rows, tri, axis=0).T)
+        T = np.ascontiguousarray(rows.take(tri, axis=0).T)
     else:
         T = cs.tris[:, tri]
     if back.any():
@@ -897,7 +897,7 @@ def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd:
         occupied[pix] = True
         if np.count_nonzero(occupied) == len(pix):
             return pix, local, vis  # every pixel has one candidate
-    own = np.take(vis, local)  # the candidates' ranks
+    own = vis.take(local)  # the candidates' ranks
     planes_of_all = []
 
     def depth(sel):
@@ -905,7 +905,7 @@ def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd:
             T = _ccw(cs, tri, back)
             screen = screen_planes([cs.X[t] for t in T], [cs.Y[t] for t in T], A)
             planes_of_all.append(depth_plane([cs.Z[t] for t in T], screen))
-        planes = np.take(planes_of_all[0], own[sel], axis=1)
+        planes = planes_of_all[0].take(own[sel], axis=1)
         p = pix[sel]
         r = np.floor((p + 0.5) * (1.0 / W))
         c = p - r * W
@@ -919,7 +919,7 @@ def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd:
         if np.count_nonzero(occupied) == len(pix):
             return (pix, *_rows_of(own, len(tri), rd))
     count = np.bincount(pix, minlength=H * W)
-    multi = np.flatnonzero(np.take(count, pix) > 1)
+    multi = np.flatnonzero(count.take(pix) > 1)
     d = depth(multi)
     np.maximum(d, 0.0, out=d)
     key = d.astype(np.int64)
@@ -929,7 +929,7 @@ def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd:
     p = pix[multi]
     np.minimum.at(zbuf, p, key)
     win = np.ones(len(pix), dtype=bool)
-    win[multi[np.take(zbuf, p) != key]] = False
+    win[multi[zbuf.take(p) != key]] = False
     return (pix[win], *_rows_of(own[win], len(tri), rd))
 
 
@@ -938,9 +938,9 @@ def _rows_of(own, t: int, rd: Renderer):
     vis, vis (v,) the triangles that occur, ascending)."""
     seen = np.zeros(t, dtype=bool)
     seen[own] = True
-    local = np.cumsum(seen) - 1
-    rows = np.take(local, own, out=rd.empty(len(own), np.int64), mode="clip")
-    return rows, np.flatnonzero(seen)
+    local = seen.cumsum() - 1
+    rows = local.take(own, out=rd.empty(len(own), np.int64), mode="clip")
+    return rows, seen.nonzero()[0]
 
 
 def _fragments(
@@ -956,14 +956,14 @@ def _fragments(
     # time (little temporary memory)
     n = len(vis)
     persp = rd.empty((3, 3, n))
-    iw = np.take(cs.IW, T, out=rd.empty(T.shape), mode="clip")
+    iw = cs.IW.take(T, out=rd.empty(T.shape), mode="clip")
     step = rd.tuning.triangle_range
     for s0 in range(0, n, step):
         sl = slice(s0, s0 + step)
         Tc = T[:, sl]
         # the screen planes, written where the perspective ones go, then weighted there
         screen = persp[:, :, sl]
-        XY = np.take(cs.XY, Tc, axis=0)  # (3, t, 2)
+        XY = cs.XY.take(Tc, axis=0)  # (3, t, 2)
         screen_planes(XY[..., 0], XY[..., 1], A[sl], out=screen)
         screen *= iw[:, None, sl]
     clip_rows = np.zeros(0, dtype=np.int64)

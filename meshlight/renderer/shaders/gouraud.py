@@ -54,7 +54,7 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
                 continue
             used = np.zeros(n, dtype=bool)
             used[c] = True
-            idx = np.flatnonzero(used)
+            idx = used.nonzero()[0]
             nrm = mesh.normals_at(idx)
             if sign < 0:
                 nrm = -nrm
