@@ -70,12 +70,20 @@ def dog_response(f: np.ndarray, sigma_c_px: float) -> np.ndarray:
 
 def dog_filter(d: np.ndarray, sigma_c_px: float) -> np.ndarray:
     """K * d for the normalised DoG of centre ``sigma_c_px`` pixels; d (H, W) float64."""
-    from scipy.ndimage import gaussian_filter
-
     s = as_positive(sigma_c_px, "sigma_c_px")
     d = np.asarray(d, dtype=np.float64)
-    centre = gaussian_filter(d, s, mode="constant", cval=0.0, truncate=TRUNCATE)
-    surround = gaussian_filter(d, SURROUND_RATIO * s, mode="constant", cval=0.0, truncate=TRUNCATE)
+    return _difference(_blur(d, s), _blur(d, SURROUND_RATIO * s))
+
+
+def _blur(d: np.ndarray, sigma: float) -> np.ndarray:
+    """G(sigma) * d, zero outside the image."""
+    from scipy.ndimage import gaussian_filter
+
+    return gaussian_filter(d, sigma, mode="constant", cval=0.0, truncate=TRUNCATE)
+
+
+def _difference(centre: np.ndarray, surround: np.ndarray) -> np.ndarray:
+    """The normalised DoG from its two blurs (into ``centre``)."""
     centre -= surround
     centre *= DOG_GAIN
     return centre
@@ -86,16 +94,24 @@ FILTER_THREADS = min(4, os.cpu_count() or 1)
 
 
 def dog_filters(d: np.ndarray, sigmas_px: list[float]) -> list[np.ndarray]:
-    """[:func:`dog_filter` (d, s) for s in sigmas_px], the sizes in up to ``FILTER_THREADS``
-    threads, the largest first: scipy's filters release the GIL, and the large sizes'
-    kernels (171 taps for the 21 px surround of 7.08' at 60 ppd) make these filterings
-    the largest part of a study row. Bit for bit the filterings one by one."""
+    """[:func:`dog_filter` (d, s) for s in sigmas_px], the blurs in up to ``FILTER_THREADS``
+    threads: scipy's filters release the GIL, and the large sizes' kernels (171 taps for the
+    21 px surround of 7.08' at 60 ppd) make these filterings the largest part of a study
+    row. Each centre and each surround is a task, the widest first (a blur costs about its
+    kernel's width), so the threads finish together: the widest DoG's two blurs are half the
+    work of the default four sizes, its widest alone two fifths. Bit for bit the filterings
+    one by one."""
     if FILTER_THREADS <= 1 or len(sigmas_px) <= 1:
         return [dog_filter(d, s) for s in sigmas_px]
-    order = sorted(range(len(sigmas_px)), key=lambda i: -sigmas_px[i])
-    done = _filter_pool().map(lambda i: dog_filter(d, sigmas_px[i]), order)
-    by_index = dict(zip(order, done, strict=True))
-    return [by_index[i] for i in range(len(sigmas_px))]
+    centres = [as_positive(s, "sigma_c_px") for s in sigmas_px]
+    surrounds = {SURROUND_RATIO * s for s in centres}
+    d = np.asarray(d, dtype=np.float64)
+    blurs = sorted({*centres, *surrounds}, reverse=True)
+    done = dict(zip(blurs, _filter_pool().map(lambda s: _blur(d, s), blurs), strict=True))
+    return [
+        _difference(done[s].copy() if s in surrounds else done[s], done[SURROUND_RATIO * s])
+        for s in centres
+    ]
 
 
 @cache
