@@ -87,14 +87,14 @@ def stage_table():
         ("light window (transform)", shadowmap, "_light_window", None),
         ("texels under the points", shadowmap, "_texels", None),
         (depth, shadowmap.DepthMap, "depth", None),
-        ("set of texels", PixelSet, "of", depth),
+        ("set of texels, lookups' ranks", PixelSet, "ranked", depth),
         (inside, shadowmap, "rasterize_in", None),
         ("light-view scan", raster, "_scanned", inside),
         ("candidates at the texels", raster, "_candidates_at", None),
         ("nearest triangle (GL_LESS)", raster, "_nearest_at", None),
         ("winners' planes", raster, "_fragments", inside),
         ("offset, quantised depth", shadowmap.DepthMap, "_quantised", None),
-        ("texel ranks of the lookups", PixelSet, "rank", depth),
+        ("texel ranks of the spans", PixelSet, "rank", depth),
     ]
 
 
