@@ -398,28 +398,35 @@ def _candidates_at(
     triangles, concatenated). A span start .. start + counts - 1 holds the slots
     rank(start) .. rank(start + counts) - 1: no other pixel of it is enumerated."""
     slot, own = [], []
-    lo, n, span_own = [], [], []
     offsets = np.cumsum([0] + [len(d.tri) for d in done]).tolist()
+    spans = [(sp, off) for d, off in zip(done, offsets, strict=False) for sp in d.spans]
     for d, off in zip(done, offsets, strict=False):
         for b in d.boxes:
             p = b.start.take(b.at) + b.offsets.take(b.pos)
             k = np.flatnonzero(want.contains(p))
             slot.append(want.rank(p[k]))
             own.append(b.own.take(b.at[k]) + off)
-        for sp in d.spans:
-            first = want.rank(sp.start)
-            count = want.rank(sp.start + sp.counts)
-            count -= first
-            k = np.flatnonzero(count)  # (most spans of a small triangle hold no wanted pixel)
-            lo.append(first[k])
-            n.append(count[k])
-            span_own.append(sp.own.take(k).astype(np.int64) + off)
-    if lo:  # every span's slots at once, as running sums (``_expand_spans``)
-        n = _joined(n, rd)
+    if spans:  # every span's ends ranked in one call, its slots as running sums
+        s = sum(len(sp.start) for sp, _ in spans)
+        ends = rd.empty(2 * s, np.int64)  # the spans' first pixels, then their ends
+        span_own = rd.empty(s, np.int64)
+        at = 0
+        for sp, off in spans:
+            q = slice(at, at + len(sp.start))
+            ends[q] = sp.start
+            np.add(sp.start, sp.counts, out=ends[s + at : s + q.stop])
+            np.add(sp.own, off, out=span_own[q])
+            at = q.stop
+        ranks = want.rank(ends)
+        count = np.subtract(ranks[s:], ranks[:s], out=ends[s:])
+        k = np.flatnonzero(count)  # (most spans of a small triangle hold no wanted pixel)
+        n = count.take(k, out=rd.empty(len(k), np.int64), mode="clip")
         total = int(n.sum())
         slot.append(rd.empty(total, np.int64))
         own.append(rd.empty(total, np.int64))
-        _expand_spans(_joined(lo, rd), _joined(span_own, rd), n, slot[-1], own[-1])
+        lo = ranks.take(k, out=rd.empty(len(k), np.int64), mode="clip")
+        span_own = span_own.take(k, out=rd.empty(len(k), np.int64), mode="clip")
+        _expand_spans(lo, span_own, n, slot[-1], own[-1])
     return _joined(slot, rd), _joined(own, rd)
 
 
@@ -446,8 +453,6 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Rende
         return slot, own
     far = bool((cs.Z > 1.0 - 1e-6).any())
     count = np.bincount(slot, minlength=len(wanted))
-    if not far and (count <= 1).all():
-        return slot, own
     seen = np.zeros(len(tri), dtype=bool)
 
     def pooled(a, rows, dtype=np.int64):
@@ -466,13 +471,15 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Rende
         return d
 
     def contested():
-        at = count.take(slot, out=rd.empty(len(slot), np.int64))
+        at = count.take(slot, out=rd.empty(len(slot), np.int64), mode="clip")
         return np.flatnonzero(np.greater(at, 1, out=rd.empty(len(slot), bool)))
 
     if far:
         seen[own] = True
     else:
         multi = contested()
+        if len(multi) == 0:
+            return slot, own  # every pixel has one candidate
         own_multi = pooled(own, multi)
         seen[own_multi] = True  # only the contested pixels' triangles need a depth
     rows = np.flatnonzero(seen)
