@@ -141,18 +141,6 @@ class Fragments:
             pixel_tri=self.pixel_tri.take(order),
         )
 
-    def regrouped(self, starts: list[int], ends: list[int]) -> Fragments:
-        """``reordered`` by runs: the covered pixels starts[i] .. ends[i] of this order, run
-        after run (the runs a partition of them). Each per-pixel array is copied a run at a
-        time (a copy of contiguous blocks, no gather): the cheap way for a few runs. Into
-        pooled memory: fresh arrays of a frame's pixels would be faulted in page by page."""
-
-        def runs(a: np.ndarray) -> np.ndarray:
-            out = self.renderer.empty(len(a), a.dtype)
-            return np.concatenate([a[s:e] for s, e in zip(starts, ends, strict=True)], out=out)
-
-        return replace(self, pixels=runs(self.pixels), pixel_tri=runs(self.pixel_tri))
-
     @cached_property
     def persp_denominator(self) -> np.ndarray:
         """(3, T): the plane sum_k tri_persp[k] (positive over each triangle)."""

@@ -21,6 +21,7 @@ before calling (one-sided lighting lights back faces with +n, as OpenGL does).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -96,7 +97,6 @@ def light(
     k = len(p)
     if visibility is not None:
         visibility = _visibility(visibility, k, len(lights), dt)
-    runs = _runs(material, k)
     phong = reflection == "phong"
 
     # column-major: one contiguous column per channel. Pooled memory (``empty``) is mapped
@@ -109,13 +109,20 @@ def light(
 
     # the points lit block by block on views of the points and of the output (the equation
     # is elementwise, so a point's colour is the same bit for bit in any block or run): a
-    # light's geometry once per block, its material terms once per run inside it. Blocks
-    # keep the temporaries small: a whole frame's come as fresh pages each call
+    # light's geometry once per block, its material terms once per block. Blocks keep the
+    # temporaries small: a whole frame's come as fresh pages each call
     # (Tuning.light_chunk). Each EyeLight is made once, not once a block.
     lights = list(lights)
-    terms = _terms(runs, lights, light_model, dt.type)
     step = max(1, k if chunk is None else chunk)
-    for block, pieces in _pieces([r for r, _ in runs], terms, k, step):
+    if isinstance(material, MaterialRuns):
+        runs = material.resolved(k)  # (checked even when there are no points)
+        blocks = (
+            _RunTerms.of(runs, lights, light_model, dt.type).blocks(k, step, empty) if k else []
+        )
+    else:
+        terms = _terms_of(_material(material, k), lights, light_model, dt.type)
+        blocks = _pieces(terms, k, step)
+    for block, pieces in blocks:
         # checked block by block: no (k, 3) boolean temporaries (fresh pages each call)
         if not (_finite(p[block]) and _finite(nrm[block])):
             raise MeshlightError("light: points_eye / normals_eye contain NaN or inf")
@@ -148,18 +155,13 @@ def _finite(a: np.ndarray) -> bool:
     return bool(np.isfinite(a).all())
 
 
-def _pieces(runs: list[slice], terms: list[_Terms], k: int, step: int):
-    """The k points in blocks of ``step`` (the last may be shorter), each with the parts of
-    the ``runs`` (slices of the points, in order, with their ``terms``) inside it:
-    [(block, [(slice of the block's points, their terms), ...]), ...]."""
-    blocks = [(slice(a, min(a + step, k)), []) for a in range(0, k, step)]
-    for run, t in zip(runs, terms, strict=True):
-        for i in range(run.start // step, (run.stop - 1) // step + 1):
-            block, pieces = blocks[i]
-            lo, hi = max(run.start, block.start), min(run.stop, block.stop)
-            whole = lo == run.start and hi == run.stop
-            cut = slice(lo - block.start, hi - block.start)
-            pieces.append((cut, t if whole else t.part(lo - run.start, hi - lo)))
+def _pieces(terms: _Terms, k: int, step: int):
+    """The k points of one run (its ``terms``) in blocks of ``step`` (the last may be
+    shorter): [(block, [(slice of the block's points, their terms)]), ...]."""
+    blocks = []
+    for a in range(0, k, step):
+        n = min(step, k - a)
+        blocks.append((slice(a, a + n), [(slice(0, n), terms if n == k else terms.part(a, n))]))
     return blocks
 
 
@@ -181,12 +183,13 @@ def _viewer(surface: Surface, local_viewer: bool, phong: bool):
 class _Terms:
     """A material's terms as the equation adds them to its points, each a triple of
     channels (scalars of the points' float type, or (k,) columns of it): ``base`` the
-    emission plus the scene ambient term, ``lights`` per light (ambient, diffuse, specular;
-    specular None where it is 0: no specular term at all), and ``shininess`` (a float, or
-    (k,) float64 one per point)."""
+    emission plus the scene ambient term, ``lights`` per light (ambient, diffuse, specular,
+    where): specular None where it is 0 (no specular term at all), where (k,) bool the
+    points that have a specular term when only some do (None: all), and ``shininess`` (a
+    float, or (k,) one per point)."""
 
     base: list
-    lights: list[tuple[list, list, list | None]]
+    lights: list[tuple[list, list, list | None, np.ndarray | None]]
     shininess: float | np.ndarray
 
     def part(self, start: int, n: int) -> _Terms:
@@ -202,44 +205,193 @@ class _Terms:
 
         return _Terms(
             base=cut3(self.base),
-            lights=[tuple(cut3(t) for t in li) for li in self.lights],
+            lights=[(cut3(a), cut3(d), cut3(s), cut(w)) for a, d, s, w in self.lights],
             shininess=cut(self.shininess),
         )
 
 
-def _terms(runs, lights, light_model: LightModel, t) -> list[_Terms]:
-    """The ``_Terms`` of each run's material (``_runs``) in the float type ``t``. Runs of
-    uniform materials are done together, each product once for all of them as (runs, 3)
-    tables (a product and a rounding per material either way, the same values: a run costs
-    a few small array operations fewer)."""
-    ms = [m for _, m in runs]
-    if len(ms) == 1 or not all(isinstance(m, SurfaceMaterial) and m.uniform for m in ms):
-        return [_terms_of(m, lights, light_model, t) for m in ms]
-    tables = {name: np.array([getattr(m, name) for m in ms]) for name in TERMS}
+@dataclass(frozen=True, eq=False)
+class _RunTerms:
+    """The terms of k points in r runs of uniform materials (``MaterialRuns``), as the
+    kernel's blocks take them. Their C = 3 + 9 L + 1 columns: the base (3), per light the
+    ambient, diffuse and specular products (3 each), rounded to the float type once per
+    material, and the shininess (``_material_terms``).
+
+    ``table`` (D, C) the columns per material, ``specular`` (D, L) bool whether it has
+    light i's specular term at all, ``shininess`` (D,) float64; ``rows`` (r,) each run's
+    material; ``scalars`` (C,) a column's value where every material with points has the
+    same (a scalar of the float type; the shininess a float), else None; ``varying``
+    (v, r) the distinct other columns run by run, ``row`` (C,) each column's row of it;
+    ``has_specular`` (L,) which materials with points have light i's specular term:
+    "all", "some" or "none"; ``ends`` (r,) int64 where each run ends and ``counts`` (r,)
+    its points; ``merged``: whether a block of several runs is lit as one piece (float32
+    points, or one shininess: see ``blocks``)."""
+
+    table: np.ndarray
+    specular: np.ndarray
+    shininess: np.ndarray
+    rows: np.ndarray
+    scalars: list
+    varying: np.ndarray
+    row: list[int]
+    has_specular: list[str]
+    ends: np.ndarray
+    counts: np.ndarray
+    merged: bool
+
+    @classmethod
+    def of(cls, runs, lights, light_model: LightModel, t) -> _RunTerms:
+        """Of ``MaterialRuns.resolved`` runs (surfaces, rows, counts) of k > 0 points, lit
+        by ``lights`` in ``light_model``, in the float type t."""
+        surfaces, rows, counts = runs
+        colours = tuple(
+            (tuple(li.ambient.tolist()), tuple(li.diffuse.tolist()), tuple(li.specular.tolist()))
+            for li in lights
+        )
+        ambient = tuple(float(x) for x in light_model.ambient[:3])
+        table, specular, shininess = _material_terms(surfaces, colours, ambient, t)
+        used = np.bincount(rows, weights=counts, minlength=len(surfaces)) > 0
+        first = int(np.argmax(used))  # the first material with points
+        # compared bit for bit (as unsigned integers: -0.0 is not 0.0 here)
+        bits = table[used].view(f"u{table.itemsize}")
+        shared = (bits == bits[:1]).all(axis=0)
+        # a column the materials share: a scalar of the float type (the shininess a float)
+        scalars = [
+            x if same else None for x, same in zip(list(table[first]), shared.tolist(), strict=True)
+        ]
+        one = bool(shared[-1])
+        if one:
+            scalars[-1] = float(shininess[first])
+        # the other columns, those equal in every material with points once (two lights of
+        # one diffuse colour: one column of d_m d_i for both)
+        vary = np.flatnonzero(~shared)
+        _, first_of, row_of = np.unique(
+            bits[:, vary], axis=1, return_index=True, return_inverse=True
+        )
+        row = [-1] * len(scalars)
+        for c, j in zip(vary.tolist(), np.ravel(row_of).tolist(), strict=True):
+            row[c] = j
+        varying = np.ascontiguousarray(np.take(table[:, vary[first_of]], rows, axis=0).T)
+        has_specular = [
+            "all" if x.all() else "some" if x.any() else "none" for x in specular[used].T
+        ]
+        return cls(
+            table,
+            specular,
+            shininess,
+            rows,
+            scalars,
+            varying,
+            row,
+            has_specular,
+            np.cumsum(counts),
+            counts,
+            one or t is np.float32,
+        )
+
+    def blocks(self, k: int, step: int, empty):
+        """The k points in blocks of ``step`` as ``_pieces`` gives them (made as the kernel
+        takes them, so one block's columns are released before the next's are made): a
+        block inside one run one piece of its scalars; a block of several runs one piece,
+        its terms scalars where the runs share them and columns of each run's values over
+        its points where they differ (the same values as the runs': every point gets the
+        same operations), in memory from ``empty``. With float64 points and shininesses
+        that differ, a piece per run instead: NumPy's float64 power by a scalar exponent
+        has code of its own for some exponents (2, 0.5, ...), so an exponent per point
+        might round otherwise."""
+        starts = self.ends - self.counts
+        edges = np.arange(0, k + step, step).clip(max=k)
+        first = np.searchsorted(self.ends, edges[:-1], side="right").tolist()
+        last = np.searchsorted(starts, edges[1:], side="left").tolist()
+        for a, b, i0, i1 in zip(edges[:-1].tolist(), edges[1:].tolist(), first, last, strict=True):
+            lo = np.maximum(starts[i0:i1], a)
+            lengths = np.minimum(self.ends[i0:i1], b) - lo
+            if i1 - i0 == 1 or not self.merged:
+                pieces = [
+                    (slice(s - a, s - a + n), self._run(i))
+                    for i, s, n in zip(range(i0, i1), lo.tolist(), lengths.tolist(), strict=True)
+                    if n
+                ]
+            else:
+                pieces = [(slice(0, b - a), self._block(i0, i1, lengths, empty))]
+            yield slice(a, b), pieces
+
+    def _run(self, i: int) -> _Terms:
+        """The terms of run i, scalars."""
+        m = int(self.rows[i])
+        v = self.table[m]
+        lights = []
+        for n, j in enumerate(range(3, len(v) - 1, 9)):
+            spe = list(v[j + 6 : j + 9]) if self.specular[m, n] else None
+            lights.append((list(v[j : j + 3]), list(v[j + 3 : j + 6]), spe, None))
+        return _Terms(list(v[:3]), lights, float(self.shininess[m]))
+
+    def _block(self, i0: int, i1: int, lengths: np.ndarray, empty) -> _Terms:
+        """The terms of a block of the runs i0 .. i1 - 1, of ``lengths`` points there."""
+        columns = self.varying
+        if len(columns):
+            columns = _over_runs(columns[:, i0:i1], lengths, empty)
+        cols = [columns[j] if x is None else x for x, j in zip(self.scalars, self.row, strict=True)]
+        lights = []
+        for i, j in enumerate(range(3, len(cols) - 1, 9)):
+            where = spe = None
+            if self.has_specular[i] == "some":
+                has = np.take(self.specular[:, i], self.rows[i0:i1])
+                where = _over_runs(has[None], lengths, empty)[0]
+            if self.has_specular[i] != "none":
+                spe = cols[j + 6 : j + 9]
+            lights.append((cols[j : j + 3], cols[j + 3 : j + 6], spe, where))
+        return _Terms(cols[:3], lights, cols[-1])
+
+
+SLICED_RUNS = 128
+"""Runs in a block of the lighting kernel up to which ``_over_runs`` writes their values
+run by run (a slice assignment of about 1 us each); more are gathered by each point's run
+(about 4 ns a point and value)."""
+
+
+@functools.lru_cache(maxsize=64)
+def _material_terms(
+    surfaces: tuple[SurfaceMaterial, ...], colours: tuple, ambient: tuple, t
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``_RunTerms`` columns of the uniform ``surfaces`` (D,) lit by lights of colours
+    ``colours`` ((ambient, diffuse, specular) RGB per light) under the scene ambient
+    ``ambient``: (D, C) of the float type t, whether each has each light's specular
+    term (D, L) bool, and the shininess (D,) float64; made once per palette and lights."""
+    tables, shininess = _surface_tables(surfaces)
     a_m = tables["ambient"]
-    base = (tables["emission"] + a_m * np.asarray(light_model.ambient[:3])).astype(t)
-    per_light = []
-    for li in lights:
-        spe = tables["specular"] * li.specular
-        per_light.append(
-            (
-                (a_m * li.ambient).astype(t),
-                (tables["diffuse"] * li.diffuse).astype(t),
-                spe.astype(t),
-                spe.any(axis=1),
-            )
-        )
-    return [
-        _Terms(
-            base=list(base[r]),
-            lights=[
-                (list(a[r]), list(d[r]), list(s[r]) if any_s[r] else None)
-                for a, d, s, any_s in per_light
-            ],
-            shininess=float(m.shininess),
-        )
-        for r, m in enumerate(ms)
-    ]
+    columns = [tables["emission"] + a_m * np.asarray(ambient)]
+    specular = []
+    for amb, dif, spe in colours:
+        s = tables["specular"] * np.asarray(spe)
+        columns += [a_m * np.asarray(amb), tables["diffuse"] * np.asarray(dif), s]
+        specular.append(s.any(axis=1))
+    columns.append(shininess[:, None])
+    table = np.concatenate(columns, axis=1).astype(t)
+    has = np.array(specular, dtype=bool).reshape(len(colours), len(surfaces)).T
+    for x in (table, has):
+        x.flags.writeable = False
+    return table, has, shininess
+
+
+def _over_runs(values: np.ndarray, lengths: np.ndarray, empty) -> np.ndarray:
+    """(v, n) each run's values ``values`` (v, p) over its points, ``lengths`` (p,) of them
+    (n in all), in memory from ``empty``: np.repeat's result, without its fresh memory (a
+    page fault per 4 kB, every block)."""
+    n = int(lengths.sum())
+    out = empty((len(values), n), values.dtype)
+    if len(lengths) <= SLICED_RUNS:
+        ends = np.cumsum(lengths).tolist()
+        for i, (e, m) in enumerate(zip(ends, lengths.tolist(), strict=True)):
+            out[:, e - m : e] = values[:, i : i + 1]
+        return out
+    some = lengths > 0
+    run = empty(n, np.intp)  # each point's run: 1 where a run starts, summed
+    run.fill(0)
+    run[np.cumsum(lengths[some])[:-1]] = 1
+    np.cumsum(run, out=run)
+    np.take(values[:, some], run, axis=1, out=out, mode="clip")
+    return out
 
 
 def _terms_of(m: SurfaceMaterial | MaterialIndex, lights, light_model: LightModel, t) -> _Terms:
@@ -259,6 +411,7 @@ def _terms_of(m: SurfaceMaterial | MaterialIndex, lights, light_model: LightMode
                 _channels(a_m * li.ambient, t, index),
                 _channels(d_m * li.diffuse, t, index),
                 _channels(spe, t, index) if bool(spe.any()) else None,
+                None,
             )
         )
     return _Terms(base, per_light, shininess)
@@ -301,7 +454,7 @@ def _light_block(
         if seen is not None:
             n_dot_l *= seen
         for r, terms in pieces:
-            amb, dif, spe = terms.lights[i]
+            amb, dif, spe, where = terms.lights[i]
             f = None if factor is None else factor[r]
             spec = None
             if spe is not None:
@@ -320,7 +473,11 @@ def _light_block(
                     o += f * amb[ch]
                 o += nl * dif[ch]
                 if spec is not None:
-                    secondary[r, ch] += spec * spe[ch]
+                    s = secondary[r, ch]
+                    if where is None:
+                        s += spec * spe[ch]
+                    else:  # only the points whose material has the term
+                        np.add(s, spec * spe[ch], out=s, where=where)
 
 
 def _visibility(visibility, k: int, n_lights: int, dt) -> np.ndarray:
@@ -336,16 +493,13 @@ def _visibility(visibility, k: int, n_lights: int, dt) -> np.ndarray:
     return vis
 
 
-def _runs(
-    material: Material | SurfaceMaterial | MaterialIndex | MaterialRuns, k: int
-) -> list[tuple[slice, SurfaceMaterial | MaterialIndex]]:
-    """The k points as runs (a slice of them, its material): one run of all of them in a
-    ``Material``, a ``SurfaceMaterial`` or a ``MaterialIndex`` (checked against k), or the
-    runs of a ``MaterialRuns``."""
+def _material(
+    material: Material | SurfaceMaterial | MaterialIndex, k: int
+) -> SurfaceMaterial | MaterialIndex:
+    """The one material of k points (a ``SurfaceMaterial`` of a scene ``Material``), its
+    shapes checked against k."""
     if isinstance(material, Material):
-        return [(slice(0, k), SurfaceMaterial.of(material))]
-    if isinstance(material, MaterialRuns):
-        return material.runs(k)
+        return SurfaceMaterial.of(material)
     if isinstance(material, MaterialIndex):
         d = len(material.shininess)
         shapes = [
@@ -356,11 +510,11 @@ def _runs(
                 f"light: a MaterialIndex of {k} points needs index ({k},) and (D, 3) tables, "
                 f"got {material.index.shape} and {shapes}"
             )
-        return [(slice(0, k), material)]
+        return material
     if not isinstance(material, SurfaceMaterial):
         raise MeshlightError(
-            "light: material must be a Material, a SurfaceMaterial or MaterialRuns, got "
-            f"{type(material).__name__}"
+            "light: material must be a Material, a SurfaceMaterial, a MaterialIndex or "
+            f"MaterialRuns, got {type(material).__name__}"
         )
     for name in ("ambient", "diffuse", "specular", "emission", "shininess"):
         a = getattr(material, name)
@@ -370,7 +524,20 @@ def _runs(
                 f"light: material.{name} must have shape {want[0]} or {want[1]} for {k} "
                 f"points, got {a.shape}"
             )
-    return [(slice(0, k), material)]
+    return material
+
+
+@functools.lru_cache(maxsize=64)
+def _surface_tables(
+    surfaces: tuple[SurfaceMaterial, ...],
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The uniform ``surfaces`` (D,) as a (D, 3) table per colour term and their shininess
+    (D,), read-only; made once per palette (its surfaces are made once per material)."""
+    tables = {name: np.array([getattr(m, name) for m in surfaces]) for name in TERMS}
+    shininess = np.array([float(m.shininess) for m in surfaces])
+    for x in (*tables.values(), shininess):
+        x.flags.writeable = False
+    return tables, shininess
 
 
 def _channels(x: np.ndarray, t, index: np.ndarray | None) -> list:

@@ -501,10 +501,10 @@ def power_inplace(x: np.ndarray, exponent) -> None:
     """x <- x ** exponent for x >= 0, exponent >= 0 a float or (k,) one per element of x
     (float32: exp(e log x), NumPy's float32 power is ~50x slower; relative error ~ e * 1e-7,
     below float32 colour resolution). 0 ** 0 is 1, as GL's spot and specular powers take it.
-    Results below 1e-15 (float32) or 1e-150 (float64) become 0: invisible, and denormals in
-    later products would make the matrix products ~50x slower."""
+    Results below 1e-15 (float32) or 1e-150 (float64) become 0 (``_flush_tiny``): invisible,
+    and denormals in later products would make the matrix products ~50x slower."""
     if not isinstance(exponent, float | int):
-        _power_per_element(x, np.asarray(exponent, dtype=np.float64))
+        _power_per_element(x, np.asarray(exponent))
         return
     if exponent == 0.0:
         x.fill(1.0)
@@ -514,11 +514,9 @@ def power_inplace(x: np.ndarray, exponent) -> None:
             np.log(x, out=x)
         x *= np.float32(exponent)
         np.exp(x, out=x)
-        tiny = 1e-15
     else:
         np.power(x, exponent, out=x)
-        tiny = 1e-150
-    np.putmask(x, x < tiny, 0.0)
+    _flush_tiny(x)
 
 
 def _power_per_element(x: np.ndarray, exponent: np.ndarray) -> None:
@@ -526,11 +524,21 @@ def _power_per_element(x: np.ndarray, exponent: np.ndarray) -> None:
     if x.dtype == np.float32:
         with np.errstate(divide="ignore", invalid="ignore"):
             np.log(x, out=x)
-            x *= exponent.astype(np.float32)
+            x *= exponent.astype(np.float32, copy=False)
         np.exp(x, out=x)
-        tiny = 1e-15
     else:
-        np.power(x, exponent, out=x)
-        tiny = 1e-150
-    np.putmask(x, x < tiny, 0.0)
-    np.putmask(x, exponent == 0.0, 1.0)  # (float32: log 0 * 0 was NaN there)
+        np.power(x, exponent.astype(np.float64, copy=False), out=x)
+    _flush_tiny(x)
+    if not exponent.all():  # (float32: log 0 * 0 was NaN there)
+        np.putmask(x, exponent == 0.0, 1.0)
+
+
+def _flush_tiny(x: np.ndarray) -> None:
+    """Powers below 1e-15 (float32) or 1e-150 (float64) set to +0. Float32 ones come from
+    exp (never -0.0, NaN stays NaN), so a product with the mask x >= 1e-15 gives the same
+    bits as a putmask at a sixth of its cost; float64 ones from np.power may be -0.0
+    (0 ** 3 of a -0.0 base), which only the putmask makes +0."""
+    if x.dtype == np.float32:
+        np.multiply(x, x >= 1e-15, out=x)
+    else:
+        np.putmask(x, x < 1e-150, 0.0)

@@ -126,32 +126,37 @@ class MaterialIndex:
 @dataclass(frozen=True, eq=False)
 class MaterialRuns:
     """k points in runs of one material each, in order: ``counts`` (r,) int how many points
-    each run has (they add up to k; a run may be empty) and ``materials`` (r,) the run's
-    material, a ``Material`` or a uniform ``SurfaceMaterial``. (``ShadingInputs.by_material``
-    orders the pixels so; the lighting kernel lights each run on views of the points, with
-    its material's terms as scalars.)"""
+    each run has (they add up to k; a run may be empty), ``materials`` (D,) the materials,
+    each a ``Material`` or a uniform ``SurfaceMaterial``, and ``rows`` (r,) int each run's
+    row of them (None: run i is in ``materials[i]``, r = D). Runs may repeat a material in
+    any order: the rasterizer's order of pixels comes so (``ShadingInputs.by_material``);
+    the lighting kernel lights each block of points at once, the terms that differ between
+    its runs repeated run by run (no gather, no per-point material arrays)."""
 
     materials: tuple[Material | SurfaceMaterial, ...]
     counts: np.ndarray
+    rows: np.ndarray | None = None
 
-    def runs(self, k: int) -> list[tuple[slice, SurfaceMaterial]]:
-        """(slice of the k points, its ``SurfaceMaterial``) for every run that is not empty;
-        an error when the counts do not add up to k."""
-        counts = np.asarray(self.counts)
-        if len(counts) != len(self.materials) or int(counts.sum()) != k:
+    def resolved(self, k: int) -> tuple[tuple[SurfaceMaterial, ...], np.ndarray, np.ndarray]:
+        """(the materials as ``SurfaceMaterial`` (D,), ``rows`` (r,) intp, ``counts`` (r,)
+        int64) of runs covering the k points; an error when the counts do not add up to k,
+        a row is not one of the materials' or a material is not uniform."""
+        counts = np.asarray(self.counts, dtype=np.int64)
+        d = len(self.materials)
+        rows = np.arange(d) if self.rows is None else np.asarray(self.rows, dtype=np.intp)
+        if len(counts) != len(rows) or int(counts.sum()) != k or (counts < 0).any():
             raise MeshlightError(
                 f"MaterialRuns: {len(counts)} runs of {int(counts.sum())} points in "
-                f"{len(self.materials)} materials do not cover the {k} points"
+                f"{len(rows)} rows of materials do not cover the {k} points"
             )
-        out = []
-        ends = np.cumsum(counts).tolist()
-        for m, end, n in zip(self.materials, ends, counts.tolist(), strict=True):
-            if n:
-                surface = SurfaceMaterial.of(m) if isinstance(m, Material) else m
-                if not surface.uniform:
-                    raise MeshlightError("MaterialRuns: a run's material must be uniform")
-                out.append((slice(end - n, end), surface))
-        return out
+        if len(rows) and (rows.min() < 0 or rows.max() >= d):
+            raise MeshlightError(f"MaterialRuns: run rows must lie in [0, {d - 1}]")
+        surfaces = tuple(
+            SurfaceMaterial.of(m) if isinstance(m, Material) else m for m in self.materials
+        )
+        if not all(m.uniform for m in surfaces):
+            raise MeshlightError("MaterialRuns: a run's material must be uniform")
+        return surfaces, rows, counts
 
 
 # Made once per material (palette) and kept: a frame of many materials would otherwise build

@@ -122,14 +122,13 @@ def render_mesh(
         color_material=None if vertex_colors is None else scene.color_material,
         shadow=shadow,
     )
-    if scene.render.shading == "phong" and s == 1:
-        # lit a material's run of pixels at a time, in place; (supersampled, the samples'
-        # sum per pixel would be taken in another order: not bit for bit the same)
+    if scene.render.shading == "phong":
+        # the pixels' runs of one material, lit a block of runs at a time in place
         inputs = inputs.by_material()
     colours = SHADERS[scene.render.shading](inputs)
     if scene.fog is not None:
-        colours = apply_fog(colours, _fog_distance(inputs.frags, eye), scene.fog)
-    pixels = inputs.frags.pixels  # the order of the colours
+        colours = apply_fog(colours, _fog_distance(frags, eye), scene.fog)
+    pixels = frags.pixels
     t2 = time.perf_counter()
     extras = render_aovs(frags, eye, check_aovs(aovs)) if aovs else {}
     # the fragments' planes and the eye-space mesh are not needed to compose: freed first,

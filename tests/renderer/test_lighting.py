@@ -540,6 +540,16 @@ def test_per_point_materials_light_each_point_as_its_own_material(dtype, reflect
     got = light(p[order], n[order], lights, runs, lm, reflection, vis[order])
     want = light(p, n, lights, material, lm, reflection, vis)
     np.testing.assert_array_equal(got, want[order])
+    # and in their own order, as runs that repeat materials (MaterialRuns with rows), in
+    # blocks of several runs (columns of the terms that differ, a mask where only some
+    # materials have a specular term)
+    start = np.flatnonzero(np.diff(index, prepend=-1))
+    counts = np.diff(start, append=len(index))
+    assert len(start) > 100
+    runs = MaterialRuns(PALETTE, counts, index[start])
+    for chunk in (None, 1, 7, 64):
+        got = light(p, n, lights, runs, lm, reflection, vis, chunk=chunk)
+        np.testing.assert_array_equal(got, want)
     # and by each point's row of per-material tables (MaterialIndex: products per material)
     from meshlight.renderer.materials import MaterialIndex
 
@@ -597,6 +607,9 @@ def test_material_runs_must_cover_the_points():
     lights = eye_space_lights([GL_DEFAULT_LIGHT], I4)
     runs = MaterialRuns(PALETTE[:2], np.array([1, 2]))
     with pytest.raises(MeshlightError, match="MaterialRuns: 2 runs of 3 points .* the 4 points"):
+        light(p, n, lights, runs, LightModel())
+    runs = MaterialRuns(PALETTE[:2], np.array([1, 2, 1]), np.array([0, 1, 2]))
+    with pytest.raises(MeshlightError, match=r"MaterialRuns: run rows must lie in \[0, 1\]"):
         light(p, n, lights, runs, LightModel())
 
 

@@ -164,17 +164,25 @@ def test_objects_in_one_material_are_their_merged_mesh_bit_for_bit(shading):
     assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.mask, b.mask)
 
 
+@pytest.mark.parametrize("samples", [1, 2])
 @pytest.mark.parametrize("two_side", [False, True])
-def test_pixels_in_order_of_material_light_bit_for_bit_as_in_the_rasterizers(two_side, monkeypatch):
-    from meshlight.renderer.shaders import inputs
+def test_pixels_lit_in_runs_of_one_material_light_bit_for_bit_as_one_by_one(
+    two_side, samples, monkeypatch
+):
+    # Phong lights the rasterizer's runs of one material (ShadingInputs.by_material: a
+    # specular and two matte materials, so some runs have no specular term, shininesses 20
+    # and 0), blocks of several runs at a time (light_chunk 37: many of them), the same
+    # bits as each pixel with its own material's row
+    from meshlight.renderer.context import Renderer
     from meshlight.renderer.shaders.inputs import ShadingInputs
+    from meshlight.renderer.tuning import Tuning
 
     scene = _scene("phong", light_model={"two_side": two_side})
+    scene = scene.with_overrides({"image.samples": samples})
     world = build_world(scene)
-    ordered = render_world(scene, world)
-    monkeypatch.setattr(inputs, "MAX_RUNS", 0)  # the pixels sorted, not copied run by run
-    sorted_pixels = render_world(scene, world)
+    runs = render_world(scene, world)
+    small = render_world(scene, world, renderer=Renderer(Tuning(light_chunk=37), poison=True))
     monkeypatch.setattr(ShadingInputs, "by_material", lambda self: self)
-    as_rasterized = render_world(scene, world)
-    assert np.array_equal(ordered.rgb, as_rasterized.rgb) and ordered.mask.sum() > 1000
-    assert np.array_equal(ordered.rgb, sorted_pixels.rgb)
+    one_by_one = render_world(scene, world)
+    assert np.array_equal(runs.rgb, one_by_one.rgb) and runs.mask.sum() > 1000
+    assert np.array_equal(small.rgb, one_by_one.rgb)

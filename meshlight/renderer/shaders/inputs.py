@@ -87,11 +87,6 @@ material at a time (below it, in per-point material arrays): the kernel's fixed 
 call is worth about that many points (measured by ``benchmarks/objects.py``)."""
 
 
-MAX_RUNS = 4096
-"""Runs of one material in the rasterizer's pixel order up to which ``by_material`` copies
-them run by run (a few microseconds each) rather than sorting the pixels."""
-
-
 @dataclass(frozen=True, eq=False)
 class ShadingInputs:
     """Everything a shader is given.
@@ -297,40 +292,27 @@ class ShadingInputs:
         """The distinct materials of ``_palette_key`` as the kernel takes them (made once)."""
         return tuple(SurfaceMaterial.of(m) for m in self._palette_key[1])
 
-    def _runs(self, counts: np.ndarray) -> MaterialRuns:
-        """``MaterialRuns`` of points in order of their distinct material (``_palette_key``),
-        ``counts`` (D,) of each."""
-        return MaterialRuns(self._palette_surfaces, counts)
-
     def by_material(self) -> ShadingInputs:
-        """These inputs with the fragments in order of the distinct material of the side
-        each pixel shows (``Fragments.regrouped``: stable, run by run) and
-        ``pixel_runs`` saying so, so that a shader lighting every pixel (Phong) lights them
-        in one kernel call, each material's run on views with no gather; itself when the
-        pixels share one material, or the materials are per vertex (GL_COLOR_MATERIAL).
-        Every per-pixel result then comes in the new order (the caller composes the image
-        from the reordered ``frags.pixels``)."""
+        """Itself with ``pixel_runs``: the covered pixels, in the rasterizer's order, as
+        runs of one material (its passes go triangle by triangle and an object's faces are
+        contiguous, so they come in few runs), so that a shader lighting every pixel
+        (Phong) lights them in one kernel call a block at a time, the terms that differ
+        repeated run by run: no gather, no per-pixel material arrays and no reordering.
+        Itself when the pixels share one material, or the materials are per vertex
+        (GL_COLOR_MATERIAL)."""
         if not self.per_point_material or self.vertex_colors is not None:
             return self
         frags = self.frags
-        key, table = self._palette_key
+        key, _ = self._palette_key
         tri_key = np.take(key, self.palette_rows(frags.tri_face, frags.tri_back))
         pixel_key = np.take(tri_key, frags.pixel_tri)
-        # the rasterizer's order comes in few runs of one material (its passes go triangle
-        # by triangle, and an object's faces are contiguous): the runs are sorted (stably,
-        # by material) and the pixels copied run by run, far cheaper than sorting them
-        cut = np.flatnonzero(pixel_key[1:] != pixel_key[:-1]) + 1
-        start = np.concatenate(([0], cut))
-        end = np.concatenate((cut, [len(pixel_key)]))
-        run_key = np.take(pixel_key, start)
-        counts = np.bincount(run_key, weights=end - start, minlength=len(table))
-        runs = self._runs(counts.astype(np.int64))
-        if len(start) > MAX_RUNS:  # too many to copy one by one: the pixels sorted
-            order = np.argsort(pixel_key, kind="stable")
-            return replace(self, frags=frags.reordered(order), pixel_runs=runs)
-        order = np.argsort(run_key, kind="stable")
-        frags = frags.regrouped(start[order].tolist(), end[order].tolist())
-        return replace(self, frags=frags, pixel_runs=runs)
+        change = np.empty(len(pixel_key), dtype=bool)
+        change[:1] = True
+        np.not_equal(pixel_key[1:], pixel_key[:-1], out=change[1:])
+        start = np.flatnonzero(change)
+        counts = np.diff(start, append=len(pixel_key))
+        runs = MaterialRuns(self._palette_surfaces, counts, np.take(pixel_key, start))
+        return replace(self, pixel_runs=runs)
 
     def _light_by_row(self, points, normals, visibility, rows, **options) -> np.ndarray:
         """``light`` of points with palette ``rows`` (k,): the points in order of material
@@ -346,7 +328,7 @@ class ShadingInputs:
         if len(key) < RUN_POINTS * used:
             material = MaterialIndex.of(table, key)
             return self.light(points, normals, visibility, material, **options)
-        runs = self._runs(counts)
+        runs = MaterialRuns(self._palette_surfaces, counts)
         if bool((key[1:] >= key[:-1]).all()):
             return self.light(points, normals, visibility, runs, **options)
         order = np.argsort(key, kind="stable")
