@@ -5,8 +5,10 @@ Prints the table of issue 15, ratio = meshlight time / Mesa time of the same fra
   Gouraud, icosphere levels 0-3, 5, 7, 8 at 512 x 512 (targets: <= 2.5 at 0-3, <= 2 at 5,
   <= 1 at 7 and 8); Phong against Mesa's GLSL per-fragment Phong, levels 5-8 at 512 x 512
   (target <= 1); Gouraud and Phong level 5 at 2048 x 2048 (target: ratio <= 1.3 x the same
-  case's ratio at 512 x 512). And the peak memory of a level-8 2048 x 2048 Gouraud
-  frame, each in a fresh subprocess (target: meshlight at most Mesa's + 20 %).
+  case's ratio at 512 x 512). The fixed cost of a call: a level-0 Gouraud frame of 1 x 1
+  pixel (target: meshlight's median under 1 ms). And the peak memory of a level-8
+  2048 x 2048 Gouraud frame, each in a fresh subprocess (target: meshlight at most Mesa's
+  + 20 %).
 
 Fairness: meshlight is timed as ``render(scene, mesh)`` from the already prepared mesh (normals
 attached); Mesa draws the same mesh from vertex buffer objects uploaded once (set-up not timed,
@@ -14,8 +16,9 @@ attached); Mesa draws the same mesh from vertex buffer objects uploaded once (se
 image). On a loaded machine absolute times drift from second to second, so the two are timed
 alternately, one meshlight call then one Mesa call, and each ratio is taken pair by pair:
 "median" is the median of the per-pair ratios, "min" the ratio of the two minima (the steadier
-estimate under load). llvmpipe uses LP_NUM_THREADS threads (default one per core); the value in
-force is printed.
+estimate under load). The garbage collector is off while a case's pairs are timed (one
+collection before them). llvmpipe uses LP_NUM_THREADS threads (default one per core); the
+value in force is printed.
 
 Peak memory: a fresh process builds the mesh (prepare_mesh), then renders two frames with
 meshlight (the second shows the buffer pool's steady state) or draws two with Mesa (context,
@@ -23,9 +26,9 @@ VBO upload and glReadPixels included); its peak resident memory (VmHWM) after th
 after the mesh alone.
 
 Run: .venv/bin/python benchmarks/vs_mesa.py [--repeats 9] [--quick] [--no-level8] [--strict]
-[--no-memory | --memory-only] [--shading phong] (--quick: levels 0, 5 and one 2048 case, 5
-repeats, no memory line; --memory-only: the memory line alone; --shading: only that shading's
-cases, no memory line; --strict: exit 1 if a target is missed).
+[--no-memory | --memory-only] [--shading phong] (--quick: the 1 x 1 frame, levels 0, 5 and one
+2048 case, 5 repeats, no memory line; --memory-only: the memory line alone; --shading: only
+that shading's cases, no memory line; --strict: exit 1 if a target is missed).
 """
 
 from __future__ import annotations
@@ -61,17 +64,26 @@ def _interleaved(scene: Scene, repeats: int) -> dict[str, float]:
     with OpenGLRenderer(scene, mesh) as gl:  # context, state and VBO upload: not timed
         render(scene, mesh)
         gl.draw()
-        for _ in range(repeats):
-            gc.collect()  # a collection inside a timed call would be charged to it
-            t0 = time.perf_counter()
-            render(scene, mesh)
-            t1 = time.perf_counter()
-            gl.draw()
-            t2 = time.perf_counter()
-            ml.append(t1 - t0)
-            gl_times.append(t2 - t1)
-            ratios.append((t1 - t0) / (t2 - t1))
+        # no collection inside a timed call (it would be charged to it), and none just before
+        # one either: after a full collection (cleared free lists, its walk of every object
+        # through the caches) the next call is slower, 1.30 ms instead of 0.91 for a 1 x 1
+        # frame (min of 40, load 5), a cost of the harness, not of either renderer
+        gc.collect()
+        gc.disable()
+        try:
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                render(scene, mesh)
+                t1 = time.perf_counter()
+                gl.draw()
+                t2 = time.perf_counter()
+                ml.append(t1 - t0)
+                gl_times.append(t2 - t1)
+                ratios.append((t1 - t0) / (t2 - t1))
+        finally:
+            gc.enable()
     return {
+        "size": scene.image.width,
         "faces": mesh.n_faces,
         "ml_median": statistics.median(ml),
         "ml_min": min(ml),
@@ -101,10 +113,10 @@ def main(argv: list[str] | None = None) -> int:
     repeats = 5 if args.quick else args.repeats
     high = () if args.no_level8 else (8,)
     if args.quick:
-        cases = [(0, 512, "gouraud"), (5, 512, "gouraud"), (5, 512, "phong")]
-        cases += [(5, 2048, "gouraud")]
+        cases = [(0, 1, "gouraud"), (0, 512, "gouraud"), (5, 512, "gouraud")]
+        cases += [(5, 512, "phong"), (5, 2048, "gouraud")]
     else:
-        cases = [(lv, 512, "gouraud") for lv in (0, 1, 2, 3, 5, 7, *high)]
+        cases = [(0, 1, "gouraud")] + [(lv, 512, "gouraud") for lv in (0, 1, 2, 3, 5, 7, *high)]
         cases += [(lv, 512, "phong") for lv in (5, 6, 7, *high)]
         cases += [(5, 2048, "gouraud"), (5, 2048, "phong")]
     if args.shading is not None:
@@ -120,7 +132,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'case':<24}{'faces':>9}{'meshlight':>20}{'Mesa':>20}{'ratio':>16}   target")
     results = {}
     for level, size, shading in cases:
-        r = results[level, size, shading] = _interleaved(_scene(level, size, shading), repeats)
+        scene = _scene(level, size, shading)
+        # (the 1 x 1 frame is cheap: ten times the pairs, for a steadier median)
+        r = results[level, size, shading] = _interleaved(scene, repeats * (10 if size == 1 else 1))
         target = _target(level, size, shading, results)
         print(
             f"{f'{size}^2 level {level} {shading}':<24}{r['faces']:>9}"
@@ -190,7 +204,10 @@ def _peak_memory(who: str, level: int, size: int) -> dict:
 
 
 def _target(level: int, size: int, shading: str, results: dict) -> float | None:
-    """Issue 15's bound on the median ratio of one case (None: no target)."""
+    """Issue 15's bound on the median ratio of one case (None: no target; the 1 x 1 frame's
+    bound is on meshlight's time, ``_verdict``)."""
+    if size == 1:
+        return None
     if size != 512:
         base = results.get((level, 512, shading))
         return None if base is None else 1.3 * base["ratio_median"]
@@ -201,7 +218,14 @@ def _target(level: int, size: int, shading: str, results: dict) -> float | None:
     return {5: 2.0, 7: 1.0, 8: 1.0}.get(level)
 
 
+FIXED_COST = 1e-3
+"""Issue 15's bound on meshlight's fixed cost per call (seconds): the 1 x 1 frame's median."""
+
+
 def _verdict(r: dict, target: float | None) -> str:
+    if r["size"] == 1:
+        ok = r["ml_median"] < FIXED_COST
+        return f"< {FIXED_COST * 1e3:.0f} ms (meshlight) " + ("ok" if ok else "MISSED")
     if target is None:
         return "-"
     return f"<= {target:.2f} " + ("ok" if r["ratio_median"] <= target else "MISSED")
