@@ -13,9 +13,10 @@ How (the way GPUs and Mesa's llvmpipe do it):
   every pixel centre is covered exactly once: coverage is watertight by construction,
   sub-pixel triangles included.
 - Front faces are counter-clockwise in GL's window (y up), as glFrontFace(GL_CCW).
-- Triangles less than ``_SMALL`` (4) pixels across (most of a fine mesh) are grouped by the
-  shape of their pixel box (one counting sort) and every centre of the box is tested, all
-  of a group at once; with the corners taken relative to the box the edge functions are
+- Triangles less than ``_SMALL`` (8) pixels across whose pixel box holds at most
+  ``_BOX_CENTRES`` (16) pixel centres (most of a fine mesh) are grouped by the shape of
+  their box (one counting sort) and every centre of the box is tested, all of a group at
+  once; with the corners taken relative to the box the edge functions are
   small integers, exact in float32. Bigger triangles are binned by the size class of their
   box's height (1, 2, 3, 4, 6, 8, 12, ...; small classes merged into the next when that
   saves a pass) and every row of the box gets its exact span of covered centres from the
@@ -62,7 +63,12 @@ from .planes import (
 
 _DEPTH_SCALE = float(1 << DEPTH_BITS)
 _EMPTY = np.iinfo(np.int64).max
-_SMALL = 4  # triangles less than _SMALL pixels across get every centre of their box tested
+# triangles less than _SMALL pixels across with at most _BOX_CENTRES centres in their pixel
+# box get every centre of it tested (a span pass costs more than testing a few more centres:
+# at 512 x 512, 4 and 16 rather than 4 and 4 made rasterizing icosphere level 6 0.85x as long,
+# levels 5 and 7 0.93x)
+_SMALL = 8
+_BOX_CENTRES = 16
 # window coordinates stay within the guard band, at most 2^16 pixels from the image (clip.py),
 # so fixed-point coordinates, their differences and edge functions are integers below 2^53
 MAX_SIZE = 1 << 16
@@ -161,20 +167,33 @@ class _SpanSetup:
     own: np.ndarray
 
 
-def _window(clip4: np.ndarray, width: int, height: int):
+def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = None):
     """Clip coordinates as 4 rows (x, y, z, w), w > 0 -> (XY (n, 2) fixed point (pixels
     times 2^SUBPIXEL_BITS, rounded to integers held in float64), z window, 1/w).
 
+    With a ``guard`` band half width G (NDC units, ``clip.guard_band``): None (nothing
+    computed past it) as soon as a vertex lies outside the near and far planes or the guard
+    band (|z| <= w, |x|, |y| <= G w all hold where nothing needs clipping).
+
     A block of ``_WINDOW_BLOCK`` vertices at a time: its rows stay in the cache through
-    every step (0.75x the time of whole rows at 655 k vertices)."""
+    every step (0.75x the time of whole rows at 655 k vertices; the test of the planes on
+    whole rows was half as long again as the rest)."""
     n = clip4.shape[1]
     inv_w, z = np.empty((2, n))
     xy = np.empty((n, 2))
-    scratch = np.empty(min(n, _WINDOW_BLOCK))
+    scratch = np.empty((2, min(n, _WINDOW_BLOCK)))
     for s0 in range(0, n, _WINDOW_BLOCK):
         b = slice(s0, min(s0 + _WINDOW_BLOCK, n))
         x, y, zc, w = clip4[:, b]
-        iw, t = inv_w[b], scratch[: b.stop - s0]
+        iw, t = inv_w[b], scratch[0, : b.stop - s0]
+        if guard is not None:  # (tested before 1 / w, which may not exist outside)
+            gw = np.multiply(w, guard, out=scratch[1, : b.stop - s0])
+            if not (
+                (np.abs(zc, out=t) <= w).all()
+                and (np.abs(x, out=t) <= gw).all()
+                and (np.abs(y, out=t) <= gw).all()
+            ):
+                return None
         np.divide(1.0, w, out=iw)
         # snapped to fixed point: x 256 = (x_ndc + 1) (0.5 width 256), exactly as (x_ndc +
         # 1) (0.5 width) then 256 (scaling by 2^8 is exact), rounded to the nearest integer
@@ -202,13 +221,13 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     g = guard_band(width, height)
     n = len(clip)
     rows = np.ascontiguousarray(clip.T)  # (4, n): x, y, z, w rows
-    x, y, z, w = rows
+    w = rows[3]
     FT = faces.T  # a view: gathers through it visit the faces in memory order
     empty = np.zeros(0, dtype=np.int64)
-    gw = g * w
-    if (z >= -w).all() and (z <= w).all() and (np.abs(x) <= gw).all() and (np.abs(y) <= gw).all():
+    window = _window(rows, width, height, g)
+    if window is not None:
         # nothing to cut; triangles off the sides are dropped by their empty pixel boxes
-        XY, Z, IW = _window(rows, width, height)
+        XY, Z, IW = window
         return _Corners(XY, Z, IW, FT, None, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
     oc = outcodes(clip, g)
     ok = (oc & NEEDS_CLIP) == 0
@@ -588,15 +607,16 @@ def _scan(XY, bmin, bmax, small, ok, W, H, rd: Renderer):
     the small boxes, [_BoxHits, ...], and the spans of the bigger triangles, [_Spans, ...]),
     the triangles as rows of the t.
 
-    One stable counting sort groups the triangles: small boxes by shape (code
-    (columns - 1) * _SMALL + rows - 1), then the bigger ones (in order), then the empty."""
+    One stable counting sort groups the triangles: small boxes of at most _BOX_CENTRES
+    centres by shape (code (columns - 1) * _SMALL + rows - 1), then the bigger ones (in
+    order), then the empty."""
     n_shapes = _SMALL * _SMALL
     code = np.subtract(bmax, bmin)
     key = code[:, 0] * _SMALL
     key += code[:, 1]
     np.putmask(key, ~small, n_shapes)
     np.putmask(key, ~ok, n_shapes + 1)
-    key = key.astype(np.int8)
+    key = _GROUP.take(key.astype(np.int8))  # boxes of more centres: scanned by spans
     perm = np.argsort(key, kind="stable")  # a radix sort
     bounds = np.bincount(key, minlength=n_shapes + 2).cumsum().tolist()
     boxes, spans = [], []
@@ -612,7 +632,7 @@ def _small_boxes(order, bounds, XY, bmin, W, rd: Renderer) -> list[_BoxHits]:
     ends at bounds[g]): test every centre of their boxes.
 
     All of a group's centres at once, with the corners relative to the box's first centre:
-    coordinates and edge functions are then integers below 2^23, which float32 holds
+    coordinates and edge functions are then integers below 2^24, which float32 holds
     exactly. Returns one ``_BoxHits`` per group."""
     s = len(order)
     b0 = bmin.take(order, axis=0)  # (s, 2)
@@ -670,6 +690,12 @@ def _write_boxes(hits: _BoxHits, pix_out, own_out, offset: int) -> None:
 
 _STEPS = np.arange(_SMALL, dtype=np.float32)[:, None]  # (_SMALL, 1): 0, 1, 2, ...
 _STEPS.flags.writeable = False
+# the group of each key of _scan (a small box's shape code, then "bigger" and "empty"):
+# itself, or "bigger" for a shape of more than _BOX_CENTRES centres
+_GROUP = np.arange(_SMALL * _SMALL + 2, dtype=np.int8)
+_CENTRES = np.multiply.outer(np.arange(1, _SMALL + 1), np.arange(1, _SMALL + 1)).reshape(-1)
+_GROUP[: _SMALL * _SMALL][_CENTRES > _BOX_CENTRES] = _SMALL * _SMALL
+_GROUP.flags.writeable = False
 
 
 @lru_cache(maxsize=64)
