@@ -81,6 +81,20 @@ def _size_class(extent: np.ndarray) -> np.ndarray:
     return np.where((p2 >= 4.0) & (extent <= 0.75 * p2), 0.75 * p2, p2).astype(np.int32)
 
 
+@lru_cache(maxsize=1)
+def _size_classes() -> tuple[np.ndarray, np.ndarray]:
+    """(of (MAX_SIZE + 1,) int8 the size class of each box extent 0 .. MAX_SIZE as a row
+    of ``classes`` (c,) int32, the classes ascending; read-only): a frame's classes by one
+    gather (frexp and ldexp took 0.8 ms for 20 k triangles) and grouped by a radix sort of
+    the int8 rows (a stable sort of the int32 classes took 1.1 ms)."""
+    cls = _size_class(np.arange(1.0, MAX_SIZE + 1.0))
+    classes, rows = np.unique(cls, return_inverse=True)
+    of = np.concatenate([[0], rows]).astype(np.int8)  # (extent 0 does not occur)
+    for a in (of, classes):
+        a.flags.writeable = False
+    return of, classes
+
+
 @dataclass
 class _Corners:
     """Window-space corners: per "vertex" arrays and (3, t) vertex indices per triangle.
@@ -714,9 +728,12 @@ def _spans(sel, XY, bmin, bmax, W, H, rd: Renderer) -> list[_Spans]:
     centres, for all triangles of a size class (box height, see _size_class) at once.
     Returns one ``_Spans`` per pass (see ``_span_pass``)."""
     n = len(sel)
-    cls = _size_class(bmax[:, 1].take(sel) - bmin[:, 1].take(sel) + 1.0)
-    perm = np.argsort(cls, kind="stable")  # the triangles grouped by class
-    order, cls = sel[perm], cls[perm]
+    of, classes = _size_classes()
+    extent = bmax[:, 1].take(sel) - bmin[:, 1].take(sel)
+    extent += 1.0
+    row = of.take(extent.astype(np.intp), mode="clip")  # (extents are 1 .. H)
+    perm = np.argsort(row, kind="stable")  # the triangles grouped by class (radix sort)
+    order, cls = sel[perm], classes.take(row[perm])
     # per-triangle set-up in pooled blocks (it lives through all the passes)
     lo, hi = bmin.take(order, axis=0), bmax.take(order, axis=0)
     per = rd.empty((4, n))
