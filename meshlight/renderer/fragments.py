@@ -54,6 +54,11 @@ class Fragments:
 
     ``renderer``: the ``Renderer`` that rasterized them; its memory and tuning serve their
     evaluation too.
+
+    ``pixel_rows`` (height * width,) intp or None: every pixel's row of ``pixels`` (P where
+    none covers it), when the rasterizer made it (its test that no pixel had two candidates,
+    on images small enough to be composed by one gather): the compositor's map, in this
+    order only (a reordered record has none).
     """
 
     width: int
@@ -70,6 +75,7 @@ class Fragments:
     clip_screen: np.ndarray
     clip_depth: np.ndarray
     renderer: Renderer
+    pixel_rows: np.ndarray | None = None
 
     @cached_property
     def tri_depth(self) -> np.ndarray:
@@ -139,6 +145,7 @@ class Fragments:
             self,
             pixels=self.pixels.take(order),
             pixel_tri=self.pixel_tri.take(order),
+            pixel_rows=None,
         )
 
     @cached_property

@@ -128,7 +128,7 @@ def render_mesh(
     colours = SHADERS[scene.render.shading](inputs)
     if scene.fog is not None:
         colours = apply_fog(colours, _fog_distance(frags, eye), scene.fog)
-    pixels = frags.pixels
+    pixels, rows = frags.pixels, frags.pixel_rows  # (rows: None, or the map ``_gathered`` uses)
     t2 = time.perf_counter()
     extras = render_aovs(frags, eye, check_aovs(aovs)) if aovs else {}
     # the fragments' planes and the eye-space mesh are not needed to compose: freed first,
@@ -136,7 +136,7 @@ def render_mesh(
     del frags, inputs, eye, shadow
     t3 = time.perf_counter()
     rd.trim(W * s * H * s)  # and the shading's, before the image is made beside them
-    rgb, mask = _compose(pixels, colours, scene.image.background[:3], W, H, s, rd)
+    rgb, mask = _compose(pixels, colours, scene.image.background[:3], W, H, s, rd, rows)
     t4 = time.perf_counter()
     _add(timings, "rasterize", t1 - t0)
     if scene.render.shadows != "none":
@@ -216,7 +216,7 @@ def _fog_distance(frags, eye: EyeMesh) -> np.ndarray:
     return np.abs(interpolate(frags, eye.points[:, 2], eye.faces, "perspective"))
 
 
-def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer):
+def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer, rows=None):
     """Scatter sample colours (P, 3) at flat sample indices ``pixels`` (P,) of the
     (H s, W s) sample grid over the background and box-filter s x s samples per pixel:
     rgb (H, W, 3) float64 and mask (H, W), the covered fraction of each pixel's samples.
@@ -225,14 +225,15 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer):
     not contiguous, written with 4-wide rows (``_gathered``, or ``_scattered`` for images
     of more than ``Tuning.gathered_compose`` pixels). Supersampled, the covered
     samples are summed straight into their pixels (bincount), so no full-size sample buffer
-    is made. The images come from the renderer's memory (``Renderer.empty``)."""
+    is made. The images come from the renderer's memory (``Renderer.empty``). rows: the
+    rasterizer's map of each pixel's row of ``pixels`` (``Fragments.pixel_rows``), or None."""
     bg = np.asarray(background, dtype=np.float64)
     n = H * W
     if s == 1:
         if n > rd.tuning.gathered_compose:
             rgba = _scattered(pixels, colours, bg, n, rd)
         else:
-            rgba = _gathered(pixels, colours, bg, n, rd)
+            rgba = _gathered(pixels, colours, bg, n, rd, rows)
         rgba = rgba.reshape(H, W, 4)
         return rgba[..., :3], rgba[..., 3]
     row, col = np.divmod(pixels, W * s)
@@ -245,14 +246,16 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer):
     return np.clip(rgb, 0.0, 1.0).reshape(H, W, 3), mask.reshape(H, W)
 
 
-def _gathered(pixels, colours, bg, n: int, rd: Renderer) -> np.ndarray:
+def _gathered(pixels, colours, bg, n: int, rd: Renderer, row=None) -> np.ndarray:
     """The (n, 4) image of rows (r, g, b, coverage): the colours (P, 3) at ``pixels`` (P,)
     over the background ``bg`` (3,), by one gather: every pixel's row in a palette of the
-    P colours and the background (row P), so the image is written once, in order."""
+    P colours and the background (row P), so the image is written once, in order. row:
+    that map (n,) intp if the rasterizer made it already, or None."""
     P = len(pixels)
-    row = rd.empty(n, np.intp)  # (take converts other index types in a temporary)
-    row.fill(P)
-    row[pixels] = rd.iota(P)
+    if row is None:
+        row = rd.empty(n, np.intp)  # (take converts other index types in a temporary)
+        row.fill(P)
+        row[pixels] = rd.iota(P)
     # rows of 4: one gather of 32-byte rows writes rgb and mask at once, 2.4-3x faster than
     # gathering 3-wide rows (and then the mask apart)
     palette = rd.empty((P + 1, 4))

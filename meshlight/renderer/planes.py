@@ -110,6 +110,9 @@ def corner_planes(
     by_row = not table.flags.c_contiguous and table.T.flags.c_contiguous
     # a block's corner values: whole rows (3 corners, b, c), or one column at a time (b,)
     picked = empty((3, b, len(table)) if by_row else b, table.dtype)
+    # float32 values widened (exactly) before the products: a float64 by float32 multiply
+    # casts as it goes, 1.5x the time of widening the (b,) column first
+    wide = None if by_row or table.dtype == np.float64 else empty(b)
     for s0 in range(0, T, b):
         sl = slice(s0, min(s0 + b, T))
         n = sl.stop - s0
@@ -125,6 +128,9 @@ def corner_planes(
                     value = picked[k, :n, ch]
                 else:
                     value = col.take(rows[k, sl], out=picked[:n], mode="clip")
+                    if wide is not None:
+                        value = wide[:n]
+                        np.copyto(value, picked[:n])
                 np.multiply(planes[k, :, sl], value, out=o if k == 0 else tb)
                 if k:
                     o += tb

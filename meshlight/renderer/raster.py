@@ -326,8 +326,8 @@ def rasterize(
         _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
         at = end
     del spans, span_own
-    pix, own, vis = _visibility(pix, own, seen.nonzero()[0], cs, tri, A, back, W, H, rd)
-    return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd)
+    pix, own, vis, rows = _visibility(pix, own, seen.nonzero()[0], cs, tri, A, back, W, H, rd)
+    return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd, rows)
 
 
 def _drained(items: list):
@@ -930,22 +930,33 @@ def _swap_where(a: np.ndarray, b: np.ndarray, where: np.ndarray) -> None:
 def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd: Renderer):
     """GL_LESS over the candidates (pix, local: rows of vis, the triangles (rows of tri, A,
     back) with a candidate): the winners (pixel, its triangle as a row of the new vis, vis),
-    each pixel once.
+    each pixel once, and ``Fragments.pixel_rows`` (or None).
 
     Depth is window z, linear in window space (as GL), packed into one int64 key per
     candidate, (z quantised to 30 bits) << 32 | rank, so at equal depth the lowest rank (the
     first triangle GL would draw) wins; fragments beyond the far plane (z > 1) are dropped.
     Only pixels with more than one candidate need a depth test: on a closed mesh with culled
-    back faces that is none of them.
+    back faces that is none of them. That every pixel has one is tested on a map of the image
+    with each pixel's candidate (``Fragments.pixel_rows``, kept for the compositor) when the
+    image is composed by one gather (``Tuning.gathered_compose``), else on a boolean image.
     """
     if len(pix) == 0:
-        return pix, local, vis
+        return pix, local, vis, None
     far = bool((cs.Z > 1.0 - 1e-6).any())  # a corner near or beyond the far plane
-    occupied = np.zeros(H * W, dtype=bool)
+    P = len(pix)
     if not far:
-        occupied[pix] = True
-        if np.count_nonzero(occupied) == len(pix):
-            return pix, local, vis  # every pixel has one candidate
+        rows = None
+        if H * W <= rd.tuning.gathered_compose:
+            rows = rd.empty(H * W, np.intp)
+            rows.fill(P)
+            rows[pix] = rd.iota(P)
+            one = np.count_nonzero(rows != P) == P
+        else:
+            occupied = np.zeros(H * W, dtype=bool)
+            occupied[pix] = True
+            one = np.count_nonzero(occupied) == P
+        if one:
+            return pix, local, vis, rows  # every pixel has one candidate
     own = vis.take(local)  # the candidates' ranks
     planes_of_all = []
 
@@ -964,9 +975,10 @@ def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd:
         near = depth(slice(None)) <= _DEPTH_SCALE
         if not near.all():
             pix, own = pix[near], own[near]
+        occupied = np.zeros(H * W, dtype=bool)
         occupied[pix] = True
         if np.count_nonzero(occupied) == len(pix):
-            return (pix, *_rows_of(own, len(tri), rd))
+            return (pix, *_rows_of(own, len(tri), rd), None)
     count = np.bincount(pix, minlength=H * W)
     multi = np.flatnonzero(count.take(pix) > 1)
     d = depth(multi)
@@ -979,7 +991,7 @@ def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd:
     np.minimum.at(zbuf, p, key)
     win = np.ones(len(pix), dtype=bool)
     win[multi[zbuf.take(p) != key]] = False
-    return (pix[win], *_rows_of(own[win], len(tri), rd))
+    return (pix[win], *_rows_of(own[win], len(tri), rd), None)
 
 
 def _rows_of(own, t: int, rd: Renderer):
@@ -993,11 +1005,11 @@ def _rows_of(own, t: int, rd: Renderer):
 
 
 def _fragments(
-    pix, pixel_tri, vis, tri, A, back, cs: _Corners, faces, W, H, rd: Renderer
+    pix, pixel_tri, vis, tri, A, back, cs: _Corners, faces, W, H, rd: Renderer, rows=None
 ) -> Fragments:
     """The Fragments of the winning candidates (pix, pixel_tri: rows of vis, the visible
     triangles as rows of tri, A, back, see ``_raster_range``; faces (m, 3) the mesh's): the
-    visible triangles' planes and corners (see ``Fragments``)."""
+    visible triangles' planes and corners (see ``Fragments``); rows: its ``pixel_rows``."""
     orig = tri[vis]
     A, back = A[vis], back[vis]
     T = _ccw(cs, orig, back)
@@ -1059,4 +1071,5 @@ def _fragments(
         clip_screen=clip_screen,
         clip_depth=clip_depth,
         renderer=rd,
+        pixel_rows=rows,
     )
