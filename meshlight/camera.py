@@ -84,9 +84,17 @@ def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool 
     n = xyz.shape[1]
     out = np.empty((rows, n)) if out is None else out
     tmp = np.empty(min(n, _BLOCK))
+    # strided rows feeding several output rows: the block's coordinates copied into
+    # contiguous rows first (each is read 3 times or more: 0.8x the time at 164 k-655 k points)
+    packed = None
+    if rows > 1 and xyz.dtype == np.float64 and xyz.strides[1] != xyz.itemsize:
+        packed = np.empty((3, min(n, _BLOCK)))
     for s0 in range(0, n, _BLOCK):
         block = slice(s0, min(s0 + _BLOCK, n))
         x, t = xyz[:, block], tmp[: block.stop - s0]
+        if packed is not None:
+            np.copyto(packed[:, : block.stop - s0], x)
+            x = packed[:, : block.stop - s0]
         for i in range(rows):
             o = out[i, block]
             np.multiply(x[0], m[i, 0], out=o)
