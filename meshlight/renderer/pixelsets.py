@@ -77,24 +77,43 @@ class PixelSet:
         w &= np.uint64(1)
         return w.astype(bool)
 
-    def rank(self, p: np.ndarray) -> np.ndarray:
+    def rank(self, p: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """(q,) int64: the members below each of pixels p (q,) int64 (a member's row in
-        ``members``)."""
-        return _rank(self._words, self._before, p, self._empty)
+        ``members``), into ``out`` (q,) int64 if given (it may be p itself)."""
+        return _rank(self._words, self._before, p, self._empty, out)
 
 
-def _rank(words: np.ndarray, before: np.ndarray, p: np.ndarray, empty: Empty) -> np.ndarray:
+def _rank(
+    words: np.ndarray, before: np.ndarray, p: np.ndarray, empty: Empty, out=None
+) -> np.ndarray:
     """(q,) int64: the set bits of bitmap ``words`` below each of pixels p (q,) int64, with
-    ``before`` the set bits below each word."""
+    ``before`` the set bits below each word, into ``out`` (q,) int64 if given (p itself
+    too: a block of p is read before its ranks are written).
+
+    A block of ``RANK_BLOCK`` queries at a time, in three scratch rows of the block: they
+    stay in the cache, and a lookup's few hundred thousand queries take 2 MB of scratch,
+    not five arrays of their size (which pushed a shadow-mapped frame's buffers past the
+    pool)."""
     k = len(p)
-    word = np.right_shift(p, 6, out=empty(k, np.int64))
-    # (mode "clip": the words asked for exist; it gathers without a buffer)
-    w = np.take(words, word, out=empty(k, np.uint64), mode="clip")
-    low = np.bitwise_and(p, 63, out=empty(k, np.int64)).view(np.uint64)
-    np.left_shift(np.uint64(1), low, out=low)
-    low -= np.uint64(1)
-    w &= low
-    out = empty(k, np.int64)
-    np.copyto(out, np.bitwise_count(w, out=empty(k, np.uint8)))
-    out += np.take(before, word, out=empty(k, np.int64), mode="clip")
+    out = empty(k, np.int64) if out is None else out
+    b = min(k, RANK_BLOCK)
+    word, w, low = empty((3, b), np.int64)
+    w, low = w.view(np.uint64), low.view(np.uint64)
+    count = empty(b, np.uint8)
+    for s0 in range(0, k, RANK_BLOCK):
+        q, n = p[s0 : s0 + RANK_BLOCK], min(RANK_BLOCK, k - s0)
+        wd, wn, lo, o = word[:n], w[:n], low[:n], out[s0 : s0 + n]
+        np.right_shift(q, 6, out=wd)
+        # (mode "clip": the words asked for exist; it gathers without a buffer)
+        words.take(wd, out=wn, mode="clip")
+        np.bitwise_and(q, 63, out=lo.view(np.int64))
+        np.left_shift(np.uint64(1), lo, out=lo)
+        lo -= np.uint64(1)
+        wn &= lo
+        np.copyto(o, np.bitwise_count(wn, out=count[:n]))
+        o += before.take(wd, out=lo.view(np.int64), mode="clip")
     return out
+
+
+RANK_BLOCK = 1 << 15
+"""Queries per block of ``_rank``."""

@@ -450,8 +450,8 @@ def _candidates_at(
             np.add(sp.start, sp.counts, out=ends[s + at : s + q.stop])
             np.add(sp.own, off, out=span_own[q])
             at = q.stop
-        ranks = want.rank(ends)
-        count = np.subtract(ranks[s:], ranks[:s], out=ends[s:])
+        ranks = want.rank(ends, out=ends)
+        count = np.subtract(ranks[s:], ranks[:s], out=ranks[s:])
         k = np.flatnonzero(count)  # (most spans of a small triangle hold no wanted pixel)
         n = count.take(k, out=rd.empty(len(k), np.int64), mode="clip")
         total = int(n.sum())
