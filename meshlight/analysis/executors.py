@@ -94,8 +94,10 @@ def worker_main(fd: int, fn_name: str, parent: int, *preload: str) -> None:
             msg = conn.recv()
         except (EOFError, OSError):
             return
-        if msg is None:
-            return
+        if msg is None:  # done: leave without the interpreter's teardown (a tenth of a
+            sys.stdout.flush()  # second of the driver's wait after the last row)
+            sys.stderr.flush()
+            os._exit(0)
         key, task = msg
         try:
             out: Any = ("ok", fn(task))
@@ -137,14 +139,24 @@ class _Worker:
         self.ready = False
         self.key: str | None = None
         self.group: str | None = None  # the affinity of its latest row
+        self.told = False  # asked to leave
         self.started = time.monotonic()  # of the process, then of its current row
+
+    def tell_stop(self) -> None:
+        """Ask the worker to leave (``stop`` waits for it)."""
+        if not self.told:
+            self.told = True
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
 
     def stop(self, kill: bool = False) -> None:
         if self.process.poll() is None and not kill:
+            self.tell_stop()
             try:
-                self.conn.send(None)
                 self.process.wait(1.0)
-            except (BrokenPipeError, OSError, subprocess.TimeoutExpired):
+            except subprocess.TimeoutExpired:
                 pass
         if self.process.poll() is None:
             self.process.kill()
@@ -254,6 +266,9 @@ class LocalExecutor:
                         workers[i] = self._replace(fn_name, w, bool(pending), preload)
                 workers = [w for w in workers if w is not None]
         finally:
+            for w in workers:  # every idle one told first: they leave side by side
+                if w is not None and w.key is None and w.ready:
+                    w.tell_stop()
             for w in workers:
                 if w is not None:
                     w.stop(kill=w.key is not None or not w.ready)

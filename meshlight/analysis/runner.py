@@ -302,13 +302,27 @@ def to_8bit(values: np.ndarray) -> np.ndarray:
     return np.rint(pixels, out=pixels).astype(np.uint8)
 
 
-def png_bytes(pixels: np.ndarray) -> bytes:
-    """PNG of uint8 pixels (H, W) grey or (H, W, 3) RGB (Pillow's defaults)."""
-    from PIL import Image as PILImage
+#: the latest PNGs made, by their pixels (shape, dtype and bytes): the rows that render an
+#: image another row rendered (about half the default study's) send the same pixels again
+_PNGS: dict[bytes, bytes] = {}
+_KEEP_PNGS = 64
 
-    buf = io.BytesIO()
-    PILImage.fromarray(pixels).save(buf, format="PNG")
-    return buf.getvalue()
+
+def png_bytes(pixels: np.ndarray) -> bytes:
+    """PNG of uint8 pixels (H, W) grey or (H, W, 3) RGB (Pillow's defaults); the latest
+    ``_KEEP_PNGS`` are kept and given again for equal pixels."""
+    key = f"{pixels.dtype.str}{pixels.shape}".encode() + pixels.tobytes()
+    png = _PNGS.pop(key, None)
+    if png is None:
+        from PIL import Image as PILImage
+
+        buf = io.BytesIO()
+        PILImage.fromarray(pixels).save(buf, format="PNG")
+        png = buf.getvalue()
+        if len(_PNGS) >= _KEEP_PNGS:
+            del _PNGS[next(iter(_PNGS))]
+    _PNGS[key] = png  # (the latest used last)
+    return png
 
 
 def write_row(out: Path, record: RowRecord) -> None:
