@@ -193,7 +193,7 @@ def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = No
     every step (0.75x the time of whole rows at 655 k vertices; the test of the planes on
     whole rows was half as long again as the rest)."""
     n = clip4.shape[1]
-    inv_w, z = np.empty((2, n))
+    inv_w, z = np.empty(n), np.empty(n)  # (apart: the fragments keep z alone)
     xy = np.empty((n, 2))
     scratch = np.empty((2, min(n, _WINDOW_BLOCK)))
     for s0 in range(0, n, _WINDOW_BLOCK):

@@ -126,8 +126,9 @@ def material_palettes(
 @dataclass(frozen=True)
 class MergedWorld:
     """All objects' world meshes as one: ``mesh`` (vertices, faces, per-corner normals
-    when any object has them), ``face_object`` (m,) int64 the object index of every face,
-    ``face_offset`` (k + 1,) int64 where each object's faces start."""
+    when any object has them), ``face_object`` (m,) int64 the object index of every face
+    (read-only: of a world of one object, a view of a single 0), ``face_offset`` (k + 1,)
+    int64 where each object's faces start."""
 
     mesh: Mesh
     face_object: np.ndarray
@@ -180,7 +181,9 @@ class World:
         meshes = self.world_meshes
         if len(meshes) == 1:
             m = meshes[0]
-            return MergedWorld(m, np.zeros(m.n_faces, np.int64), np.array([0, m.n_faces], np.int64))
+            # (every face object 0: a read-only view of one zero, not a frame's m zeros)
+            alone = np.broadcast_to(np.zeros(1, np.int64), (m.n_faces,))
+            return MergedWorld(m, alone, np.array([0, m.n_faces], np.int64))
         counts = np.array([m.n_faces for m in meshes], dtype=np.int64)
         face_offset = np.concatenate([[0], np.cumsum(counts)])
         vertex_offset = np.cumsum([0] + [m.n_vertices for m in meshes])[:-1]
