@@ -148,6 +148,41 @@ class Fragments:
             pixel_rows=None,
         )
 
+    def key_runs(self, tri_key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The covered pixels, in their order, as runs of one key, each pixel of key
+        ``tri_key[pixel_tri[j]]`` (``tri_key`` (T,) int, one per triangle): (counts (r,)
+        int64 > 0, keys (r,)), no two runs in a row of one key.
+
+        The rasterizer lists a pass's pixels in order of triangle, so ``pixel_tri`` rises
+        in a few stretches; in one, the pixels of a run of triangles of one key are one
+        range, found by a binary search: one pass over the pixels (finding the stretches)
+        rather than a gather of each pixel's key and a pass over them. Where the stretches
+        times the triangles' runs are many (another order), the pixels' keys are
+        gathered."""
+        pixel_tri = self.pixel_tri
+        P = len(pixel_tri)
+        if P == 0:
+            return np.zeros(0, np.int64), np.zeros(0, tri_key.dtype)
+        tri_start = np.flatnonzero(np.concatenate(([True], tri_key[1:] != tri_key[:-1])))
+        bounds = np.concatenate(([0], np.flatnonzero(pixel_tri[1:] < pixel_tri[:-1]) + 1, [P]))
+        if (len(bounds) - 1) * len(tri_start) <= P // 8:
+            starts = [
+                np.searchsorted(pixel_tri[a:b], tri_start) + a
+                for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)
+            ]
+            start = np.concatenate(starts)
+            counts = np.diff(start, append=P)
+            keys = np.tile(np.take(tri_key, tri_start), len(starts))
+        else:
+            pixel_key = np.take(tri_key, pixel_tri)
+            start = np.flatnonzero(np.concatenate(([True], pixel_key[1:] != pixel_key[:-1])))
+            counts = np.diff(start, append=P)
+            keys = np.take(pixel_key, start)
+        some = counts > 0
+        counts, keys = counts[some], keys[some]
+        first = np.flatnonzero(np.concatenate(([True], keys[1:] != keys[:-1])))
+        return np.add.reduceat(counts, first), np.take(keys, first)
+
     @cached_property
     def persp_denominator(self) -> np.ndarray:
         """(3, T): the plane sum_k tri_persp[k] (positive over each triangle)."""

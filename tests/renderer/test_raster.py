@@ -400,3 +400,31 @@ def test_threads_change_nothing():
     for name in names:
         assert np.array_equal(a[name], b[name]), name
     assert np.array_equal(np.sort(one.pixels), np.flatnonzero(one.mask))  # each pixel once
+
+
+@pytest.mark.parametrize("level", [1, 3])
+def test_key_runs_are_the_runs_of_each_pixels_key_in_any_pixel_order(level):
+    # Fragments.key_runs: binary searches in the stretches where pixel_tri rises (the
+    # rasterizer's order), a gather of every pixel's key in another order; both the runs
+    # of tri_key[pixel_tri] exactly
+    W = H = 48
+    cam = camera(W, H)
+    mesh = sphere("icosahedron", level=level)
+    frags = rasterize(clip_of(cam, mesh.vertices), mesh.faces, W, H)
+    T = len(frags.tri_face)
+    rng = np.random.default_rng(level)
+    shuffled = frags.reordered(rng.permutation(len(frags.pixels)))
+    for tri_key in (
+        np.repeat(np.arange(4, dtype=np.uint16), -(-T // 4))[:T],  # objects' runs
+        rng.integers(0, 3, size=T).astype(np.uint16),  # alternating (back faces)
+        np.zeros(T, dtype=np.uint16),
+    ):
+        for f in (frags, shuffled):
+            key = tri_key[f.pixel_tri]
+            counts, keys = f.key_runs(tri_key)
+            assert counts.min() > 0 and counts.sum() == len(key)
+            assert np.array_equal(np.repeat(keys, counts), key)
+            assert (keys[1:] != keys[:-1]).all()
+    empty = rasterize(window_clip([[60, 2], [70, 2], [65, 14]], W, H), np.array([[0, 1, 2]]), W, H)
+    counts, keys = empty.key_runs(np.zeros(0, np.uint16))
+    assert counts.shape == keys.shape == (0,)

@@ -24,6 +24,7 @@ per-fragment test.)
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -180,7 +181,7 @@ class ShadingInputs:
             rows = np.concatenate([rows, rows + n])
         # compared by their rows of the distinct materials (which palette lighting needs
         # anyway), not material by material
-        key, table = self._palette_key
+        key, table, _ = self._palette_key
         used = np.take(key, rows)
         return table[int(used[0])] if (used == used[0]).all() else None
 
@@ -279,18 +280,11 @@ class ShadingInputs:
         return np.concatenate(out, axis=1) if separate_specular else out
 
     @cached_property
-    def _palette_key(self) -> tuple[np.ndarray, list[Material]]:
+    def _palette_key(self) -> tuple[np.ndarray, tuple[Material, ...], tuple[SurfaceMaterial, ...]]:
         """Each row of the palette ``materials + back_materials`` as a row of its distinct
-        materials (uint16, numbered in order of first use), and those materials."""
-        distinct: dict[Material, int] = {}
-        palette = self.materials + self.back_materials
-        key = np.array([distinct.setdefault(m, len(distinct)) for m in palette], np.uint16)
-        return key, list(distinct)
-
-    @cached_property
-    def _palette_surfaces(self) -> tuple[SurfaceMaterial, ...]:
-        """The distinct materials of ``_palette_key`` as the kernel takes them (made once)."""
-        return tuple(SurfaceMaterial.of(m) for m in self._palette_key[1])
+        materials (uint16, numbered in order of first use, read-only), those materials,
+        and them as the kernel takes them (``_palette``)."""
+        return _palette(self.materials + self.back_materials)
 
     def by_material(self) -> ShadingInputs:
         """Itself with ``pixel_runs``: the covered pixels, in the rasterizer's order, as
@@ -303,22 +297,16 @@ class ShadingInputs:
         if not self.per_point_material or self.vertex_colors is not None:
             return self
         frags = self.frags
-        key, _ = self._palette_key
+        key, _, surfaces = self._palette_key
         tri_key = np.take(key, self.palette_rows(frags.tri_face, frags.tri_back))
-        pixel_key = np.take(tri_key, frags.pixel_tri)
-        change = np.empty(len(pixel_key), dtype=bool)
-        change[:1] = True
-        np.not_equal(pixel_key[1:], pixel_key[:-1], out=change[1:])
-        start = np.flatnonzero(change)
-        counts = np.diff(start, append=len(pixel_key))
-        runs = MaterialRuns(self._palette_surfaces, counts, np.take(pixel_key, start))
-        return replace(self, pixel_runs=runs)
+        counts, rows = frags.key_runs(tri_key)
+        return replace(self, pixel_runs=MaterialRuns(surfaces, counts, rows))
 
     def _light_by_row(self, points, normals, visibility, rows, **options) -> np.ndarray:
         """``light`` of points with palette ``rows`` (k,): the points in order of material
         (sorted unless they are: a radix sort of small integers), lit in their
         ``MaterialRuns``, the colours put back in the points' order."""
-        merged, table = self._palette_key
+        merged, table, surfaces = self._palette_key
         key = np.take(merged, rows)
         counts = np.bincount(key, minlength=len(table))
         used = np.count_nonzero(counts)
@@ -328,7 +316,7 @@ class ShadingInputs:
         if len(key) < RUN_POINTS * used:
             material = MaterialIndex.of(table, key)
             return self.light(points, normals, visibility, material, **options)
-        runs = MaterialRuns(self._palette_surfaces, counts)
+        runs = MaterialRuns(surfaces, counts)
         if bool((key[1:] >= key[:-1]).all()):
             return self.light(points, normals, visibility, runs, **options)
         order = np.argsort(key, kind="stable")
@@ -425,6 +413,20 @@ class ShadingInputs:
             out = np.add(out[:, :3], out[:, 3:])
             np.clip(out, 0.0, 1.0, out=out)
         return out
+
+
+@functools.lru_cache(maxsize=64)
+def _palette(
+    palette: tuple[Material, ...],
+) -> tuple[np.ndarray, tuple[Material, ...], tuple[SurfaceMaterial, ...]]:
+    """The rows of ``palette`` as rows of its distinct materials ((n,) uint16, numbered in
+    order of first use, read-only), those materials, and them as ``SurfaceMaterial``:
+    made once per palette (a world's palettes are the same every frame)."""
+    distinct: dict[Material, int] = {}
+    key = np.array([distinct.setdefault(m, len(distinct)) for m in palette], np.uint16)
+    key.flags.writeable = False
+    table = tuple(distinct)
+    return key, table, tuple(SurfaceMaterial.of(m) for m in table)
 
 
 MIN_SKIPPED = 0.05
