@@ -62,6 +62,7 @@ def render_mesh(
     materials: tuple[Material, ...] = (),
     back_materials: tuple[Material, ...] = (),
     face_material: np.ndarray | None = None,
+    vertex_material: np.ndarray | None = None,
     aovs: tuple[str, ...] = (),
 ) -> Image:
     """Render a prepared ``mesh`` (with normals) as ``scene`` describes it, to an ``Image``:
@@ -75,8 +76,10 @@ def render_mesh(
     fog, filtering). renderer: whose memory and tuning to use (None: ``default_renderer()``).
     materials, back_materials, face_material: a palette of front and back materials and
     each face's row of it (``ShadingInputs``); by default the scene's material (and
-    ``back_material``) for every face. aovs: names of ``vocabulary.AOVS`` to attach to
-    ``Image.extras`` (``aovs.py``; none by default, at no cost).
+    ``back_material``) for every face; vertex_material: with face_material, each
+    vertex's row where no vertex is shared by faces of different rows (a world's
+    objects), or None. aovs: names of ``vocabulary.AOVS`` to attach to ``Image.extras``
+    (``aovs.py``; none by default, at no cost).
     """
     timings = {} if timings is None else timings
     rd = default_renderer() if renderer is None else renderer
@@ -118,6 +121,7 @@ def render_mesh(
         materials=materials,
         back_materials=back_materials,
         face_material=face_material,
+        vertex_material=vertex_material,
         vertex_colors=vertex_colors,
         color_material=None if vertex_colors is None else scene.color_material,
         shadow=shadow,
@@ -174,6 +178,7 @@ def render_world(
             materials=front,
             back_materials=back,
             face_material=merged.face_object if len(front) > 1 else None,
+            vertex_material=merged.vertex_object if len(front) > 1 else None,
             aovs=aovs,
         )
     except MeshlightError:

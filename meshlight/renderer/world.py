@@ -128,11 +128,13 @@ class MergedWorld:
     """All objects' world meshes as one: ``mesh`` (vertices, faces, per-corner normals
     when any object has them), ``face_object`` (m,) int64 the object index of every face
     (read-only: of a world of one object, a view of a single 0), ``face_offset`` (k + 1,)
-    int64 where each object's faces start."""
+    int64 where each object's faces start, ``vertex_object`` (n,) int64 the object of every
+    vertex (likewise; objects share no vertex, so a face's corners are its object's)."""
 
     mesh: Mesh
     face_object: np.ndarray
     face_offset: np.ndarray
+    vertex_object: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,12 +183,14 @@ class World:
         meshes = self.world_meshes
         if len(meshes) == 1:
             m = meshes[0]
-            # (every face object 0: a read-only view of one zero, not a frame's m zeros)
-            alone = np.broadcast_to(np.zeros(1, np.int64), (m.n_faces,))
-            return MergedWorld(m, alone, np.array([0, m.n_faces], np.int64))
+            # (every face and vertex object 0: read-only views of one zero, not m zeros)
+            zero = np.zeros(1, np.int64)
+            faces, vertices = (np.broadcast_to(zero, (n,)) for n in (m.n_faces, m.n_vertices))
+            return MergedWorld(m, faces, np.array([0, m.n_faces], np.int64), vertices)
         counts = np.array([m.n_faces for m in meshes], dtype=np.int64)
         face_offset = np.concatenate([[0], np.cumsum(counts)])
-        vertex_offset = np.cumsum([0] + [m.n_vertices for m in meshes])[:-1]
+        vertex_counts = [m.n_vertices for m in meshes]
+        vertex_offset = np.cumsum([0] + vertex_counts)[:-1]
         V = np.concatenate([m.vertices for m in meshes])
         F = np.concatenate([m.faces + k for m, k in zip(meshes, vertex_offset, strict=True)])
         N = NF = None
@@ -204,4 +208,10 @@ class World:
         if all(m.colors is not None for m in meshes):
             C = np.concatenate([m.colors for m in meshes])
         mesh = Mesh(V, F, N, NF, name="world", colors=C)
-        return MergedWorld(mesh, np.repeat(np.arange(len(meshes)), counts), face_offset)
+        objects = np.arange(len(meshes))
+        return MergedWorld(
+            mesh,
+            np.repeat(objects, counts),
+            face_offset,
+            np.repeat(objects, vertex_counts),
+        )

@@ -152,6 +152,24 @@ def test_lighting_a_material_at_a_time_is_lighting_each_point_in_its_own(shading
     assert np.array_equal(runs.rgb, arrays.rgb)
 
 
+@pytest.mark.parametrize("two_side", [False, True])
+def test_a_worlds_vertex_rows_are_those_its_faces_give(two_side):
+    # render_world says each vertex's object (MergedWorld.vertex_object), which Gouraud
+    # shading otherwise finds from the visible faces' corners
+    scene = _scene("gouraud", light_model={"two_side": two_side})
+    world = build_world(scene)
+    merged = world.merged
+    assert np.array_equal(
+        merged.vertex_object[merged.mesh.faces], np.tile(merged.face_object, (3, 1)).T
+    )
+    front, back = world.palettes(scene.material)
+    found = render_mesh(
+        scene, merged.mesh, materials=front, back_materials=back, face_material=merged.face_object
+    )
+    given = render_world(scene, world)
+    assert np.array_equal(found.rgb, given.rgb) and found.mask.sum() > 1000
+
+
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
 def test_objects_in_one_material_are_their_merged_mesh_bit_for_bit(shading):
     scene = _scene(shading)

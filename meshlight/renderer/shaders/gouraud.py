@@ -93,7 +93,10 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
 def _vertex_rows(inputs: ShadingInputs) -> np.ndarray | None:
     """(n,) the front palette row of every vertex the visible faces use, or None when a
     vertex is shared by faces of different materials (the objects of a world never share
-    vertices: each is lit once, as in the one-material case)."""
+    vertices: each is lit once, as in the one-material case; the world says so,
+    ``ShadingInputs.vertex_material``)."""
+    if inputs.vertex_material is not None:
+        return inputs.vertex_material
     frags = inputs.frags
     face_rows = inputs.palette_rows(frags.tri_face)  # front rows (T,)
     rows = np.zeros(len(inputs.mesh.vertices), dtype=np.int64)

@@ -103,6 +103,8 @@ class ShadingInputs:
       ``back_materials``: the back ones, as many (default: the front ones), used for the
       back side of faces under two-sided lighting (as GL_BACK); ``face_material`` (m,)
       int64 each face's row of the palettes, or None for row 0 everywhere;
+      ``vertex_material`` (n,) int64 each vertex's row, given where no vertex is shared by
+      faces of different rows (a world's objects; the caller vouches for it), or None;
     - ``vertex_colors`` (n, 3) RGB per mesh vertex in [0, 1] and ``color_material`` (the
       scene's ``[color_material]``, GL_COLOR_MATERIAL): the colour replaces the material
       terms it names on the sides it names, per point (``point_material``); both or none;
@@ -120,6 +122,7 @@ class ShadingInputs:
     materials: tuple[Material, ...] = ()
     back_materials: tuple[Material, ...] = ()
     face_material: np.ndarray | None = None
+    vertex_material: np.ndarray | None = None
     vertex_colors: np.ndarray | None = None
     color_material: ColorMaterial | None = None
     pixel_runs: MaterialRuns | None = None
@@ -146,6 +149,15 @@ class ShadingInputs:
                     f"ShadingInputs: face_material rows must lie in [0, {len(front) - 1}]"
                 )
             object.__setattr__(self, "face_material", index.astype(np.int64, copy=False))
+        if self.vertex_material is not None:
+            rows = np.asarray(self.vertex_material)
+            n = len(self.mesh.vertices)
+            if self.face_material is None or rows.shape != (n,) or rows.dtype.kind not in "iu":
+                raise MeshlightError(
+                    f"ShadingInputs: vertex_material must be ({n},) integers, with "
+                    f"face_material, got {rows.shape} {rows.dtype}"
+                )
+            object.__setattr__(self, "vertex_material", rows.astype(np.int64, copy=False))
         if (self.vertex_colors is None) != (self.color_material is None):
             raise MeshlightError(
                 "ShadingInputs: vertex_colors and color_material go together (both or none)"
