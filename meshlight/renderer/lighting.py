@@ -412,9 +412,10 @@ def _light_block(
     vector's base) is worked out once for all the pieces."""
     nrm = surface.normals
     v, n_dot_v = viewer
-    for r, terms in pieces:
-        for ch in range(3):
-            out[r, ch] = terms.base[ch]
+    if not lights:
+        for r, terms in pieces:
+            for ch in range(3):
+                out[r, ch] = terms.base[ch]
 
     for i, li in enumerate(lights):
         inc = li.reach(surface)
@@ -444,17 +445,29 @@ def _light_block(
             nl = n_dot_l[r]
             for ch in range(3):
                 o = out[r, ch]
-                if f is None:
-                    o += amb[ch]
+                a = amb[ch] if f is None else f * amb[ch]
+                if i == 0 and _same_type(o.dtype, terms.base[ch], amb[ch], dif[ch]):
+                    # the first light: (n . l)+ dif + (base + factor amb), the same sums
+                    # without the base written out first (two passes a channel fewer)
+                    np.multiply(nl, dif[ch], out=o)
+                    o += terms.base[ch] + a
                 else:
-                    o += f * amb[ch]
-                o += nl * dif[ch]
+                    if i == 0:
+                        o[...] = terms.base[ch]
+                    o += a
+                    o += nl * dif[ch]
                 if spec is not None:
                     s = secondary[r, ch]
                     if where is None:
                         s += spec * spe[ch]
                     else:  # only the points whose material has the term
                         np.add(s, spec * spe[ch], out=s, where=where)
+
+
+def _same_type(dt: np.dtype, *values) -> bool:
+    """Whether every value (a NumPy scalar or array) is of type ``dt`` (so sums of them
+    round as the kernel's in-place sums do)."""
+    return all(getattr(x, "dtype", None) == dt for x in values)
 
 
 def _visibility(visibility, k: int, n_lights: int, dt) -> np.ndarray:
