@@ -427,17 +427,22 @@ def compare_with_band_map(
         "interior_px": int(interior.sum()),
     }
     m = _interior(interior, a.shape[:2], "shading_error")
-    out.update(_shading_error(a, ref.rgb, m))
-    sbc_values, maps = sbc.band_contrasts(sbc.luminance(a), ref.luminance, m, covered, ppd)
-    out.update(sbc_values)
+    # the filterings run in their threads while this one measures the rest
+    bands = sbc.start_band_contrasts(sbc.luminance(a), ref.luminance, m, covered, ppd)
+    shading = _shading_error(a, ref.rgb, m)
+    rest: dict[str, float] = {}
     if limit:
         sil = coverage_difference(mask, reference.mask)
-        out.update(silhouette_mean_px=sil["silhouette_mean_px"], silhouette_max_px=float("nan"))
-        out["outline_px"] = sil["outline_length_px"]
+        rest.update(silhouette_mean_px=sil["silhouette_mean_px"], silhouette_max_px=float("nan"))
+        rest["outline_px"] = sil["outline_length_px"]
     else:
-        out.update((silhouette or silhouette_error)(mask, outline, scene.image.samples))
+        rest.update((silhouette or silhouette_error)(mask, outline, scene.image.samples))
     if hasattr(outline, "interior"):
-        out["outline_px"] = float(outline.length_px)
-        out["inner_contour_px"] = float(outline.interior.length_px)
-    out.update(_highlight_error(a @ np.asarray(sbc.LUMA), ref.luma, m))
+        rest["outline_px"] = float(outline.length_px)
+        rest["inner_contour_px"] = float(outline.interior.length_px)
+    rest.update(_highlight_error(a @ np.asarray(sbc.LUMA), ref.luma, m))
+    sbc_values, maps = bands()
+    out.update(shading)
+    out.update(sbc_values)
+    out.update(rest)
     return out, maps[sbc.PRIMARY_ARCMIN]

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 
@@ -95,23 +96,35 @@ FILTER_THREADS = min(4, os.cpu_count() or 1)
 
 def dog_filters(d: np.ndarray, sigmas_px: list[float]) -> list[np.ndarray]:
     """[:func:`dog_filter` (d, s) for s in sigmas_px], the blurs in up to ``FILTER_THREADS``
-    threads: scipy's filters release the GIL, and the large sizes' kernels (171 taps for the
-    21 px surround of 7.08' at 60 ppd) make these filterings the largest part of a study
-    row. Each centre and each surround is a task, the widest first (a blur costs about its
-    kernel's width), so the threads finish together: the widest DoG's two blurs are half the
-    work of the default four sizes, its widest alone two fifths. Bit for bit the filterings
-    one by one."""
+    threads (:func:`start_dog_filters`). Bit for bit the filterings one by one."""
+    return start_dog_filters(d, sigmas_px)()
+
+
+def start_dog_filters(d: np.ndarray, sigmas_px: list[float]) -> Callable[[], list[np.ndarray]]:
+    """Start :func:`dog_filters` in up to ``FILTER_THREADS`` threads and return the function
+    that waits for its result, so the caller works on meanwhile: scipy's filters release the
+    GIL, and the large sizes' kernels (171 taps for the 21 px surround of 7.08' at 60 ppd)
+    make these filterings the largest part of a study row. Each centre and each surround is
+    a task, the widest first (a blur costs about its kernel's width), so the threads finish
+    together: the widest DoG's two blurs are half the work of the default four sizes, its
+    widest alone two fifths. With one thread the filterings run in the returned function."""
+    d = np.asarray(d, dtype=np.float64)
     if FILTER_THREADS <= 1 or len(sigmas_px) <= 1:
-        return [dog_filter(d, s) for s in sigmas_px]
+        return lambda: [dog_filter(d, s) for s in sigmas_px]
     centres = [as_positive(s, "sigma_c_px") for s in sigmas_px]
     surrounds = {SURROUND_RATIO * s for s in centres}
-    d = np.asarray(d, dtype=np.float64)
     blurs = sorted({*centres, *surrounds}, reverse=True)
-    done = dict(zip(blurs, _filter_pool().map(lambda s: _blur(d, s), blurs), strict=True))
-    return [
-        _difference(done[s].copy() if s in surrounds else done[s], done[SURROUND_RATIO * s])
-        for s in centres
-    ]
+    pool = _filter_pool()
+    futures = {s: pool.submit(_blur, d, s) for s in blurs}
+
+    def result() -> list[np.ndarray]:
+        done = {s: f.result() for s, f in futures.items()}
+        return [
+            _difference(done[s].copy() if s in surrounds else done[s], done[SURROUND_RATIO * s])
+            for s in centres
+        ]
+
+    return result
 
 
 @cache
@@ -186,6 +199,19 @@ def band_contrasts(
     :func:`luminance`) and checked masks. Returns (its dict, the contrast map
     |K * D| / mean(Y_exact over M) (H, W) per scale, keyed by the scale in arc minutes), so
     a caller that also shows the band map filters once."""
+    return start_band_contrasts(y, y_ref, interior, covered, ppd, scales_arcmin)()
+
+
+def start_band_contrasts(
+    y: np.ndarray,
+    y_ref: np.ndarray,
+    interior: np.ndarray,
+    covered: np.ndarray | None,
+    ppd: float = DEFAULT_PPD,
+    scales_arcmin: tuple[float, ...] = SCALES_ARCMIN,
+) -> Callable[[], tuple[dict[str, float], dict[float, np.ndarray]]]:
+    """:func:`band_contrasts` with its filterings started (:func:`start_dog_filters`): the
+    function returned waits for them and gives the result. Bad inputs raise here."""
     if not interior.any():
         raise MeshlightError("spurious_band_contrast: the interior mask is empty")
     mean_ref = float(y_ref[interior].mean())
@@ -199,24 +225,28 @@ def band_contrasts(
         d[~covered] = 0.0
     if not scales_arcmin:
         raise MeshlightError("spurious_band_contrast: scales_arcmin is empty")
-    out: dict[str, float] = {}
-    maps: dict[float, np.ndarray] = {}
-    peaks, p999s = [], []
-    filtered = dog_filters(d, [sigma_px(arcmin, ppd) for arcmin in scales_arcmin])
-    for arcmin, full in zip(scales_arcmin, filtered, strict=True):
-        full = np.abs(full, out=full)
-        band = full[interior]
-        peaks.append(float(band.max()) / mean_ref)
-        p999s.append(float(np.percentile(band, 99.9)) / mean_ref)
-        out[f"sbc_max_{arcmin:g}"] = peaks[-1]
-        out[f"sbc_p999_{arcmin:g}"] = p999s[-1]
-        full /= mean_ref
-        maps[float(arcmin)] = full
-    i = int(np.argmax(peaks))
-    out["sbc_max"] = peaks[i]
-    out["sbc_p999"] = max(p999s)
-    out["sbc_scale_arcmin"] = float(scales_arcmin[i])
-    return out, maps
+    filtered = start_dog_filters(d, [sigma_px(arcmin, ppd) for arcmin in scales_arcmin])
+
+    def result() -> tuple[dict[str, float], dict[float, np.ndarray]]:
+        out: dict[str, float] = {}
+        maps: dict[float, np.ndarray] = {}
+        peaks, p999s = [], []
+        for arcmin, full in zip(scales_arcmin, filtered(), strict=True):
+            full = np.abs(full, out=full)
+            band = full[interior]
+            peaks.append(float(band.max()) / mean_ref)
+            p999s.append(float(np.percentile(band, 99.9)) / mean_ref)
+            out[f"sbc_max_{arcmin:g}"] = peaks[-1]
+            out[f"sbc_p999_{arcmin:g}"] = p999s[-1]
+            full /= mean_ref
+            maps[float(arcmin)] = full
+        i = int(np.argmax(peaks))
+        out["sbc_max"] = peaks[i]
+        out["sbc_p999"] = max(p999s)
+        out["sbc_scale_arcmin"] = float(scales_arcmin[i])
+        return out, maps
+
+    return result
 
 
 # ---------------------------------------------------------------------------------------------
