@@ -22,21 +22,24 @@ HALF = ONE >> 1  # the pixel centre's offset in fixed point
 DEPTH_BITS = 30  # window depth in [0, 1] is compared quantised to this many bits (GL_LESS)
 
 
-def screen_planes(X, Y, A, out=None) -> np.ndarray:
+def screen_planes(X, Y, A, out=None, empty=np.empty) -> np.ndarray:
     """(3 corners, 3, t) screen-linear barycentric planes of counter-clockwise triangles:
     b_k = E_k / A with the exact edge function
     E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a) of edge k (from corner
     a = k + 1 to k + 2). X, Y: three (t,) rows each of fixed-point corners; A (t,) > 0 twice
-    the fixed-point area; out: a (3, 3, t) array to fill."""
-    inv_a = 1.0 / A
+    the fixed-point area; out: a (3, 3, t) array to fill; empty: where the temporaries
+    (and the planes without ``out``) come from (e.g. ``Renderer.empty``)."""
+    t = len(A)
+    inv_a = np.divide(1.0, A, out=empty(t))
     # (dy / A) 256 is dy (256 / A) exactly: scaling by 2^8 is exact
-    step = inv_a * ONE
-    neg_step = inv_a * -ONE
-    planes = np.empty((3, 3, len(A))) if out is None else out
+    step = np.multiply(inv_a, ONE, out=empty(t))
+    neg_step = np.multiply(inv_a, -ONE, out=empty(t))
+    planes = empty((3, 3, t)) if out is None else out
+    dx, dy = empty(t), empty(t)
     for k in range(3):
         a, b = (k + 1) % 3, (k + 2) % 3
-        dx = X[b] - X[a]
-        dy = Y[b] - Y[a]
+        np.subtract(X[b], X[a], out=dx)
+        np.subtract(Y[b], Y[a], out=dy)
         q = planes[k]
         np.subtract(HALF, X[a], out=q[0])
         q[0] *= dy

@@ -906,12 +906,15 @@ def _span_pass(g: slice, r0, ph, tri: _SpanSetup, W, rd: Renderer) -> _Spans:
     return _Spans(start, own.take(keep).astype(np.int32), counts, int(counts.sum()))
 
 
-def _ccw(cs: _Corners, tri, back) -> np.ndarray:
+def _ccw(cs: _Corners, tri, back, empty=np.empty) -> np.ndarray:
     """(3, k) the vertex rows of triangles tri, counter-clockwise: back faces with corners 1
-    and 2 swapped."""
+    and 2 swapped (in memory from ``empty``, e.g. ``Renderer.empty``, where the mesh's faces
+    are the triangles)."""
     rows = cs.tris.T  # usually the faces (m, 3) themselves: whole rows gather fastest
     if rows.flags.c_contiguous:
-        T = np.ascontiguousarray(rows.take(tri, axis=0).T)
+        picked = rows.take(tri, axis=0, out=empty((len(tri), 3), rows.dtype), mode="clip")
+        T = empty((3, len(tri)), rows.dtype)
+        np.copyto(T, picked.T)
     else:
         T = cs.tris[:, tri]
     if back.any():
@@ -1010,12 +1013,15 @@ def _fragments(
     """The Fragments of the winning candidates (pix, pixel_tri: rows of vis, the visible
     triangles as rows of tri, A, back, see ``_raster_range``; faces (m, 3) the mesh's): the
     visible triangles' planes and corners (see ``Fragments``); rows: its ``pixel_rows``."""
-    orig = tri[vis]
-    A, back = A[vis], back[vis]
-    T = _ccw(cs, orig, back)
+    # (every array the frame's triangles' size in pooled memory: fresh ones come as fresh
+    # pages, a page fault per 4 kB, in many frames; "clip": the rows are valid, unbuffered)
+    n = len(vis)
+    orig = tri.take(vis, out=rd.empty(n, tri.dtype), mode="clip")
+    A = A.take(vis, out=rd.empty(n, A.dtype), mode="clip")
+    back = back.take(vis, out=rd.empty(n, bool), mode="clip")
+    T = _ccw(cs, orig, back, rd.empty)
     # planes of the counter-clockwise corners, from 1-D gathers, a range of triangles at a
     # time (little temporary memory)
-    n = len(vis)
     persp = rd.empty((3, 3, n))
     iw = cs.IW.take(T, out=rd.empty(T.shape), mode="clip")
     step = rd.tuning.triangle_range
@@ -1024,8 +1030,8 @@ def _fragments(
         Tc = T[:, sl]
         # the screen planes, written where the perspective ones go, then weighted there
         screen = persp[:, :, sl]
-        XY = cs.XY.take(Tc, axis=0)  # (3, t, 2)
-        screen_planes(XY[..., 0], XY[..., 1], A[sl], out=screen)
+        XY = cs.XY.take(Tc, axis=0, out=rd.empty((*Tc.shape, 2)), mode="clip")  # (3, t, 2)
+        screen_planes(XY[..., 0], XY[..., 1], A[sl], out=screen, empty=rd.empty)
         screen *= iw[:, None, sl]
     clip_rows = np.zeros(0, dtype=np.int64)
     clip_screen = np.zeros((3, 3, 0))
