@@ -67,8 +67,11 @@ class Tuning:
       give the heap's freed memory back to the OS between their stages (``heap.trim``,
       ``Renderer.trim``), so one stage's freed temporaries do not stay resident beside the
       next stage's arrays: at 2048 x 2048 and 1.3 M faces the peak (VmHWM) fell from 640 to
-      about 460 MB, for 20-30 ms of a 1-1.5 s frame. Smaller frames skip it (the pool and the
-      heap's kept memory save them their page faults).
+      420-440 MB. It costs the two calls (10 ms at 20 k faces, 36 ms at 1.3 M) and the page
+      faults of the returned memory when the next frame uses it again: CPU time per frame
+      +2 % at 20 k faces, +13-20 % at 1.3 M (interleaved blocks, load ~7). Smaller frames
+      skip it (the pool and the heap's kept memory save them their page faults); raise it
+      to trade the memory back for speed.
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
