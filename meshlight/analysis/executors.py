@@ -42,6 +42,7 @@ from typing import Any
 
 from ..errors import MeshlightError
 from ..extras import require
+from ..renderer.tuning import CORES_ENV, available_cores
 
 #: a row's worker is killed this long after the row's time limit (at most the limit itself),
 #: so a row function that checks its own deadline can report first
@@ -119,7 +120,7 @@ class _Worker:
     imported its functions: a row's time limit starts when the row is sent to a ready
     worker, so an interpreter's start-up never counts against a row."""
 
-    def __init__(self, fn_name: str, preload: Sequence[str] = ()):
+    def __init__(self, fn_name: str, preload: Sequence[str] = (), cores: int | None = None):
         ours, theirs = socket.socketpair()
         code = (
             "import sys; from meshlight.analysis.executors import worker_main; "
@@ -127,6 +128,8 @@ class _Worker:
         )
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        if cores is not None:
+            env[CORES_ENV] = str(cores)
         self.process = subprocess.Popen(
             [sys.executable, "-c", code, str(theirs.fileno()), fn_name, str(os.getpid()), *preload],
             pass_fds=(theirs.fileno(),),
@@ -193,6 +196,8 @@ class LocalExecutor:
             raise MeshlightError(f"--jobs must be a positive integer, got {jobs!r}")
         self.jobs = jobs
         self.description = f"{jobs} local process{'es' if jobs > 1 else ''}"
+        #: each worker's share of the cores (its threads: the metrics' filters, the renderer's)
+        self.cores = max(1, available_cores() // jobs)
 
     def run(
         self,
@@ -207,7 +212,7 @@ class LocalExecutor:
         before its first row, outside the rows' time limits."""
         pending = deque(tasks)
         n = min(self.jobs, len(pending))
-        workers: list[_Worker | None] = [_Worker(fn_name, preload) for _ in range(n)]
+        workers: list[_Worker | None] = [_Worker(fn_name, preload, self.cores) for _ in range(n)]
         limit = timeout_s + min(GRACE_S, timeout_s)
         try:
             while pending or any(w.key is not None for w in workers):
@@ -287,11 +292,10 @@ class LocalExecutor:
             return f"worker process did not start within {START_LIMIT_S:g} s"
         return None
 
-    @staticmethod
-    def _replace(fn_name: str, worker: _Worker, needed: bool, preload=()) -> _Worker | None:
+    def _replace(self, fn_name: str, worker: _Worker, needed: bool, preload=()) -> _Worker | None:
         """Kill a lost worker; start a new one only if rows are still waiting."""
         worker.stop(kill=True)
-        return _Worker(fn_name, preload) if needed else None
+        return _Worker(fn_name, preload, self.cores) if needed else None
 
     def close(self) -> None:
         """Nothing outlives ``run``; here for symmetry with DaskExecutor."""

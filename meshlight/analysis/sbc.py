@@ -29,7 +29,6 @@ Sizes: sigma_px = sigma_arcmin / 60 * ppd, ppd = pixels per degree of visual ang
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
@@ -37,6 +36,7 @@ from functools import cache
 import numpy as np
 
 from ..errors import MeshlightError
+from ..renderer.tuning import available_cores
 
 SCALES_ARCMIN = (0.886, 1.77, 3.54, 7.08)  # centre sigma of each DoG, arc minutes
 PRIMARY_ARCMIN = 1.77  # peak response at 4 cycles/degree
@@ -90,8 +90,9 @@ def _difference(centre: np.ndarray, surround: np.ndarray) -> np.ndarray:
     return centre
 
 
-#: threads that filter the centre sizes of one image side by side
-FILTER_THREADS = min(4, os.cpu_count() or 1)
+#: threads that filter the centre sizes of one image side by side (a study's local worker
+#: counts only its share of the cores: beside other workers, threads only cost)
+FILTER_THREADS = min(4, available_cores())
 
 
 def dog_filters(d: np.ndarray, sigmas_px: list[float]) -> list[np.ndarray]:

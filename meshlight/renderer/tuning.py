@@ -14,17 +14,25 @@ from dataclasses import dataclass, field, fields
 
 from ..errors import MeshlightError
 
+#: a process's share of the cores when it is one of several (a study's local workers: the
+#: machine's cores over the workers, ``analysis.executors.LocalExecutor``)
+CORES_ENV = "MESHLIGHT_CORES"
+
 
 def available_cores() -> int:
     """The number of CPUs this process may run on, at least 1, on any OS: Python 3.13's
     ``os.process_cpu_count``, else the affinity mask where the OS keeps one
-    (``os.sched_getaffinity``: Linux), else ``os.cpu_count`` (macOS, Windows)."""
+    (``os.sched_getaffinity``: Linux), else ``os.cpu_count`` (macOS, Windows); at most
+    the share ``MESHLIGHT_CORES`` gives (``CORES_ENV``) when it is set."""
     if hasattr(os, "process_cpu_count"):
         n = os.process_cpu_count()
     elif hasattr(os, "sched_getaffinity"):
         n = len(os.sched_getaffinity(0))
     else:
         n = os.cpu_count()
+    share = os.environ.get(CORES_ENV, "")
+    if share.isdigit() and int(share) >= 1:
+        n = min(n or 1, int(share))
     return max(1, n or 1)
 
 

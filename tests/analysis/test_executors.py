@@ -30,6 +30,22 @@ def test_results_are_the_same_whatever_the_number_of_jobs():
     assert one == three == {str(i): float(i) for i in range(7)}
 
 
+def test_each_worker_counts_its_share_of_the_cores(monkeypatch):
+    from meshlight.renderer.tuning import CORES_ENV, available_cores
+
+    monkeypatch.delenv(CORES_ENV, raising=False)
+    cores = available_cores()
+    for jobs in (1, 2):
+        ex = LocalExecutor(jobs)
+        assert ex.cores == max(1, cores // jobs)
+        got = dict(ex.run("os:getenv", [("a", CORES_ENV)], timeout_s=30))
+        assert got == {"a": str(ex.cores)}
+    monkeypatch.setenv(CORES_ENV, "1")
+    assert available_cores() == 1
+    monkeypatch.setenv(CORES_ENV, "nonsense")
+    assert available_cores() == cores
+
+
 def test_a_raising_row_a_dying_worker_and_a_hanging_row_are_failures_and_the_rest_finish():
     before = _children()
     ex = LocalExecutor(2)
