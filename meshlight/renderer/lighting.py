@@ -249,29 +249,9 @@ class _RunTerms:
         ambient = tuple(float(x) for x in light_model.ambient[:3])
         table, specular, shininess = _material_terms(surfaces, colours, ambient, t)
         used = np.bincount(rows, weights=counts, minlength=len(surfaces)) > 0
-        first = int(np.argmax(used))  # the first material with points
-        # compared bit for bit (as unsigned integers: -0.0 is not 0.0 here)
-        bits = table[used].view(f"u{table.itemsize}")
-        shared = (bits == bits[:1]).all(axis=0)
-        # a column the materials share: a scalar of the float type (the shininess a float)
-        scalars = [
-            x if same else None for x, same in zip(list(table[first]), shared.tolist(), strict=True)
-        ]
-        one = bool(shared[-1])
-        if one:
-            scalars[-1] = float(shininess[first])
-        # the other columns, those equal in every material with points once (two lights of
-        # one diffuse colour: one column of d_m d_i for both)
-        distinct: dict[bytes, int] = {}  # a column's bits -> its row of ``varying``
-        row = [
-            -1 if same else distinct.setdefault(bits[:, c].tobytes(), len(distinct))
-            for c, same in enumerate(shared.tolist())
-        ]
-        firsts = [row.index(j) for j in range(len(distinct))]
+        scalars, row, firsts, has_specular = _layout(surfaces, colours, ambient, t, used.tobytes())
         varying = np.ascontiguousarray(np.take(table[:, firsts], rows, axis=0).T)
-        has_specular = [
-            "all" if x.all() else "some" if x.any() else "none" for x in specular[used].T
-        ]
+        one = scalars[-1] is not None
         return cls(
             table,
             specular,
@@ -361,6 +341,36 @@ def _material_terms(
     for x in (table, has):
         x.flags.writeable = False
     return table, has, shininess
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(
+    surfaces: tuple[SurfaceMaterial, ...], colours: tuple, ambient: tuple, t, used: bytes
+) -> tuple[list, list[int], list[int], list[str]]:
+    """How ``_RunTerms`` holds the columns of ``_material_terms`` when the materials
+    ``used`` ((D,) bool as bytes) have points: (scalars, row, the column of each row of
+    ``varying``, has_specular), see ``_RunTerms``; made once per palette, lights and
+    materials in view."""
+    table, specular, shininess = _material_terms(surfaces, colours, ambient, t)
+    used = np.frombuffer(used, dtype=bool)
+    first = int(np.argmax(used))  # the first material with points
+    # compared bit for bit (as unsigned integers: -0.0 is not 0.0 here)
+    bits = table[used].view(f"u{table.itemsize}")
+    shared = (bits == bits[:1]).all(axis=0).tolist()
+    # a column the materials share: a scalar of the float type (the shininess a float)
+    scalars = [x if same else None for x, same in zip(list(table[first]), shared, strict=True)]
+    if shared[-1]:
+        scalars[-1] = float(shininess[first])
+    # the other columns, those equal in every material with points once (two lights of one
+    # diffuse colour: one column of d_m d_i for both)
+    distinct: dict[bytes, int] = {}  # a column's bits -> its row of ``varying``
+    row = [
+        -1 if same else distinct.setdefault(bits[:, c].tobytes(), len(distinct))
+        for c, same in enumerate(shared)
+    ]
+    firsts = [row.index(j) for j in range(len(distinct))]
+    has_specular = ["all" if x.all() else "some" if x.any() else "none" for x in specular[used].T]
+    return scalars, row, firsts, has_specular
 
 
 def _over_runs(values: np.ndarray, lengths: np.ndarray) -> list[np.ndarray]:

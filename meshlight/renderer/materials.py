@@ -151,12 +151,7 @@ class MaterialRuns:
             )
         if len(rows) and (rows.min() < 0 or rows.max() >= d):
             raise MeshlightError(f"MaterialRuns: run rows must lie in [0, {d - 1}]")
-        surfaces = tuple(
-            SurfaceMaterial.of(m) if isinstance(m, Material) else m for m in self.materials
-        )
-        if not all(m.uniform for m in surfaces):
-            raise MeshlightError("MaterialRuns: a run's material must be uniform")
-        return surfaces, rows, counts
+        return _surfaces(tuple(self.materials)), rows, counts
 
 
 # Made once per material (palette) and kept: a frame of many materials would otherwise build
@@ -169,6 +164,16 @@ def _uniform(material: Material) -> SurfaceMaterial:
     for a in arrays:
         a.flags.writeable = False
     return SurfaceMaterial(*arrays[:4], shininess=arrays[4])
+
+
+@functools.lru_cache(maxsize=64)
+def _surfaces(materials: tuple[Material | SurfaceMaterial, ...]) -> tuple[SurfaceMaterial, ...]:
+    """``materials`` as ``SurfaceMaterial`` (made once per palette); an error when one is
+    not uniform."""
+    surfaces = tuple(SurfaceMaterial.of(m) if isinstance(m, Material) else m for m in materials)
+    if not all(m.uniform for m in surfaces):
+        raise MeshlightError("MaterialRuns: a run's material must be uniform")
+    return surfaces
 
 
 @functools.lru_cache(maxsize=64)
