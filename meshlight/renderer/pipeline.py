@@ -91,8 +91,9 @@ def render_mesh(
     t0 = time.perf_counter()
     cam = CameraMatrices.from_camera(scene.camera, W * s, H * s)
     xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
-    frags = rasterize(  # (the clip coordinates are the rasterizer's only: freed with it)
-        transform_rows(cam.projection @ cam.view, xyz, 4).T,
+    frags = rasterize(  # (the clip coordinates are the rasterizer's only: freed with it;
+        # pooled: fresh pages of a frame's vertices are faulted in again in many frames)
+        transform_rows(cam.projection @ cam.view, xyz, 4, out=rd.empty((4, xyz.shape[1]))).T,
         mesh.faces,
         W * s,
         H * s,

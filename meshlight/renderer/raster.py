@@ -181,7 +181,7 @@ class _SpanSetup:
     own: np.ndarray
 
 
-def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = None):
+def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = None, empty=np.empty):
     """Clip coordinates as 4 rows (x, y, z, w), w > 0 -> (XY (n, 2) fixed point (pixels
     times 2^SUBPIXEL_BITS, rounded to integers held in float64), z window, 1/w).
 
@@ -191,11 +191,13 @@ def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = No
 
     A block of ``_WINDOW_BLOCK`` vertices at a time: its rows stay in the cache through
     every step (0.75x the time of whole rows at 655 k vertices; the test of the planes on
-    whole rows was half as long again as the rest)."""
+    whole rows was half as long again as the rest). The arrays come from ``empty`` (e.g.
+    ``Renderer.empty``: fresh arrays of a frame's vertices come as fresh pages in many
+    frames)."""
     n = clip4.shape[1]
-    inv_w, z = np.empty(n), np.empty(n)  # (apart: the fragments keep z alone)
-    xy = np.empty((n, 2))
-    scratch = np.empty((2, min(n, _WINDOW_BLOCK)))
+    inv_w, z = empty(n), empty(n)  # (apart: the fragments keep z alone)
+    xy = empty((n, 2))
+    scratch = empty((2, min(n, _WINDOW_BLOCK)))
     for s0 in range(0, n, _WINDOW_BLOCK):
         b = slice(s0, min(s0 + _WINDOW_BLOCK, n))
         x, y, zc, w = clip4[:, b]
@@ -229,20 +231,23 @@ def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = No
 _WINDOW_BLOCK = 1 << 15  # vertices per block of _window
 
 
-def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _Corners:
+def _corners(
+    clip: np.ndarray, faces: np.ndarray, width: int, height: int, empty=np.empty
+) -> _Corners:
     """Reject triangles outside the view volume, clip those crossing the near plane or the
-    guard band, and snap all corners to fixed point. clip: (n, 4)."""
+    guard band, and snap all corners to fixed point. clip: (n, 4); empty: where the window
+    coordinates of an unclipped frame come from (e.g. ``Renderer.empty``)."""
     g = guard_band(width, height)
     n = len(clip)
     rows = np.ascontiguousarray(clip.T)  # (4, n): x, y, z, w rows
     w = rows[3]
     FT = faces.T  # a view: gathers through it visit the faces in memory order
-    empty = np.zeros(0, dtype=np.int64)
-    window = _window(rows, width, height, g)
+    no_rows = np.zeros(0, dtype=np.int64)
+    window = _window(rows, width, height, g, empty)
     if window is not None:
         # nothing to cut; triangles off the sides are dropped by their empty pixel boxes
         XY, Z, IW = window
-        return _Corners(XY, Z, IW, FT, None, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
+        return _Corners(XY, Z, IW, FT, None, no_rows, np.zeros((0, 3, 3)), np.zeros((0, 3)))
     oc = outcodes(clip, g)
     ok = (oc & NEEDS_CLIP) == 0
     # vertices that need clipping get harmless window coordinates; only cut triangles use them
@@ -254,7 +259,7 @@ def _corners(clip: np.ndarray, faces: np.ndarray, width: int, height: int) -> _C
     to_clip = np.flatnonzero(live & cut)
     tris = FT[:, simple]
     if to_clip.size == 0:
-        return _Corners(XY, Z, IW, tris, simple, empty, np.zeros((0, 3, 3)), np.zeros((0, 3)))
+        return _Corners(XY, Z, IW, tris, simple, no_rows, np.zeros((0, 3, 3)), np.zeros((0, 3)))
 
     new, parent, bary = clip_triangles(clip[faces[to_clip]], cutting_planes(g))
     cXY, cZ, cIW = _window(new.reshape(-1, 4).T, width, height)
@@ -357,7 +362,7 @@ def _scanned(clip, faces, width: int, height: int, cull_backfaces: bool, rd: Ren
     if faces.size and faces.view(np.uint64).max() >= len(clip):
         raise MeshlightError(f"face indices must lie in [0, {len(clip) - 1}]")
 
-    cs = _corners(clip, faces, W, H)
+    cs = _corners(clip, faces, W, H, rd.empty)
     # contiguous ranges of triangles (in face order; how many depends on the job only, so
     # the result does not depend on the threads; small enough for their temporaries to stay
     # in cache) run in a few threads when there are many (NumPy releases the GIL)
