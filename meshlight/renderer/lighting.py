@@ -116,7 +116,9 @@ def light(
     step = max(1, k if chunk is None else chunk)
     if isinstance(material, MaterialRuns):
         runs = material.resolved(k)  # (checked even when there are no points)
-        blocks = _RunTerms.of(runs, lights, light_model, dt.type).blocks(k, step) if k else []
+        blocks = (
+            _RunTerms.of(runs, lights, light_model, dt.type).blocks(k, step, empty) if k else []
+        )
     else:
         terms = _terms_of(_material(material, k), lights, light_model, dt.type)
         blocks = _pieces(terms, k, step)
@@ -266,13 +268,13 @@ class _RunTerms:
             one or t is np.float32,
         )
 
-    def blocks(self, k: int, step: int):
+    def blocks(self, k: int, step: int, empty):
         """The k points in blocks of ``step`` as ``_pieces`` gives them (made as the kernel
         takes them, so one block's columns are released before the next's are made): a
         block inside one run one piece of its scalars; a block of several runs one piece,
         its terms scalars where the runs share them and columns of each run's values over
         its points where they differ (the same values as the runs': every point gets the
-        same operations). With float64 points and shininesses
+        same operations), in memory from ``empty``. With float64 points and shininesses
         that differ, a piece per run instead: NumPy's float64 power by a scalar exponent
         has code of its own for some exponents (2, 0.5, ...), so an exponent per point
         might round otherwise."""
@@ -290,7 +292,7 @@ class _RunTerms:
                     if n
                 ]
             else:
-                pieces = [(slice(0, b - a), self._block(i0, i1, lengths))]
+                pieces = [(slice(0, b - a), self._block(i0, i1, lengths, empty))]
             yield slice(a, b), pieces
 
     def _run(self, i: int) -> _Terms:
@@ -303,9 +305,11 @@ class _RunTerms:
             lights.append((list(v[j : j + 3]), list(v[j + 3 : j + 6]), spe, None))
         return _Terms(list(v[:3]), lights, float(self.shininess[m]))
 
-    def _block(self, i0: int, i1: int, lengths: np.ndarray) -> _Terms:
+    def _block(self, i0: int, i1: int, lengths: np.ndarray, empty) -> _Terms:
         """The terms of a block of the runs i0 .. i1 - 1, of ``lengths`` points there."""
-        columns = _over_runs(self.varying[:, i0:i1], lengths)
+        columns = self.varying
+        if len(columns):
+            columns = _over_runs(columns[:, i0:i1], lengths, empty)
         cols = [columns[j] if x is None else x for x, j in zip(self.scalars, self.row, strict=True)]
         lights = []
         for i, j in enumerate(range(3, len(cols) - 1, 9)):
@@ -373,12 +377,32 @@ def _layout(
     return scalars, row, firsts, has_specular
 
 
-def _over_runs(values: np.ndarray, lengths: np.ndarray) -> list[np.ndarray]:
-    """Each run's values ``values`` (v, p) over its points, ``lengths`` (p,) of them: v
-    rows (n,), one np.repeat each (a row the size of the kernel's own temporaries, which
-    the heap serves again block after block: a (v, n) array at once, v times their size,
-    came as fresh pages every block)."""
-    return [np.repeat(row, lengths) for row in values]
+def _over_runs(values: np.ndarray, lengths: np.ndarray, empty) -> np.ndarray:
+    """(v, n) each run's values ``values`` (v, p) over its points, ``lengths`` (p,) of them
+    (n in all): np.repeat's result, in memory from ``empty``. (np.repeat's own results
+    come as fresh pages every block once glibc has trimmed the heap: 1300 page faults a
+    512^2 frame of 16 objects.) Run by run, a slice assignment of about 1 us each, up to
+    ``SLICED_RUNS`` runs; more gathered by each point's run (about 4 ns a point and
+    value)."""
+    n = int(lengths.sum())
+    out = empty((len(values), n), values.dtype)
+    if len(lengths) <= SLICED_RUNS:
+        ends = np.cumsum(lengths).tolist()
+        for i, (e, m) in enumerate(zip(ends, lengths.tolist(), strict=True)):
+            out[:, e - m : e] = values[:, i : i + 1]
+        return out
+    some = lengths > 0
+    run = empty(n, np.intp)  # each point's run: 1 where a run starts, summed
+    run.fill(0)
+    run[np.cumsum(lengths[some])[:-1]] = 1
+    np.cumsum(run, out=run)
+    np.take(values[:, some], run, axis=1, out=out, mode="clip")
+    return out
+
+
+SLICED_RUNS = 128
+"""Runs in a block of the lighting kernel up to which ``_over_runs`` writes their values
+run by run."""
 
 
 def _terms_of(m: SurfaceMaterial | MaterialIndex, lights, light_model: LightModel, t) -> _Terms:
