@@ -67,6 +67,8 @@ def check_image(width: int, height: int, samples: int, max_samples: int = DEFAUL
     available (from :data:`UNCHECKED_BYTES` up); the message states the prediction."""
     n = int(width) * int(height) * int(samples) ** 2
     nbytes = BYTES_PER_SAMPLE * n
+    if n <= max_samples and nbytes < UNCHECKED_BYTES:
+        return  # (every frame of a stream: no message formatted)
     what = (
         f"a {width}x{height} image at {samples}x{samples} samples per pixel has {n:,} samples "
         f"(about {format_bytes(nbytes)} of memory to render)"
@@ -76,8 +78,7 @@ def check_image(width: int, height: int, samples: int, max_samples: int = DEFAUL
             f"{what}: more than max_samples = {max_samples:,}; pass a larger max_samples= "
             "(command line: --max-samples) if you really want it"
         )
-    if nbytes >= UNCHECKED_BYTES:
-        refuse_if_it_does_not_fit(nbytes, what)
+    refuse_if_it_does_not_fit(nbytes, what)
 
 
 UNCHECKED_BYTES = 64 << 20
