@@ -75,11 +75,13 @@ class Tuning:
       give the heap's freed memory back to the OS between their stages (``heap.trim``,
       ``Renderer.trim``), so one stage's freed temporaries do not stay resident beside the
       next stage's arrays: at 2048 x 2048 and 1.3 M faces the peak (VmHWM) fell from 640 to
-      420-440 MB. It costs the two calls (10 ms at 20 k faces, 36 ms at 1.3 M) and the page
-      faults of the returned memory when the next frame uses it again: CPU time per frame
-      +2 % at 20 k faces, +13-20 % at 1.3 M (interleaved blocks, load ~7). Smaller frames
-      skip it (the pool and the heap's kept memory save them their page faults); raise it
-      to trade the memory back for speed.
+      400-440 MB (560 MB without it since the rasterizer's set-up is pooled). It costs the
+      two calls (2-10 ms at 20 k faces, 18-36 ms at 1.3 M) and the page faults of the
+      returned memory when the next frame uses it again (28 k faults a frame instead of 3 k
+      at 1.3 M, half of them in the next scan): CPU time per frame +2 % at 20 k faces
+      (within the noise), median +13 %, -1 %, +23 % in three runs at 1.3 M (interleaved
+      blocks of frames, load 6-8). Smaller frames skip it (the pool and the heap's kept
+      memory save them their page faults); raise it to trade the memory back for speed.
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
