@@ -54,12 +54,15 @@ class PixelSet:
         pixels, packed into the bitmap) and the members written at their ranks, so about
         k + n / 8 operations (a 2048 x 2048 map's 175 k lookups: 1.1 ms, 3.6 ms sorted)."""
         p = np.asarray(pixels, dtype=np.int64).reshape(-1)
-        flags = empty(64 * (n // 64 + 1), bool)
+        m = -(-n // 64)  # the words the image's pixels fill (n itself lies in word n // 64)
+        flags = empty(64 * m, bool)  # (a 4096 x 4096 map's exactly: the pool's largest)
         flags.fill(False)
         flags[p] = True
         # little bit order: flag 8 j + i is bit i of byte j, so bit p & 63 of word p >> 6
-        # once the bytes are read as little-endian words (a view where that is native)
-        words = np.packbits(flags, bitorder="little").view("<u8").astype(np.uint64, copy=False)
+        # once the bytes are read as little-endian words
+        words = empty(n // 64 + 1, np.uint64)
+        words[:m] = np.packbits(flags, bitorder="little").view("<u8")
+        words[m:] = 0
         counts = empty(len(words), np.int64)
         np.copyto(counts, np.bitwise_count(words))
         before = np.cumsum(counts, out=empty(len(counts), np.int64))
