@@ -214,14 +214,18 @@ class LocalExecutor:
         n = min(self.jobs, len(pending))
         workers: list[_Worker | None] = [_Worker(fn_name, preload, self.cores) for _ in range(n)]
         limit = timeout_s + min(GRACE_S, timeout_s)
+
+        def dispatch() -> None:
+            for w in workers:
+                if w is not None and w.ready and w.key is None and pending:
+                    busy = {o.group for o in workers if o is not None and o.key is not None}
+                    key, task = _take(pending, w.group, busy)
+                    w.conn.send((key, task))
+                    w.key, w.started, w.group = key, time.monotonic(), _affinity(task)
+
         try:
             while pending or any(w.key is not None for w in workers):
-                for w in workers:
-                    if w.ready and w.key is None and pending:
-                        busy = {o.group for o in workers if o is not None and o.key is not None}
-                        key, task = _take(pending, w.group, busy)
-                        w.conn.send((key, task))
-                        w.key, w.started, w.group = key, time.monotonic(), _affinity(task)
+                dispatch()
                 now = time.monotonic()
                 deadlines = [
                     w.started + (limit if w.ready else START_LIMIT_S)
@@ -231,6 +235,7 @@ class LocalExecutor:
                 wait_s = max(0.0, min(deadlines, default=now + 1.0) - now)
                 listen = [w.conn for w in workers if w.key is not None or not w.ready]
                 ready = set(wait(listen, timeout=min(wait_s, 1.0) + 0.01))
+                finished: list[tuple[str, Any]] = []
                 for i, w in enumerate(workers):
                     if w is None:
                         continue
@@ -238,7 +243,7 @@ class LocalExecutor:
                         failure = self._start(w, w.conn in ready)
                         if failure is not None and pending:
                             key, _ = pending.popleft()  # each failed start costs one row
-                            yield key, RowFailure("error", failure)
+                            finished.append((key, RowFailure("error", failure)))
                         if failure is not None:
                             workers[i] = self._replace(fn_name, w, bool(pending), preload)
                         continue
@@ -250,26 +255,23 @@ class LocalExecutor:
                             got_key, (kind, value) = w.conn.recv()
                         except (EOFError, OSError):
                             code = w.process.wait()
-                            yield (
-                                key,
-                                RowFailure("error", f"worker process died (exit code {code})"),
-                            )
+                            died = RowFailure("error", f"worker process died (exit code {code})")
+                            finished.append((key, died))
                             workers[i] = self._replace(fn_name, w, bool(pending), preload)
                             continue
                         w.key = None
-                        if kind == "ok":
-                            yield got_key, value
-                        else:
-                            yield got_key, RowFailure("error", value)
-                    elif time.monotonic() > w.started + limit:
-                        yield (
-                            key,
-                            RowFailure(
-                                "timeout", f"passed its time limit of {timeout_s:g} s; stopped"
-                            ),
+                        finished.append(
+                            (got_key, value if kind == "ok" else RowFailure("error", value))
                         )
+                    elif time.monotonic() > w.started + limit:
+                        late = f"passed its time limit of {timeout_s:g} s; stopped"
+                        finished.append((key, RowFailure("timeout", late)))
                         workers[i] = self._replace(fn_name, w, bool(pending), preload)
                 workers = [w for w in workers if w is not None]
+                # the freed workers take their next rows before the consumer handles these
+                # (writes a row's files, encodes its PNGs): they need not wait for it
+                dispatch()
+                yield from finished
         finally:
             for w in workers:  # every idle one told first: they leave side by side
                 if w is not None and w.key is None and w.ready:
