@@ -57,9 +57,9 @@ def light(
     material: one ``Material`` for all points, or a ``SurfaceMaterial`` whose terms are (3,)
     or (k, 3) (shininess () or (k,)), one row per point, or a ``MaterialIndex`` (per-material
     tables and each point's row: products per material, gathered), or ``MaterialRuns``: the
-    points in
-    runs of one material each, every run lit on views in this one call (no gather, no
-    per-point terms: the cheapest form for many points in a few materials).
+    points in runs of one material each, in any order (a block of the points lit at once,
+    the terms its runs share as scalars, the others repeated run by run: no gather, the
+    cheapest form for many points in few runs).
 
     points_eye, normals_eye: (k, 3) float32 or float64 (the result has their dtype;
     float64 for other inputs), any memory layout (column-major is the fastest). The result
