@@ -151,7 +151,7 @@ class Fragments:
     def key_runs(self, tri_key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The covered pixels, in their order, as runs of one key, each pixel of key
         ``tri_key[pixel_tri[j]]`` (``tri_key`` (T,) int, one per triangle): (counts (r,)
-        int64 > 0, keys (r,)), no two runs in a row of one key.
+        int64 > 0, keys (r,)) (two runs in a row may have one key).
 
         The rasterizer lists a pass's pixels in order of triangle, so ``pixel_tri`` rises
         in a few stretches; in one, the pixels of a run of triangles of one key are one
@@ -164,24 +164,26 @@ class Fragments:
         if P == 0:
             return np.zeros(0, np.int64), np.zeros(0, tri_key.dtype)
         tri_start = np.flatnonzero(np.concatenate(([True], tri_key[1:] != tri_key[:-1])))
-        bounds = np.concatenate(([0], np.flatnonzero(pixel_tri[1:] < pixel_tri[:-1]) + 1, [P]))
-        if (len(bounds) - 1) * len(tri_start) <= P // 8:
-            starts = [
-                np.searchsorted(pixel_tri[a:b], tri_start) + a
-                for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)
-            ]
-            start = np.concatenate(starts)
-            counts = np.diff(start, append=P)
-            keys = np.tile(np.take(tri_key, tri_start), len(starts))
+        # (the P - 1 comparisons in pooled memory: a fresh array of them faulted its pages)
+        down = np.less(pixel_tri[1:], pixel_tri[:-1], out=self.renderer.empty(P - 1, bool))
+        bounds = np.concatenate(([0], np.flatnonzero(down) + 1, [P]))
+        S, R = len(bounds) - 1, len(tri_start)
+        if S * R <= P // 8:
+            start = np.empty((S, R), np.int64)
+            for i, (a, b) in enumerate(zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)):
+                start[i] = np.searchsorted(pixel_tri[a:b], tri_start)
+                start[i] += a
+            start = start.reshape(-1)
+            keys = np.broadcast_to(np.take(tri_key, tri_start), (S, R)).reshape(-1)
         else:
             pixel_key = np.take(tri_key, pixel_tri)
             start = np.flatnonzero(np.concatenate(([True], pixel_key[1:] != pixel_key[:-1])))
-            counts = np.diff(start, append=P)
             keys = np.take(pixel_key, start)
+        counts = np.empty_like(start)
+        counts[-1] = P - start[-1]
+        np.subtract(start[1:], start[:-1], out=counts[:-1])
         some = counts > 0
-        counts, keys = counts[some], keys[some]
-        first = np.flatnonzero(np.concatenate(([True], keys[1:] != keys[:-1])))
-        return np.add.reduceat(counts, first), np.take(keys, first)
+        return counts[some], keys[some]
 
     @cached_property
     def persp_denominator(self) -> np.ndarray:

@@ -129,7 +129,7 @@ class MaterialRuns:
     each run has (they add up to k; a run may be empty), ``materials`` (D,) the materials,
     each a ``Material`` or a uniform ``SurfaceMaterial``, and ``rows`` (r,) int each run's
     row of them (None: run i is in ``materials[i]``, r = D). Runs may repeat a material in
-    any order: the rasterizer's order of pixels comes so (``ShadingInputs.by_material``);
+    any order: the rasterizer's order of pixels comes so (``ShadingInputs.pixel_runs``);
     the lighting kernel lights each block of points at once, the terms that differ between
     its runs repeated run by run (no gather, no per-point material arrays)."""
 

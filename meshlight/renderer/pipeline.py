@@ -127,9 +127,6 @@ def render_mesh(
         color_material=None if vertex_colors is None else scene.color_material,
         shadow=shadow,
     )
-    if scene.render.shading == "phong":
-        # the pixels' runs of one material, lit a block of runs at a time in place
-        inputs = inputs.by_material()
     colours = SHADERS[scene.render.shading](inputs)
     if scene.fog is not None:
         colours = apply_fog(colours, _fog_distance(frags, eye), scene.fog)

@@ -424,7 +424,6 @@ def test_key_runs_are_the_runs_of_each_pixels_key_in_any_pixel_order(level):
             counts, keys = f.key_runs(tri_key)
             assert counts.min() > 0 and counts.sum() == len(key)
             assert np.array_equal(np.repeat(keys, counts), key)
-            assert (keys[1:] != keys[:-1]).all()
     empty = rasterize(window_clip([[60, 2], [70, 2], [65, 14]], W, H), np.array([[0, 1, 2]]), W, H)
     counts, keys = empty.key_runs(np.zeros(0, np.uint16))
     assert counts.shape == keys.shape == (0,)

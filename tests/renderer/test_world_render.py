@@ -187,7 +187,7 @@ def test_objects_in_one_material_are_their_merged_mesh_bit_for_bit(shading):
 def test_pixels_lit_in_runs_of_one_material_light_bit_for_bit_as_one_by_one(
     two_side, samples, monkeypatch
 ):
-    # Phong lights the rasterizer's runs of one material (ShadingInputs.by_material: a
+    # Phong lights the rasterizer's runs of one material (ShadingInputs.pixel_runs: a
     # specular and two matte materials, so some runs have no specular term, shininesses 20
     # and 0), blocks of several runs at a time (light_chunk 37: many of them), the same
     # bits as each pixel with its own material's row
@@ -200,7 +200,7 @@ def test_pixels_lit_in_runs_of_one_material_light_bit_for_bit_as_one_by_one(
     world = build_world(scene)
     runs = render_world(scene, world)
     small = render_world(scene, world, renderer=Renderer(Tuning(light_chunk=37), poison=True))
-    monkeypatch.setattr(ShadingInputs, "by_material", lambda self: self)
+    monkeypatch.setattr(ShadingInputs, "pixel_runs", None)
     one_by_one = render_world(scene, world)
     assert np.array_equal(runs.rgb, one_by_one.rgb) and runs.mask.sum() > 1000
     assert np.array_equal(small.rgb, one_by_one.rgb)

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -108,8 +108,6 @@ class ShadingInputs:
     - ``vertex_colors`` (n, 3) RGB per mesh vertex in [0, 1] and ``color_material`` (the
       scene's ``[color_material]``, GL_COLOR_MATERIAL): the colour replaces the material
       terms it names on the sides it names, per point (``point_material``); both or none;
-    - ``pixel_runs``: set by ``by_material``: the covered pixels (in the order of
-      ``frags.pixels``) in runs of one material, as ``light`` takes them (None: not so).
     """
 
     frags: Fragments
@@ -125,7 +123,6 @@ class ShadingInputs:
     vertex_material: np.ndarray | None = None
     vertex_colors: np.ndarray | None = None
     color_material: ColorMaterial | None = None
-    pixel_runs: MaterialRuns | None = None
 
     def __post_init__(self) -> None:
         front = tuple(self.materials) or (self.material,)
@@ -298,21 +295,21 @@ class ShadingInputs:
         and them as the kernel takes them (``_palette``)."""
         return _palette(self.materials + self.back_materials)
 
-    def by_material(self) -> ShadingInputs:
-        """Itself with ``pixel_runs``: the covered pixels, in the rasterizer's order, as
-        runs of one material (its passes go triangle by triangle and an object's faces are
-        contiguous, so they come in few runs), so that a shader lighting every pixel
-        (Phong) lights them in one kernel call a block at a time, the terms that differ
-        repeated run by run: no gather, no per-pixel material arrays and no reordering.
-        Itself when the pixels share one material, or the materials are per vertex
-        (GL_COLOR_MATERIAL)."""
+    @cached_property
+    def pixel_runs(self) -> MaterialRuns | None:
+        """The covered pixels, in the rasterizer's order, as runs of one material (its
+        passes go triangle by triangle and an object's faces are contiguous, so they come
+        in few runs), so that a shader lighting every pixel (Phong) lights them in one
+        kernel call a block at a time, the terms that differ repeated run by run: no
+        gather, no per-pixel material arrays and no reordering. None when the pixels
+        share one material, or the materials are per vertex (GL_COLOR_MATERIAL)."""
         if not self.per_point_material or self.vertex_colors is not None:
-            return self
+            return None
         frags = self.frags
         key, _, surfaces = self._palette_key
         tri_key = np.take(key, self.palette_rows(frags.tri_face, frags.tri_back))
         counts, rows = frags.key_runs(tri_key)
-        return replace(self, pixel_runs=MaterialRuns(surfaces, counts, rows))
+        return MaterialRuns(surfaces, counts, rows)
 
     def _light_by_row(self, points, normals, visibility, rows, **options) -> np.ndarray:
         """``light`` of points with palette ``rows`` (k,): the points in order of material

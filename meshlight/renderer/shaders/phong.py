@@ -38,7 +38,7 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
         # ignored by the kernel: a view of one zero point (a (P, 3) array of zeros would
         # fault its pages in when the kernel checks them)
         pts = np.broadcast_to(np.zeros(3, dtype=np.float32), nrm.shape[::-1])
-    material = inputs.pixel_runs  # the pixels in runs of one material (by_material)
+    material = inputs.pixel_runs  # the pixels in runs of one material
     if material is None and inputs.per_point_material:
         colours = None
         if inputs.vertex_colors is not None:  # interpolated as the normals are
