@@ -15,6 +15,7 @@ from typing import Any
 
 from ..extras import require
 from ..files import atomic_write_bytes
+from ..renderer.tuning import available_cores
 
 
 def figure(width_in: float = 11.0, height_in: float = 4.2):
@@ -142,7 +143,7 @@ def _forks(n: int) -> int:
     whatever lock one held would stay held in the copy)."""
     if not hasattr(os, "fork") or threading.active_count() > 1:
         return 1
-    return max(1, min(os.cpu_count() or 1, n))
+    return max(1, min(available_cores(), n))
 
 
 def _shares(costs: list[float], k: int) -> list[list[int]]:

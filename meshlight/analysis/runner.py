@@ -47,6 +47,7 @@ import numpy as np
 from ..errors import MeshlightError
 from ..files import atomic_write_bytes
 from .executors import RowFailure, make_executor, resolve
+from .measure import digest
 from .rows import RowRecord
 
 TASK_FN = "meshlight.analysis.runner:run_task"
@@ -296,14 +297,15 @@ def clear(out_dir: str | Path) -> None:
 # ---- the row files --------------------------------------------------------------------------
 def to_8bit(values: np.ndarray) -> np.ndarray:
     """uint8 pixels (the shape of ``values``) of values in [0, 1] (clamped), rounded half to
-    even: round(clip(v, 0, 1) * 255)."""
+    even: round(clip(v, 0, 1) * 255). Not ``renderer.image.to_uint8`` (half up, as a
+    rendered PNG): the study's row images have always rounded so, and keep their bytes."""
     pixels = np.clip(values, 0.0, 1.0)
     pixels *= 255.0
     return np.rint(pixels, out=pixels).astype(np.uint8)
 
 
-#: the latest PNGs made, by their pixels (shape, dtype and bytes): the rows that render an
-#: image another row rendered (about half the default study's) send the same pixels again
+#: the latest PNGs made, by their pixels' digest (``measure.digest``): the rows that render
+#: an image another row rendered (about half the default study's) send the same pixels again
 _PNGS: dict[bytes, bytes] = {}
 _KEEP_PNGS = 64
 
@@ -311,7 +313,7 @@ _KEEP_PNGS = 64
 def png_bytes(pixels: np.ndarray) -> bytes:
     """PNG of uint8 pixels (H, W) grey or (H, W, 3) RGB (Pillow's defaults); the latest
     ``_KEEP_PNGS`` are kept and given again for equal pixels."""
-    key = f"{pixels.dtype.str}{pixels.shape}".encode() + pixels.tobytes()
+    key = digest(pixels)
     png = _PNGS.pop(key, None)
     if png is None:
         from PIL import Image as PILImage

@@ -84,6 +84,17 @@ class SurfaceMaterial:
             and self.emission.ndim == 1
         )
 
+    def frozen(self) -> SurfaceMaterial:
+        """This material if its arrays are read-only, else one with read-only copies of
+        them: what the lighting kernel's per-palette caches (keyed on the material) keep."""
+        arrays = [getattr(self, t) for t in (*TERMS, "shininess")]
+        if not any(a.flags.writeable for a in arrays):
+            return self
+        arrays = [np.array(a, dtype=np.float64) for a in arrays]
+        for a in arrays:
+            a.flags.writeable = False
+        return SurfaceMaterial(*arrays[:4], shininess=arrays[4])
+
     def take(self, rows: np.ndarray) -> SurfaceMaterial:
         """The materials of the points ``rows`` (r,) (uniform terms stay as they are)."""
         return SurfaceMaterial(
@@ -151,7 +162,10 @@ class MaterialRuns:
             )
         if len(rows) and (rows.min() < 0 or rows.max() >= d):
             raise MeshlightError(f"MaterialRuns: run rows must lie in [0, {d - 1}]")
-        return _surfaces(tuple(self.materials)), rows, counts
+        # a caller's material whose arrays may change between calls is copied read-only,
+        # so the per-palette caches never keep values it has since overwritten
+        materials = (m.frozen() if isinstance(m, SurfaceMaterial) else m for m in self.materials)
+        return _surfaces(tuple(materials)), rows, counts
 
 
 # Made once per material (palette) and kept: a frame of many materials would otherwise build

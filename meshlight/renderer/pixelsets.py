@@ -1,5 +1,6 @@
 """A set of pixels of a big image with constant-time membership and rank (``PixelSet``): for
-lookups of a few pixels of a big map without a per-pixel table of the map.
+lookups of a few pixels of a big map without a per-pixel table of the map's depths (the
+set itself costs a byte per pixel while it is made, 1/8 byte a pixel kept).
 
 The set is a bitmap of 64-pixel words (an image of n pixels: n / 64 words, 1/8 byte a pixel)
 with the running count of members before each word, so a pixel's rank (the members below

@@ -973,11 +973,11 @@ def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd:
             T = _ccw(cs, tri, back)
             screen = screen_planes([cs.X[t] for t in T], [cs.Y[t] for t in T], A)
             planes_of_all.append(depth_plane([cs.Z[t] for t in T], screen))
-        planes = planes_of_all[0].take(own[sel], axis=1)
-        p = pix[sel]
-        r = np.floor((p + 0.5) * (1.0 / W))
-        c = p - r * W
-        return (planes[0] + c * planes[1] + r * planes[2]) * _DEPTH_SCALE
+        rows = own[sel]
+        r, c = pixel_rows_columns(pix[sel], W, rd.empty)
+        d = plane_at(planes_of_all[0], rows, c, r, rd.empty(len(rows)), rd.empty(len(rows)))
+        d *= _DEPTH_SCALE
+        return d
 
     if far:
         near = depth(slice(None)) <= _DEPTH_SCALE

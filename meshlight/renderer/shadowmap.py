@@ -93,8 +93,9 @@ class DepthMap:
 
         Each call renders the map at these texels only (``raster.rasterize_in``: the same
         triangle at each texel and the same depth plane as the full depth render, bit for
-        bit), so a lookup costs what its texels cost, not what the map's millions do. Its
-        arrays are the renderer's pooled memory (``rd.empty``)."""
+        bit), so a lookup's rendering costs what its texels cost, not what the map's millions
+        do (the texel set adds one pass over a byte per texel). Its arrays are the
+        renderer's pooled memory (``rd.empty``)."""
         size, rd = self.size, self.rd
         want, rank = PixelSet.ranked(texels, size * size, rd.empty)
         slot, frags = rasterize_in(self.clip, self.faces, size, size, want, False, renderer=rd)

@@ -600,6 +600,24 @@ def test_blocks_of_points_change_no_bit(dtype, reflection, local_viewer):
                 np.testing.assert_array_equal(got, whole)
 
 
+def test_material_runs_see_a_callers_material_changed_between_calls():
+    # the per-palette caches behind MaterialRuns must not keep a caller's SurfaceMaterial
+    # values once its (writeable) arrays are overwritten: lit as the plain material is
+    from meshlight.renderer.materials import MaterialRuns, SurfaceMaterial
+
+    p, n = np.zeros((4, 3)) - (0, 0, 2), np.tile([0.0, 0.0, 1.0], (4, 1))
+    lights = eye_space_lights([GL_DEFAULT_LIGHT], I4)
+    m = SurfaceMaterial(*(np.array(c, dtype=np.float64) for c in ([0.2] * 3, [0.8] * 3,
+                        [0.0] * 3, [0.0] * 3)), shininess=np.array(0.0))  # fmt: skip
+    runs = MaterialRuns((m,), np.array([4]))
+    first = light(p, n, lights, runs, LightModel())
+    np.testing.assert_array_equal(first, light(p, n, lights, m, LightModel()))
+    m.diffuse[:] = 0.1
+    again = light(p, n, lights, runs, LightModel())
+    np.testing.assert_array_equal(again, light(p, n, lights, m, LightModel()))
+    assert not np.array_equal(again, first)
+
+
 def test_material_runs_must_cover_the_points():
     from meshlight.renderer.materials import MaterialRuns
 

@@ -127,6 +127,22 @@ def test_a_pixel_sets_membership_and_rank_are_numpys():
         assert np.array_equal(ps.rank(q), np.searchsorted(members, q))
 
 
+def test_ranks_in_blocks_and_in_place_are_numpys(monkeypatch):
+    # PixelSet.rank a block of RANK_BLOCK queries at a time (7 here: blocks and a remainder),
+    # into the queries' own array as the rasterizer asks
+    from meshlight.renderer import pixelsets
+
+    monkeypatch.setattr(pixelsets, "RANK_BLOCK", 7)
+    rng = np.random.default_rng(11)
+    n = 64 * 9 + 3
+    members = np.unique(rng.integers(0, n, 200))
+    ps = PixelSet.of(members, n)
+    q = rng.integers(0, n + 1, 54).astype(np.int64)
+    want = np.searchsorted(members, q)
+    assert np.array_equal(ps.rank(q), want)
+    assert ps.rank(q, out=q) is q and np.array_equal(q, want)
+
+
 def test_bounds_are_numpys_minima_and_maxima_along_the_rows():
     rng = np.random.default_rng(7)
     for p in (rng.normal(size=(1000, 3)), MESH.vertices, rng.normal(size=(1, 3))):

@@ -369,7 +369,7 @@ class ShadingInputs:
         under two-sided lighting), looked up only at the pixels some light can reach: a
         pixel facing away from every light (``facing_away``) gets 1 without a lookup. That
         gives the same colours: facing away, a light adds its ambient term alone
-        (``lighting._light_run``: n . l clamped and the specular f_i are 0, and the
+        (``lighting._light_block``: n . l clamped and the specular f_i are 0, and the
         visibility only multiplies them). Only when at least ``MIN_SKIPPED`` of the pixels
         face away: the gather of the others' points and the scatter of their visibility
         cost about what fewer lookups save below that."""
@@ -457,7 +457,7 @@ def facing_away(normals: np.ndarray, lights: EyeLights) -> np.ndarray | None:
         return None
     away = np.ones(normals.shape[1], dtype=bool)
     for li in lights:
-        d = li.position[:3] / np.linalg.norm(li.position[:3])
+        d = li.direction
         n_dot_l = normals[0] * d[0] + normals[1] * d[1] + normals[2] * d[2]
         away &= n_dot_l < -FACING_MARGIN
     return away
