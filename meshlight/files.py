@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import errno as errno_codes
 import os
+import signal
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -150,21 +151,40 @@ def atomic_path(path) -> Iterator[Path]:
     check_parent(path)
     if path.is_dir():
         _refuse_folder(path)
+    tmp = None  # the temporary file while it exists
     try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    except OSError as exc:
-        raise os_error(path, exc, "cannot write") from None
-    os.close(fd)
-    tmp = Path(tmp)
-    try:
+        with _ctrl_c_held():  # (made and named at once: a Ctrl-C never falls in between)
+            fd, name = tempfile.mkstemp(
+                dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix
+            )
+            os.close(fd)
+            tmp = Path(name)
         yield tmp
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
-        os.replace(tmp, path)
+        with _ctrl_c_held():  # (moved and forgotten at once)
+            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
+            os.replace(tmp, path)
+            tmp = None
     except OSError as exc:
         raise os_error(path, exc, "cannot write") from None
     finally:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+
+
+@contextlib.contextmanager
+def _ctrl_c_held() -> Iterator[None]:
+    """SIGINT held back (POSIX) for a few statements, then raised as usual: a Ctrl-C that
+    lands between making a temporary file and recording it (or between renaming it and
+    forgetting it) would otherwise leave the file behind."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def atomic_write(path, writer: Callable[[Path], object]) -> Path:
