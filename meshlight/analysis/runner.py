@@ -47,7 +47,6 @@ import numpy as np
 from ..errors import MeshlightError
 from ..files import atomic_write_bytes
 from .executors import RowFailure, make_executor, resolve
-from .measure import digest
 from .rows import RowRecord
 
 TASK_FN = "meshlight.analysis.runner:run_task"
@@ -304,8 +303,9 @@ def to_8bit(values: np.ndarray) -> np.ndarray:
     return np.rint(pixels, out=pixels).astype(np.uint8)
 
 
-#: the latest PNGs made, by their pixels' digest (``measure.digest``): the rows that render
-#: an image another row rendered (about half the default study's) send the same pixels again
+#: the latest PNGs made, by their pixels (shape, dtype and bytes; not ``measure.digest``,
+#: whose module imports this one): the rows that render an image another row rendered
+#: (about half the default study's) send the same pixels again
 _PNGS: dict[bytes, bytes] = {}
 _KEEP_PNGS = 64
 
@@ -313,7 +313,7 @@ _KEEP_PNGS = 64
 def png_bytes(pixels: np.ndarray) -> bytes:
     """PNG of uint8 pixels (H, W) grey or (H, W, 3) RGB (Pillow's defaults); the latest
     ``_KEEP_PNGS`` are kept and given again for equal pixels."""
-    key = digest(pixels)
+    key = f"{pixels.dtype.str}{pixels.shape}".encode() + pixels.tobytes()
     png = _PNGS.pop(key, None)
     if png is None:
         from PIL import Image as PILImage
