@@ -2,6 +2,7 @@
 
     meshlight sample                      # the list: name, kind, description
     meshlight sample NAME -o FILE
+    meshlight sample scene/NAME           # a scene's TOML on stdout
 
 NAME is ``scene/NAME``, ``study/NAME`` or ``mesh/NAME`` (or the bare name where it is
 unambiguous): the shipped example scenes and studies, and sample scans for the mesh
@@ -10,7 +11,8 @@ examples (``bunny``, ``bone``, from the sample meshes pymeshlab ships: they need
 GLB), a scene or study as TOML. A study is written with its base scene beside it, as
 ``<FILE stem>.scene.toml``, and its ``scene_file`` pointing there, so the pair works from any
 folder. Prints the path(s) written on stdout and the sample's credit, if it has one, on
-stderr.
+stderr. Without ``-o`` a scene (one self-contained TOML text) is printed on stdout instead;
+a study (two files) and a mesh (binary) need ``-o``.
 """
 
 from __future__ import annotations
@@ -93,7 +95,15 @@ def run(args) -> int:
 
     sample = find_sample(args.name)
     if args.output is None:
-        raise MeshlightError(f"sample {args.name}: give -o FILE (where to write it)")
+        if sample.kind != "scene":
+            raise MeshlightError(
+                f"sample {args.name}: a {sample.kind} is written to a file: give -o FILE"
+                + (" (the study and its scene beside it)" if sample.kind == "study" else "")
+            )
+        from meshlight.data import sample_path
+
+        sys.stdout.write(sample_path(sample.qualified).read_text())
+        return 0
     for path in _write(sample, args.output):
         print(path.resolve())
     if sample.credit:
