@@ -306,9 +306,19 @@ class _RunTerms:
         return _Terms(list(v[:3]), lights, float(self.shininess[m]))
 
     def _block(self, i0: int, i1: int, lengths: np.ndarray, empty) -> _Terms:
-        """The terms of a block of the runs i0 .. i1 - 1, of ``lengths`` points there."""
+        """The terms of a block of the runs i0 .. i1 - 1, of ``lengths`` points there: the
+        terms the runs differ in as ``_ByRun`` scalars up to ``BY_RUN`` runs, else as
+        columns over the points (``_over_runs``)."""
         columns = self.varying
-        if len(columns):
+        if len(columns) and i1 - i0 <= BY_RUN:
+            n = lengths.tolist()
+            ends = np.cumsum(lengths).tolist()
+            slices = [slice(e - m, e) for e, m in zip(ends, n, strict=True) if m]
+            columns = [
+                _ByRun([v for v, m in zip(list(row), n, strict=True) if m], slices)
+                for row in columns[:, i0:i1]
+            ]
+        elif len(columns):
             columns = _over_runs(columns[:, i0:i1], lengths, empty)
         cols = [columns[j] if x is None else x for x, j in zip(self.scalars, self.row, strict=True)]
         lights = []
@@ -379,30 +389,99 @@ def _layout(
 
 def _over_runs(values: np.ndarray, lengths: np.ndarray, empty) -> np.ndarray:
     """(v, n) each run's values ``values`` (v, p) over its points, ``lengths`` (p,) of them
-    (n in all): np.repeat's result, in memory from ``empty``. (np.repeat's own results
-    come as fresh pages every block once glibc has trimmed the heap: 1300 page faults a
-    512^2 frame of 16 objects.) Run by run, a slice assignment of about 1 us each, up to
-    ``SLICED_RUNS`` runs; more gathered by each point's run (about 4 ns a point and
-    value)."""
+    (n in all): np.repeat's result, in memory from ``empty``. (np.repeat's own (v, n)
+    results come as fresh pages every block once glibc has trimmed the heap: 1300 page
+    faults a 512^2 frame of 16 objects.) Up to ``SLICED_RUNS`` runs a row, run by run, a
+    slice assignment of about 1.7 us each (all rows at once); more, row by row, np.repeat
+    (about 0.5 ns a point: 16 us a row of a 32 k block) copied in: a block of 118 runs of
+    a 512^2 16-sphere frame 280 -> 50 us (3 rows)."""
     n = int(lengths.sum())
     out = empty((len(values), n), values.dtype)
-    if len(lengths) <= SLICED_RUNS:
+    if len(lengths) <= SLICED_RUNS * len(values):
         ends = np.cumsum(lengths).tolist()
         for i, (e, m) in enumerate(zip(ends, lengths.tolist(), strict=True)):
             out[:, e - m : e] = values[:, i : i + 1]
         return out
-    some = lengths > 0
-    run = empty(n, np.intp)  # each point's run: 1 where a run starts, summed
-    run.fill(0)
-    run[np.cumsum(lengths[some])[:-1]] = 1
-    np.cumsum(run, out=run)
-    np.take(values[:, some], run, axis=1, out=out, mode="clip")
+    for row, v in zip(out, values, strict=True):
+        row[...] = np.repeat(v, lengths)  # (a row's temporary: reused by the heap)
     return out
 
 
-SLICED_RUNS = 128
-"""Runs in a block of the lighting kernel up to which ``_over_runs`` writes their values
-run by run."""
+SLICED_RUNS = 4
+"""Runs per row of values in a block of the lighting kernel up to which ``_over_runs``
+writes them run by run: at 32 k points, 3 rows, 12 runs cost 53 us sliced and 50 us
+repeated, 8 runs 43 and 48 us (1 row: 5 runs 25 and 23 us)."""
+
+BY_RUN = 16
+"""Runs in a block of the lighting kernel up to which the terms they differ in are applied
+run by run (``_ByRun``: an operation per run and use, about 1.3 us each) rather than written
+out as columns over the block's points (``_over_runs``: 80-120 us a block of 32 k points
+and three columns in a frame, whose columns then are read again)."""
+
+
+@dataclass(frozen=True, eq=False)
+class _ByRun:
+    """A term of a block of runs that differs between them: ``values`` one scalar of the
+    kernel's float type per run, over the block's points ``slices`` (slices of the block,
+    in order, covering it). The kernel's operations with it (``_times``, ``_plus``,
+    ``_add_to``, ``_fill``) are those with a column of these values, run by run: the same
+    elementwise operations on the same numbers, so the same bits."""
+
+    values: list
+    slices: list[slice]
+
+    @property
+    def dtype(self) -> np.dtype:
+        return self.values[0].dtype
+
+    def stretches(self) -> list[tuple[slice, float]]:
+        """[(slice, value), ...] (``lights.power_inplace``'s exponents by stretch)."""
+        return list(zip(self.slices, self.values, strict=True))
+
+
+def _times(x: np.ndarray, y, out: np.ndarray | None = None) -> np.ndarray:
+    """x * y (into ``out``, or a new array) of x (n,) and y a scalar, (n,) or ``_ByRun``."""
+    if not isinstance(y, _ByRun):
+        return np.multiply(x, y, out=out)
+    out = np.empty_like(x) if out is None else out
+    for s, v in zip(y.slices, y.values, strict=True):
+        np.multiply(x[s], v, out=out[s])
+    return out
+
+
+def _plus(x, y):
+    """x + y of scalars, (n,) arrays or ``_ByRun`` terms (a ``_ByRun`` with a scalar or
+    another one: a ``_ByRun``; with an array: an array)."""
+    if not isinstance(x, _ByRun):
+        if not isinstance(y, _ByRun):
+            return x + y
+        x, y = y, x  # (a sum is the same bits either way round)
+    if isinstance(y, _ByRun):
+        return _ByRun([a + b for a, b in zip(x.values, y.values, strict=True)], x.slices)
+    if not isinstance(y, np.ndarray):
+        return _ByRun([a + y for a in x.values], x.slices)
+    out = np.empty_like(y)
+    for s, v in zip(x.slices, x.values, strict=True):
+        np.add(y[s], v, out=out[s])
+    return out
+
+
+def _add_to(o: np.ndarray, y) -> None:
+    """o += y for y a scalar, an array like o or a ``_ByRun``."""
+    if not isinstance(y, _ByRun):
+        o += y
+        return
+    for s, v in zip(y.slices, y.values, strict=True):
+        o[s] += v
+
+
+def _fill(o: np.ndarray, y) -> None:
+    """o[...] = y for y a scalar, an array like o or a ``_ByRun``."""
+    if not isinstance(y, _ByRun):
+        o[...] = y
+        return
+    for s, v in zip(y.slices, y.values, strict=True):
+        o[s] = v
 
 
 def _terms_of(m: SurfaceMaterial | MaterialIndex, lights, light_model: LightModel, t) -> _Terms:
@@ -449,7 +528,7 @@ def _light_block(
     if not lights:
         for r, terms in pieces:
             for ch in range(3):
-                out[r, ch] = terms.base[ch]
+                _fill(out[r, ch], terms.base[ch])
 
     for i, li in enumerate(lights):
         inc = li.reach(surface)
@@ -479,23 +558,23 @@ def _light_block(
             nl = n_dot_l[r]
             for ch in range(3):
                 o = out[r, ch]
-                a = amb[ch] if f is None else f * amb[ch]
+                a = amb[ch] if f is None else _times(f, amb[ch])
                 if i == 0 and _same_type(o.dtype, terms.base[ch], amb[ch], dif[ch]):
                     # the first light: (n . l)+ dif + (base + factor amb), the same sums
                     # without the base written out first (two passes a channel fewer)
-                    np.multiply(nl, dif[ch], out=o)
-                    o += terms.base[ch] + a
+                    _times(nl, dif[ch], out=o)
+                    _add_to(o, _plus(terms.base[ch], a))
                 else:
                     if i == 0:
-                        o[...] = terms.base[ch]
-                    o += a
-                    o += nl * dif[ch]
+                        _fill(o, terms.base[ch])
+                    _add_to(o, a)
+                    _add_to(o, _times(nl, dif[ch]))
                 if spec is not None:
                     s = secondary[r, ch]
                     if where is None:
-                        s += spec * spe[ch]
+                        _add_to(s, _times(spec, spe[ch]))
                     else:  # only the points whose material has the term
-                        np.add(s, spec * spe[ch], out=s, where=where)
+                        np.add(s, _times(spec, spe[ch]), out=s, where=where)
 
 
 def _same_type(dt: np.dtype, *values) -> bool:
@@ -629,6 +708,6 @@ def _shine(base: np.ndarray, lit: np.ndarray, shininess) -> np.ndarray:
     lit) (n,) (base overwritten); shininess a float for every point, or (n,) one each."""
     if isinstance(shininess, float) and shininess == 0.0:
         return lit.astype(base.dtype)
-    power_inplace(base, shininess)
+    power_inplace(base, shininess.stretches() if isinstance(shininess, _ByRun) else shininess)
     base *= lit
     return base

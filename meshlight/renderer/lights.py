@@ -498,11 +498,16 @@ def dot(a: np.ndarray, v) -> np.ndarray:
 
 
 def power_inplace(x: np.ndarray, exponent) -> None:
-    """x <- x ** exponent for x >= 0, exponent >= 0 a float or (k,) one per element of x
+    """x <- x ** exponent for x >= 0, exponent >= 0 a float, or (k,) one per element of x, or
+    a list of (slice, float) pairs, one exponent per stretch of x (the slices cover x)
     (float32: exp(e log x), NumPy's float32 power is ~50x slower; relative error ~ e * 1e-7,
     below float32 colour resolution). 0 ** 0 is 1, as GL's spot and specular powers take it.
     Results below 1e-15 (float32) or 1e-150 (float64) become 0 (``_flush_tiny``): invisible,
-    and denormals in later products would make the matrix products ~50x slower."""
+    and denormals in later products would make the matrix products ~50x slower. Every form
+    gives an element the bits the float form gives it with its exponent."""
+    if isinstance(exponent, list):
+        _power_by_stretch(x, exponent)
+        return
     if not isinstance(exponent, float | int):
         _power_per_element(x, np.asarray(exponent))
         return
@@ -517,6 +522,25 @@ def power_inplace(x: np.ndarray, exponent) -> None:
     else:
         np.power(x, exponent, out=x)
     _flush_tiny(x)
+
+
+def _power_by_stretch(x: np.ndarray, exponents: list) -> None:
+    """``power_inplace`` with one exponent per stretch, ``exponents`` [(slice, e), ...]:
+    float32 the logarithm and exp of all of x at once, only the products stretch by
+    stretch (a product per stretch where a column of exponents costs a pass to write)."""
+    if x.dtype == np.float32:
+        with np.errstate(divide="ignore", invalid="ignore"):  # (log 0 * 0: mended below)
+            np.log(x, out=x)
+            for s, e in exponents:
+                x[s] *= np.float32(e)
+        np.exp(x, out=x)
+    else:
+        for s, e in exponents:
+            np.power(x[s], float(e), out=x[s])
+    _flush_tiny(x)
+    for s, e in exponents:
+        if e == 0.0:
+            x[s] = 1.0
 
 
 def _power_per_element(x: np.ndarray, exponent: np.ndarray) -> None:

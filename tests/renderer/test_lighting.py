@@ -600,6 +600,59 @@ def test_blocks_of_points_change_no_bit(dtype, reflection, local_viewer):
                 np.testing.assert_array_equal(got, whole)
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_a_power_by_stretches_gives_each_element_its_exponents_bits(dtype):
+    # power_inplace's exponents by stretch (the lighting kernel's runs) give what the float
+    # form gives each stretch, 0 ** 0 = 1 and the flush of tiny powers included
+    from meshlight.renderer.lights import power_inplace
+
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0, 1, size=40).astype(dtype)
+    x[[0, 5, 17]] = 0.0
+    x[[1, 18]] = 1e-3
+    cuts = [0, 5, 6, 17, 30, 40]
+    exponents = [30.0, 0.0, 128.0, 0.0, 2.0]
+    pairs = zip(cuts[:-1], cuts[1:], exponents, strict=True)
+    stretches = [(slice(a, b), dtype(e)) for a, b, e in pairs]
+    got = x.copy()
+    power_inplace(got, stretches)
+    for (s, e), a in zip(stretches, (x[s].copy() for s, _ in stretches), strict=True):
+        power_inplace(a, float(e))
+        np.testing.assert_array_equal(got[s], a)
+    assert got[5] == 1.0 and got[17] == 1.0 and got[0] == 0.0
+
+
+def test_float64_runs_of_one_shininess_light_as_their_materials():
+    # float64 points in runs whose materials share the shininess (one block of several
+    # runs: the terms they differ in run by run, or as columns) give each point the bits
+    # of its own material
+    from meshlight.renderer.materials import MaterialRuns, SurfaceMaterial
+
+    rng = np.random.default_rng(11)
+    k = 400
+    p = rng.uniform(-1, 1, size=(k, 3)) - (0, 0, 3)
+    n = unit(rng.normal(size=(k, 3)))
+    lights = eye_space_lights(
+        [
+            Light(position=(-1, 1, 1, 0), ambient=(0.1, 0.0, 0.05)),
+            Light(position=(0.5, 0.5, 0, 1), attenuation=(0.5, 0.3, 0.1)),
+        ],
+        I4,
+    )
+    palette = tuple(
+        Material(diffuse=(0.1 * i, 0.5, 0.9 - 0.1 * i), emission=(0.01 * i, 0, 0),
+                 specular=(0.5, 0.5, 0.5) if i % 2 else (0, 0, 0), shininess=20.0)
+        for i in range(5)
+    )  # fmt: skip
+    index = rng.integers(0, len(palette), size=k)
+    want = light(p, n, lights, SurfaceMaterial.gather(palette, index), LightModel())
+    start = np.flatnonzero(np.diff(index, prepend=-1))
+    runs = MaterialRuns(palette, np.diff(start, append=k), index[start])
+    for chunk in (None, 5, 20, 60):
+        got = light(p, n, lights, runs, LightModel(), chunk=chunk)
+        np.testing.assert_array_equal(got, want)
+
+
 def test_material_runs_see_a_callers_material_changed_between_calls():
     # the per-palette caches behind MaterialRuns must not keep a caller's SurfaceMaterial
     # values once its (writeable) arrays are overwritten: lit as the plain material is

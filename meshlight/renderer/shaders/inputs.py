@@ -141,11 +141,13 @@ class ShadingInputs:
                     f"ShadingInputs: face_material must be ({m},) integers, got {index.shape} "
                     f"{index.dtype}"
                 )
-            if m and (index.min() < 0 or index.max() >= len(front)):
+            index = index.astype(np.int64, copy=False)
+            # (one pass: negative rows are huge as unsigned)
+            if m and index.view(np.uint64).max() >= len(front):
                 raise MeshlightError(
                     f"ShadingInputs: face_material rows must lie in [0, {len(front) - 1}]"
                 )
-            object.__setattr__(self, "face_material", index.astype(np.int64, copy=False))
+            object.__setattr__(self, "face_material", index)
         if self.vertex_material is not None:
             rows = np.asarray(self.vertex_material)
             n = len(self.mesh.vertices)
@@ -183,14 +185,19 @@ class ShadingInputs:
         if n == 1:
             used = self.materials + (self.back_materials if self.light_model.two_side else ())
             return used[0] if all(m == used[0] for m in used) else None
-        rows = np.arange(n)
-        if self.face_material is not None:
-            rows = np.flatnonzero(np.bincount(self.face_material, minlength=n))
-        if self.light_model.two_side:
-            rows = np.concatenate([rows, rows + n])
         # compared by their rows of the distinct materials (which palette lighting needs
         # anyway), not material by material
-        key, table, _ = self._palette_key
+        key, table = self._palette_key
+        faces = self.face_material
+        if faces is not None and len(faces) and key[faces[0]] != key[faces[-1]]:
+            # the first and the last face differ (a world's first and last objects, most
+            # often): no bincount of every face's row (25 us at 20 k faces, every frame)
+            return None
+        rows = np.arange(n)
+        if faces is not None:
+            rows = np.flatnonzero(np.bincount(faces, minlength=n))
+        if self.light_model.two_side:
+            rows = np.concatenate([rows, rows + n])
         used = np.take(key, rows)
         return table[int(used[0])] if (used == used[0]).all() else None
 
@@ -289,10 +296,10 @@ class ShadingInputs:
         return np.concatenate(out, axis=1) if separate_specular else out
 
     @cached_property
-    def _palette_key(self) -> tuple[np.ndarray, tuple[Material, ...], tuple[SurfaceMaterial, ...]]:
+    def _palette_key(self) -> tuple[np.ndarray, tuple[Material, ...]]:
         """Each row of the palette ``materials + back_materials`` as a row of its distinct
-        materials (uint16, numbered in order of first use, read-only), those materials,
-        and them as the kernel takes them (``_palette``)."""
+        materials (uint16, numbered in order of first use, read-only) and those materials
+        (``_palette``)."""
         return _palette(self.materials + self.back_materials)
 
     @cached_property
@@ -306,16 +313,18 @@ class ShadingInputs:
         if not self.per_point_material or self.vertex_colors is not None:
             return None
         frags = self.frags
-        key, _, surfaces = self._palette_key
+        key, table = self._palette_key
         tri_key = np.take(key, self.palette_rows(frags.tri_face, frags.tri_back))
         counts, rows = frags.key_runs(tri_key)
-        return MaterialRuns(surfaces, counts, rows)
+        # the scene materials (hashable: the kernel's per-palette caches hash 16 in 8 us),
+        # not SurfaceMaterials (each checked for writeable arrays first: 50 us)
+        return MaterialRuns(table, counts, rows)
 
     def _light_by_row(self, points, normals, visibility, rows, **options) -> np.ndarray:
         """``light`` of points with palette ``rows`` (k,): the points in order of material
         (sorted unless they are: a radix sort of small integers), lit in their
         ``MaterialRuns``, the colours put back in the points' order."""
-        merged, table, surfaces = self._palette_key
+        merged, table = self._palette_key
         key = np.take(merged, rows)
         counts = np.bincount(key, minlength=len(table))
         used = np.count_nonzero(counts)
@@ -325,7 +334,7 @@ class ShadingInputs:
         if len(key) < RUN_POINTS * used:
             material = MaterialIndex.of(table, key)
             return self.light(points, normals, visibility, material, **options)
-        runs = MaterialRuns(surfaces, counts)
+        runs = MaterialRuns(table, counts)
         if bool((key[1:] >= key[:-1]).all()):
             return self.light(points, normals, visibility, runs, **options)
         order = np.argsort(key, kind="stable")
@@ -425,17 +434,14 @@ class ShadingInputs:
 
 
 @functools.lru_cache(maxsize=64)
-def _palette(
-    palette: tuple[Material, ...],
-) -> tuple[np.ndarray, tuple[Material, ...], tuple[SurfaceMaterial, ...]]:
+def _palette(palette: tuple[Material, ...]) -> tuple[np.ndarray, tuple[Material, ...]]:
     """The rows of ``palette`` as rows of its distinct materials ((n,) uint16, numbered in
-    order of first use, read-only), those materials, and them as ``SurfaceMaterial``:
-    made once per palette (a world's palettes are the same every frame)."""
+    order of first use, read-only) and those materials: made once per palette (a world's
+    palettes are the same every frame)."""
     distinct: dict[Material, int] = {}
     key = np.array([distinct.setdefault(m, len(distinct)) for m in palette], np.uint16)
     key.flags.writeable = False
-    table = tuple(distinct)
-    return key, table, tuple(SurfaceMaterial.of(m) for m in table)
+    return key, tuple(distinct)
 
 
 MIN_SKIPPED = 0.05
