@@ -26,9 +26,13 @@ pixels facing away, and the CPU time of map 2048 frames that leave them out howe
 they are against frames that never do (interleaved; median of the per-pair ratios and the
 ratio of the minima): the evidence for ``MIN_SKIPPED``.
 
+--threads N: every frame by a renderer of ``Tuning(threads=N)`` (default: the default
+tuning, min(4, cores)); --threads 1 shows the frames without the map's helper thread
+(``Tuning.threaded_map_texels``).
+
 Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--strict] [--stages]
-[--target-only] [--skip] (--strict: exit status 1 if the target is missed; --target-only:
-the unshadowed and map 2048 rows only).
+[--target-only] [--skip] [--threads N] (--strict: exit status 1 if the target is missed;
+--target-only: the unshadowed and map 2048 rows only).
 """
 
 from __future__ import annotations
@@ -43,7 +47,9 @@ import numpy as np
 from meshlight.geometry.normals import vertex_normals
 from meshlight.geometry.sphere import sphere
 from meshlight.mesh import Mesh
+from meshlight.renderer.context import Renderer
 from meshlight.renderer.pipeline import render_mesh
+from meshlight.renderer.tuning import Tuning
 from meshlight.renderer.world import World, WorldObject
 from meshlight.scene import Scene
 
@@ -98,9 +104,10 @@ def stage_table():
     ]
 
 
-def stages(mesh: Mesh, frames: int) -> None:
+def stages(mesh: Mesh, frames: int, rd: Renderer) -> None:
     """Print the time per frame of each of ``stage_table``'s stages and of the whole frame
-    (median and minimum of ``frames`` map 2048 frames), by timers around the functions."""
+    (median and minimum of ``frames`` map 2048 frames by ``rd``), by timers around the
+    functions (a stage run in a helper thread is timed there, alongside the others)."""
     table = stage_table()
     spent = {label: [0.0] for label, *_ in table}
     active = dict.fromkeys(spent, 0)  # how deep inside each stage's calls we are
@@ -130,12 +137,12 @@ def stages(mesh: Mesh, frames: int) -> None:
     frame = []
     try:
         sc = scene("map", 2048)
-        render_mesh(sc, mesh)  # warm-up
+        render_mesh(sc, mesh, renderer=rd)  # warm-up
         for _ in range(frames):
             for v in spent.values():
                 v.append(0.0)
             t0 = time.perf_counter()
-            render_mesh(sc, mesh)
+            render_mesh(sc, mesh, renderer=rd)
             frame.append(time.perf_counter() - t0)
     finally:
         for owner, name, raw in reversed(undo):
@@ -145,7 +152,7 @@ def stages(mesh: Mesh, frames: int) -> None:
         print(f"{label:<32}{statistics.median(ts) * 1e3:>8.2f} /{min(ts) * 1e3:>6.2f}")
 
 
-def skip_study(mesh: Mesh, frames: int) -> None:
+def skip_study(mesh: Mesh, frames: int, rd: Renderer) -> None:
     """Print, for directional lights at several heights, the share of pixels facing away and
     the CPU ratio of map 2048 frames leaving them out of the lookups (``MIN_SKIPPED`` 0) to
     frames looking every pixel up (``MIN_SKIPPED`` above 1), interleaved."""
@@ -169,12 +176,12 @@ def skip_study(mesh: Mesh, frames: int) -> None:
             cpu = {0.0: [], 2.0: []}
             for share in cpu:  # warm-up
                 inputs.MIN_SKIPPED = share
-                render_mesh(sc, mesh)
+                render_mesh(sc, mesh, renderer=rd)
             for _ in range(frames):
                 for share, ts in cpu.items():
                     inputs.MIN_SKIPPED = share
                     c0 = time.process_time()
-                    render_mesh(sc, mesh)
+                    render_mesh(sc, mesh, renderer=rd)
                     ts.append(time.process_time() - c0)
             pair = statistics.median(a / b for a, b in zip(cpu[0.0], cpu[2.0], strict=True))
             low = min(cpu[0.0]) / min(cpu[2.0])
@@ -190,13 +197,16 @@ def main(argv=None) -> int:
     ap.add_argument("--stages", action="store_true", help="time the map frame's stages")
     ap.add_argument("--target-only", action="store_true", help="only none and map 2048")
     ap.add_argument("--skip", action="store_true", help="skipping pixels facing away")
+    ap.add_argument("--threads", type=int, help="Tuning.threads (default: the default tuning)")
     args = ap.parse_args(argv)
     mesh = sphere_on_floor()
+    rd = Renderer() if args.threads is None else Renderer(Tuning(threads=args.threads))
+    print(f"Tuning.threads = {rd.tuning.threads}")
     if args.stages:
-        stages(mesh, args.repeats)
+        stages(mesh, args.repeats, rd)
         return 0
     if args.skip:
-        skip_study(mesh, args.repeats)
+        skip_study(mesh, args.repeats, rd)
         return 0
     rows = [
         ("none", scene("none")),
@@ -210,7 +220,7 @@ def main(argv=None) -> int:
     stage = [[] for _ in rows]
 
     def frame(i):
-        img = render_mesh(rows[i][1], mesh)
+        img = render_mesh(rows[i][1], mesh, renderer=rd)
         stage[i].append(img.timings.get("shadow", 0.0))
 
     for i in range(len(rows)):

@@ -24,12 +24,15 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import cache
+from typing import TypeVar
 
 import numpy as np
 
 from .buffers import BufferPool
 from .heap import trim
 from .tuning import Tuning
+
+T = TypeVar("T")
 
 _IOTA_MAX = 1 << 21  # elements of the cached arange (16 MB)
 
@@ -134,6 +137,25 @@ class Renderer:
                 if not h.cancel():
                     h.result()  # (re-raises a helper's error)
         return results
+
+    def later(self, work: Callable[[], T], big: bool) -> Callable[[], T]:
+        """A function giving ``work()`` (called from one thread at a time): for a ``big``
+        job, with ``tuning.threads`` > 1, started now in a helper thread while the caller
+        goes on; else run at the first call. Either way it runs once, and a job no helper
+        has started by the time it is asked for runs in the caller (so a helper asking for
+        it cannot wait on itself)."""
+        done: list = []
+        if not big or self.tuning.threads <= 1:
+            future = None
+        else:
+            future = self._helpers().submit(work)
+
+        def result() -> T:
+            if not done:
+                done.append(work() if future is None or future.cancel() else future.result())
+            return done[0]
+
+        return result
 
     def _helpers(self) -> ThreadPoolExecutor:
         """The renderer's helper threads (``tuning.threads`` - 1 of them, made on first use

@@ -419,20 +419,76 @@ def rasterize_in(
     """``rasterize_at`` at the pixels of ``want`` (a ``PixelSet`` of the width x height
     image), for callers that look the result up by the set's ranks: (slot (P,) int64 each
     fragment's row of ``want.members``, the ``Fragments``; in no particular order)."""
+    return fragments_in(scan(clip, faces, width, height, cull_backfaces, renderer), want)
+
+
+@dataclass(frozen=True, eq=False)
+class Scan:
+    """``rasterize``'s scan of triangles (``scan``), kept for lookups at any pixels
+    (``fragments_in``): ``faces`` (m, 3) int64, the image ``width`` x ``height``, the
+    ``_Corners``, one ``_RangeScan`` per range of triangles (``ranges``), their kept
+    triangles ``tri``, ``A``, ``back`` (k,) end to end (a triangle's row there is its
+    GL_LESS rank) and the ``renderer`` whose memory and tuning the lookups use."""
+
+    faces: np.ndarray
+    width: int
+    height: int
+    corners: _Corners
+    ranges: list[_RangeScan]
+    tri: np.ndarray
+    A: np.ndarray
+    back: np.ndarray
+    renderer: Renderer
+
+
+def scan(
+    clip: np.ndarray,
+    faces: np.ndarray,
+    width: int,
+    height: int,
+    cull_backfaces: bool = True,
+    renderer: Renderer | None = None,
+) -> Scan:
+    """The ``Scan`` of ``rasterize``'s triangles (same arguments): every triangle culled, set
+    up and scanned to its candidates (boxes and spans), no pixel resolved yet. It does not
+    depend on the pixels looked up, so a shadow map makes it before they are known."""
     rd = default_renderer() if renderer is None else renderer
     faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
     tri, A, back = (np.concatenate([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
-    slot, own = _candidates_at(want, done, rd)
-    slot, own = _nearest_at(slot, own, want.members, cs, tri, A, back, W, rd)
-    local, vis = _rows_of(own, len(tri), rd)
-    return slot, _fragments(want.members[slot], local, vis, tri, A, back, cs, faces, W, H, rd)
+    return Scan(faces, W, H, cs, done, tri, A, back, rd)
+
+
+def fragments_in(
+    sc: Scan, want: PixelSet, band: tuple[int, int] | None = None
+) -> tuple[np.ndarray, Fragments]:
+    """``rasterize_in`` from the scan ``sc`` at the pixels of ``want`` (of its image) in
+    ``band`` = (first, end) flat pixel indices on row boundaries (multiples of the width;
+    None: every pixel): (slot (P,) int64 each fragment's row of ``want.members``, the
+    ``Fragments``). Bands of one scan are independent (a pixel's candidates all lie in its
+    row, a span never leaves its row), so they may be resolved in threads, each the same
+    bits as the whole."""
+    W, rd = sc.width, sc.renderer
+    lo, hi = (0, len(want.members)) if band is None else want.rank(np.array(band)).tolist()
+    slot, own = _candidates_at(want, sc.ranges, band, lo, rd)
+    slot, own = _nearest_at(
+        slot, own, want.members[lo:hi], sc.corners, sc.tri, sc.A, sc.back, W, rd
+    )
+    local, vis = _rows_of(own, len(sc.tri), rd)
+    pix = want.members.take(slot + lo)
+    frags = _fragments(
+        pix, local, vis, sc.tri, sc.A, sc.back, sc.corners, sc.faces, W, sc.height, rd
+    )
+    if lo:
+        slot += lo
+    return slot, frags
 
 
 def _candidates_at(
-    want: PixelSet, done: list[_RangeScan], rd: Renderer
+    want: PixelSet, done: list[_RangeScan], band: tuple[int, int] | None, lo: int, rd: Renderer
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The scanned ranges' candidates at the pixels of ``want``: (slot (q,) int64 each one's
-    row of ``want.members``, own (q,) int64 its triangle, a row of the ranges' kept
+    """The scanned ranges' candidates at the pixels of ``want`` in ``band`` (see
+    ``fragments_in``; ``lo`` the members below it): (slot (q,) int64 each one's row of
+    ``want.members`` minus lo, own (q,) int64 its triangle, a row of the ranges' kept
     triangles, concatenated). A span start .. start + counts - 1 holds the slots
     rank(start) .. rank(start + counts) - 1: no other pixel of it is enumerated."""
     slot, own = [], []
@@ -441,9 +497,16 @@ def _candidates_at(
     for d, off in zip(done, offsets, strict=False):
         for b in d.boxes:
             p = b.start.take(b.at) + b.offsets.take(b.pos)
-            k = np.flatnonzero(want.contains(p))
-            slot.append(want.rank(p[k]))
+            held = want.contains(p)
+            if band is not None:
+                held &= (p >= band[0]) & (p < band[1])
+            k = np.flatnonzero(held)
+            r = want.rank(p[k])
+            r -= lo
+            slot.append(r)
             own.append(b.own.take(b.at[k]) + off)
+    if band is not None:  # the spans in the band: a span lies in its first pixel's row
+        spans = [(_band_spans(sp, *band), off) for sp, off in spans]
     if spans:  # every span's ends ranked in one call, its slots as running sums
         s = sum(len(sp.start) for sp, _ in spans)
         ends = rd.empty(2 * s, np.int64)  # the spans' first pixels, then their ends
@@ -462,10 +525,18 @@ def _candidates_at(
         total = int(n.sum())
         slot.append(rd.empty(total, np.int64))
         own.append(rd.empty(total, np.int64))
-        lo = ranks.take(k, out=rd.empty(len(k), np.int64), mode="clip")
+        first = ranks.take(k, out=rd.empty(len(k), np.int64), mode="clip")
+        first -= lo
         span_own = span_own.take(k, out=rd.empty(len(k), np.int64), mode="clip")
-        _expand_spans(lo, span_own, n, slot[-1], own[-1])
+        _expand_spans(first, span_own, n, slot[-1], own[-1])
     return _joined(slot, rd), _joined(own, rd)
+
+
+def _band_spans(sp: _Spans, p0: int, p1: int) -> _Spans:
+    """The spans of ``sp`` whose first pixel lies in p0 .. p1 - 1."""
+    k = np.flatnonzero((sp.start >= p0) & (sp.start < p1))
+    counts = sp.counts.take(k)
+    return _Spans(sp.start.take(k), sp.own.take(k), counts, int(counts.sum()))
 
 
 def _joined(parts: list[np.ndarray], rd: Renderer) -> np.ndarray:

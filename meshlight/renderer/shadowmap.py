@@ -14,12 +14,13 @@ a map's ``matrix`` takes eye-space points to the light's clip space.
   are fitted to the occluders too (``_near_far``).
 - The depth render (``depth_map``): the rasterizer itself, at size x size texel centres,
   every face drawn (no culling), GL_LESS, rendered only at the texels looked up
-  (``DepthMap``, ``raster.rasterize_in``: the same triangle and depth there as a full
-  render); each fragment's window z is offset as glPolygonOffset(slope_bias, bias) offsets
-  it, by slope_bias m + bias r, m = max(|dz/dx|, |dz/dy|) its triangle's depth slope per
-  texel (OpenGL allows this bound; Mesa uses it) and r = 2^-24 (``scene.tables.DEPTH_UNIT``),
-  clamped to [0, 1] and quantised to 24 bits, as a GL_DEPTH_COMPONENT24 texture stores it;
-  texels nothing covers hold 1.
+  (``DepthMap``: ``raster.scan`` once, which a big map starts in a helper thread as it is
+  made, then ``raster.fragments_in`` at the texels, in bands of rows, one per thread: the
+  same triangle and depth there as a full render); each fragment's window z is offset as
+  glPolygonOffset(slope_bias, bias) offsets it, by slope_bias m + bias r, m = max(|dz/dx|,
+  |dz/dy|) its triangle's depth slope per texel (OpenGL allows this bound; Mesa uses it)
+  and r = 2^-24 (``scene.tables.DEPTH_UNIT``), clamped to [0, 1] and quantised to 24 bits,
+  as a GL_DEPTH_COMPONENT24 texture stores it; texels nothing covers hold 1.
 - The lookup (``visibility``): the point's light-window texel (GL_NEAREST), a fragment lit
   where its depth r <= the texel's depth (GL_TEXTURE_COMPARE_FUNC GL_LEQUAL), with r clamped
   to [0, 1]; a point outside the map or behind the light is lit (GL_CLAMP_TO_BORDER with a
@@ -32,6 +33,7 @@ maps through OpenGL depth textures.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +45,7 @@ from .context import Renderer, default_renderer
 from .lights import EyeLight, EyeLights, dot
 from .pixelsets import PixelSet
 from .planes import pixel_rows_columns, plane_at
-from .raster import rasterize_in
+from .raster import Scan, fragments_in, scan
 
 SPOT_MAP_CUTOFF = 60.0
 """Spots with a cutoff up to this (degrees) get one perspective map, wider ones a cube."""
@@ -78,37 +80,55 @@ class DepthMap:
     """One map of ``size`` x ``size`` texels, rendered only where it is looked up (``depth``):
     ``clip`` (n, 4) the occluders' vertices in the light's clip space, ``faces`` (m, 3),
     ``bias`` and ``slope_bias`` the polygon offset (``ShadowMapSpec``), ``renderer`` whose
-    memory and tuning the render uses."""
+    memory and tuning the render uses, ``scanned`` () -> the depth render's ``raster.Scan``
+    (``Renderer.later``: a big map's is made in a helper thread from the moment the map is,
+    as it does not depend on the lookups)."""
 
     size: int
     clip: np.ndarray
     faces: np.ndarray
     bias: float
     slope_bias: float
-    renderer: Renderer | None
+    renderer: Renderer
+    scanned: Callable[[], Scan]
 
     def depth(self, texels: np.ndarray) -> np.ndarray:
         """The stored depth (clamped to [0, 1], quantised to 24 bits, 1 where nothing is) at
         flat texel indices (k,) int64 (row 0 at the top, as images).
 
-        Each call renders the map at these texels only (``raster.rasterize_in``: the same
+        Each call renders the map at these texels only (``raster.fragments_in``: the same
         triangle at each texel and the same depth plane as the full depth render, bit for
         bit), so a lookup's rendering costs what its texels cost, not what the map's millions
-        do (the texel set adds one pass over a byte per texel). Its arrays are the
-        renderer's pooled memory (``rd.empty``)."""
-        size, rd = self.size, self.rd
+        do (the texel set adds one pass over a byte per texel). A big map's texels are
+        resolved in bands of rows (``_bands``), in threads: each texel's depth is its own
+        band's, the same bits. Its arrays are the renderer's pooled memory (``rd.empty``)."""
+        size, rd = self.size, self.renderer
         want, rank = PixelSet.ranked(texels, size * size, rd.empty)
-        slot, frags = rasterize_in(self.clip, self.faces, size, size, want, False, renderer=rd)
+        sc = self.scanned()  # (made meanwhile in a helper thread, for a big map)
         stored = rd.empty(len(want.members))  # one per distinct texel (no map-sized table)
         stored.fill(1.0)
-        if len(frags.pixels):
-            stored[slot] = self._quantised(frags)
+
+        def resolve(band: tuple[int, int] | None) -> None:
+            slot, frags = fragments_in(sc, want, band)
+            if len(frags.pixels):
+                stored[slot] = self._quantised(frags)  # (the bands' slots are disjoint)
+
+        bands = self._bands(want.members)
+        rd.map(resolve, bands, big=len(bands) > 1)
         return np.take(stored, rank, out=rd.empty(len(texels)), mode="clip")
 
-    @property
-    def rd(self) -> Renderer:
-        """The renderer whose memory and tuning the map uses (the default one if None)."""
-        return default_renderer() if self.renderer is None else self.renderer
+    def _bands(self, members: np.ndarray) -> list[tuple[int, int] | None]:
+        """The bands of map rows (first, end) flat texel indices whose texels ``members``
+        (ascending) are resolved at once: one per thread, of about equal shares of them,
+        for a map of at least ``Tuning.threaded_map_texels`` texels; else [None] (the whole
+        map, in the caller's thread)."""
+        n, tuning = self.size, self.renderer.tuning
+        parts = tuning.threads if n * n >= tuning.threaded_map_texels else 1
+        if parts <= 1 or len(members) < parts:
+            return [None]
+        rows = members.take(np.arange(1, parts) * len(members) // parts) // n
+        cuts = [0, *(rows * n).tolist(), n * n]
+        return [(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
 
     def _quantised(self, frags) -> np.ndarray:
         """(P,) the offset, clamped, 24-bit depth at each of the fragments' texels."""
@@ -116,7 +136,7 @@ class DepthMap:
         slope = np.maximum(np.abs(q[1]), np.abs(q[2]))
         q[0] += self.slope_bias * slope + self.bias * DEPTH_UNIT
         # each step into pooled memory, in the rasterizer's order: the same bits
-        p, empty = frags.pixels, self.rd.empty
+        p, empty = frags.pixels, self.renderer.empty
         r, c = pixel_rows_columns(p, self.size, empty)
         z = plane_at(q, frags.pixel_tri, c, r, empty(len(p)), empty(len(p)))
         np.clip(z, 0.0, 1.0, out=z)
@@ -234,10 +254,17 @@ def depth_map(
 ) -> DepthMap:
     """The occluders' (eye-space vertices ``points`` (n, 3), ``faces`` (m, 3)) depth map
     seen by ``view``, offset by slope_bias m + bias r (rendered where it is looked up:
-    ``DepthMap.depth``)."""
+    ``DepthMap.depth``); ``renderer`` None: the default one."""
+    rd = default_renderer() if renderer is None else renderer
     clip = transform_rows(view.matrix, points.T, 4).T
     faces = np.asarray(faces, dtype=np.int64)
-    return DepthMap(spec.size, clip, faces, spec.bias, spec.slope_bias, renderer)
+    n = spec.size
+
+    def scanned() -> Scan:
+        return scan(clip, faces, n, n, False, rd)  # (every face: no culling)
+
+    later = rd.later(scanned, big=n * n >= rd.tuning.threaded_map_texels)
+    return DepthMap(n, clip, faces, spec.bias, spec.slope_bias, rd, later)
 
 
 def shadow_maps(
@@ -309,7 +336,7 @@ def _texels(x: np.ndarray, y: np.ndarray, ahead: np.ndarray | None, size: int, r
 
 def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> np.ndarray:
     """(k,) the fraction of the pcf x pcf texel comparisons that find points (k, 3) lit."""
-    size, rd, n = depth.size, depth.rd, len(points)
+    size, rd, n = depth.size, depth.renderer, len(points)
     x, y, r, ahead = _light_window(view, points, size, rd)
     offsets = np.arange(pcf) - 0.5 * (pcf - 1)
     # (an offset of 0 is not added: x + 0 differs from x only at -0, which floors alike)

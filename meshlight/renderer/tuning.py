@@ -82,6 +82,11 @@ class Tuning:
       (within the noise), median +13 %, -1 %, +23 % in three runs at 1.3 M (interleaved
       blocks of frames, load 6-8). Smaller frames skip it (the pool and the heap's kept
       memory save them their page faults); raise it to trade the memory back for speed.
+    - ``threaded_map_texels``: shadow maps of at least this many texels (size^2) use the
+      threads: the depth render's scan (``raster.scan``, which does not depend on the
+      texels looked up) starts in a helper thread as the map is made, while the caller
+      shades on, and the looked-up texels are resolved in one band of map rows per thread
+      (``shadowmap.DepthMap.depth``).
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
@@ -98,6 +103,7 @@ class Tuning:
     merge_rows: int = 4096
     gathered_compose: int = 1 << 19
     trim_samples: int = 1 << 21
+    threaded_map_texels: int = 1 << 20
     threaded_rays: int = 1 << 18
     ray_chunk: int = 1 << 17
 

@@ -124,6 +124,9 @@ CASES = [
             "render": {"cull_backfaces": False},
         },
     ),
+    # shadow maps: resolved in bands of rows, their scan started in a helper (a map of
+    # 4 096 texels is "big" here)
+    ("phong", 1, {"render": {"shadows": "map"}, "shadow_map": {"size": 64, "pcf": 3}}),
 ]
 
 
@@ -144,6 +147,7 @@ def test_no_memory_mode_or_tuning_changes_a_pixel(shading, samples, tables):
         merge_rows=0,
         gathered_compose=0,
         trim_samples=1,
+        threaded_map_texels=1,
     )
     poisoned = Renderer(busy, pool=BufferPool(max_bytes=64 << 20, min_bytes=KB), poison=True)
     other = scene.with_overrides({"render.shading": "phong", "image.samples": 1})
@@ -152,6 +156,36 @@ def test_no_memory_mode_or_tuning_changes_a_pixel(shading, samples, tables):
         image = render(scene, mesh, renderer=renderer)
         assert np.array_equal(image.rgb, plain.rgb) and np.array_equal(image.mask, plain.mask)
     assert plain.mask.sum() > 1000
+
+
+def test_later_runs_a_job_once_in_a_helper_or_in_the_caller():
+    import threading
+
+    ran, started = [], threading.Event()
+
+    def job():
+        ran.append(threading.current_thread().name)
+        started.set()
+        return len(ran)
+
+    for threads, big, where in ((2, True, "meshlight"), (2, False, "Main"), (1, True, "Main")):
+        ran.clear()
+        started.clear()
+        result = Renderer(Tuning(threads=threads)).later(job, big)
+        if where == "meshlight":
+            assert started.wait(10.0)  # (asked for before a helper took it, it runs here)
+        assert result() == 1 and result() == 1 and len(ran) == 1
+        assert ran[0].startswith(where)
+    # a job no helper has started yet (the only helper busy) runs in the caller
+    rd = Renderer(Tuning(threads=2))
+    release = threading.Event()
+    blocker = rd._helpers().submit(release.wait)
+    ran.clear()
+    result = rd.later(job, True)
+    assert result() == 1 and ran[0].startswith("Main")
+    release.set()
+    blocker.result()
+    assert len(ran) == 1
 
 
 def test_only_a_big_frame_trims_the_heap_after_rasterizing_and_before_composing(monkeypatch):

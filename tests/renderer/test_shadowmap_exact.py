@@ -107,7 +107,7 @@ class _Full:
     """A map held as one full depth render: its lookups read the full array."""
 
     def __init__(self, dm: DepthMap) -> None:
-        self.size, self.rd = dm.size, dm.rd  # (the lookups' memory: the map's renderer)
+        self.size, self.renderer = dm.size, dm.renderer  # (the lookups' memory: the map's)
         self.full = _full_depth(dm).reshape(-1)
 
     def depth(self, texels: np.ndarray) -> np.ndarray:
