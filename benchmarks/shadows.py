@@ -27,12 +27,13 @@ they are against frames that never do (interleaved; median of the per-pair ratio
 ratio of the minima): the evidence for ``MIN_SKIPPED``.
 
 --threads N: every frame by a renderer of ``Tuning(threads=N)`` (default: the default
-tuning, min(4, cores)); --threads 1 shows the frames without the map's helper thread
-(``Tuning.threaded_map_texels``).
+tuning, min(4, cores)); --threads 1 shows the frames without the shadows' helper threads
+(``Tuning.threaded_map_texels``, ``threaded_lookups``). --one-thread-row: one more row in
+the same rounds, the map 2048 frame by a one-thread renderer (what the threads gain).
 
 Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--strict] [--stages]
-[--target-only] [--skip] [--threads N] (--strict: exit status 1 if the target is missed;
---target-only: the unshadowed and map 2048 rows only).
+[--target-only] [--skip] [--threads N] [--one-thread-row] (--strict: exit status 1 if the
+target is missed; --target-only: the unshadowed and map 2048 rows only).
 """
 
 from __future__ import annotations
@@ -198,6 +199,7 @@ def main(argv=None) -> int:
     ap.add_argument("--target-only", action="store_true", help="only none and map 2048")
     ap.add_argument("--skip", action="store_true", help="skipping pixels facing away")
     ap.add_argument("--threads", type=int, help="Tuning.threads (default: the default tuning)")
+    ap.add_argument("--one-thread-row", action="store_true", help="a map 2048 row, 1 thread")
     args = ap.parse_args(argv)
     mesh = sphere_on_floor()
     rd = Renderer() if args.threads is None else Renderer(Tuning(threads=args.threads))
@@ -209,18 +211,21 @@ def main(argv=None) -> int:
         skip_study(mesh, args.repeats, rd)
         return 0
     rows = [
-        ("none", scene("none")),
-        ("map 2048 (target)", scene("map", 2048)),
-        ("map 1024", scene("map", 1024)),
-        ("map 512", scene("map", 512)),
-        ("ray", scene("ray")),
+        ("none", scene("none"), rd),
+        ("map 2048 (target)", scene("map", 2048), rd),
+        ("map 1024", scene("map", 1024), rd),
+        ("map 512", scene("map", 512), rd),
+        ("ray", scene("ray"), rd),
     ]
     if args.target_only:
         rows = rows[:2]
+    if args.one_thread_row:
+        rows.append(("map 2048, 1 thread", scene("map", 2048), Renderer(Tuning(threads=1))))
     stage = [[] for _ in rows]
 
     def frame(i):
-        img = render_mesh(rows[i][1], mesh, renderer=rd)
+        _, sc, renderer = rows[i]
+        img = render_mesh(sc, mesh, renderer=renderer)
         stage[i].append(img.timings.get("shadow", 0.0))
 
     for i in range(len(rows)):
@@ -239,7 +244,7 @@ def main(argv=None) -> int:
         f"{'cpu ratio':>13}"
     )
     ratios = {}
-    for (label, _), ts, cs, st in zip(rows, times, cpu, stage, strict=True):
+    for (label, *_), ts, cs, st in zip(rows, times, cpu, stage, strict=True):
         med, low = statistics.median(ts), min(ts)
         # the median of the per-round ratios (each frame against the unshadowed one of its
         # own round: the load they shared) and the ratio of the minima

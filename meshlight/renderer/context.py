@@ -138,6 +138,16 @@ class Renderer:
                     h.result()  # (re-raises a helper's error)
         return results
 
+    def chunks(self, n: int, big: bool) -> list[slice]:
+        """Slices of 0 .. n - 1, in order, of at most ``tuning.pixel_chunk`` items: as few as
+        that allows, or for a ``big`` job (see ``map``) a multiple of ``tuning.threads`` of
+        about equal sizes (3 chunks in 2 threads took as long as 4)."""
+        count = max(1, -(-n // self.tuning.pixel_chunk))
+        if big:
+            count = -(-count // self.tuning.threads) * self.tuning.threads
+        cuts = [n * i // count for i in range(count + 1)]
+        return [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+
     def later(self, work: Callable[[], T], big: bool) -> Callable[[], T]:
         """A function giving ``work()`` (called from one thread at a time): for a ``big``
         job, with ``tuning.threads`` > 1, started now in a helper thread while the caller

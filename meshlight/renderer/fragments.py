@@ -93,15 +93,20 @@ class Fragments:
         return screen
 
     def evaluate(
-        self, planes: np.ndarray, denominator: np.ndarray | None = None, dtype=np.float64
+        self,
+        planes: np.ndarray,
+        denominator: np.ndarray | None = None,
+        dtype=np.float64,
+        big: bool | None = None,
     ) -> np.ndarray:
         """Planes (..., 3, T) (see the class docstring) at every covered pixel: (..., P) in
         ``dtype``, divided by the plane ``denominator`` (3, T) unless it is None.
 
         The coefficients are gathered per pixel one row at a time (1-D gathers are much
         faster than gathers of short rows) and the sums are taken in float64, in chunks of
-        ``Tuning.pixel_chunk`` pixels (so the temporaries stay small; big images in a few
-        threads: NumPy releases the GIL).
+        ``Tuning.pixel_chunk`` pixels (so the temporaries stay small; in a few threads when
+        ``big``, by default when the pixels are at least ``Tuning.threaded_pixels``: NumPy
+        releases the GIL; each pixel's value is the same bits either way).
         """
         planes = np.asarray(planes)
         lead = planes.shape[:-2]
@@ -132,9 +137,8 @@ class Fragments:
                 else:  # the product in float64, rounded to dtype as it is stored
                     np.multiply(v, inv, out=out[i, sl])
 
-        step = rd.tuning.pixel_chunk
-        chunks = [slice(s, min(s + step, P)) for s in range(0, P, step)]
-        rd.map(run, chunks, big=P >= rd.tuning.threaded_pixels)
+        big = P >= rd.tuning.threaded_pixels if big is None else big
+        rd.map(run, rd.chunks(P, big), big)
         return out.reshape(*lead, P)
 
     def reordered(self, order: np.ndarray) -> Fragments:

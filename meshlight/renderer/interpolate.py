@@ -29,13 +29,16 @@ def weight_planes(frags: Fragments, mode: str):
     raise MeshlightError(f"render.interpolation must be one of {INTERPOLATIONS}, got {mode!r}")
 
 
-def at_pixels(frags: Fragments, table: np.ndarray, rows: np.ndarray, mode: str, dtype):
+def at_pixels(
+    frags: Fragments, table: np.ndarray, rows: np.ndarray, mode: str, dtype, big=None
+) -> np.ndarray:
     """Per-corner values interpolated at the covered pixels: (P, c) in ``dtype``,
     column-major (contiguous channels). table (c, n) channel-major, rows (3, T) (see
-    ``corner_planes``); mode "perspective" or "screen"."""
+    ``corner_planes``); mode "perspective" or "screen"; big: in threads (as
+    ``Fragments.evaluate``)."""
     planes, denominator = weight_planes(frags, mode)
     values = corner_planes(planes, table, rows, frags.renderer.empty)
-    return frags.evaluate(values, denominator, dtype).T
+    return frags.evaluate(values, denominator, dtype, big).T
 
 
 def interpolate(

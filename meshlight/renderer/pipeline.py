@@ -88,8 +88,16 @@ def render_mesh(
     W, H = scene.image.width, scene.image.height
     two_side = scene.light_model.two_side
 
-    t0 = time.perf_counter()
     cam = CameraMatrices.from_camera(scene.camera, W * s, H * s)
+    eye = EyeMesh(mesh.vertices, mesh.faces, mesh.normals, mesh.normal_faces, cam.view)
+    lights = eye_space_lights(scene.lights, cam.view)
+    shadow = None
+    t0 = time.perf_counter()
+    if scene.render.shadows != "none":
+        # before the camera's raster: a big shadow map's scan runs in a helper thread
+        # meanwhile (``Tuning.threaded_map_texels``)
+        shadow = scene_visibility(scene, eye.points, eye.faces, lights, rd)
+    ts = time.perf_counter()
     xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
     frags = rasterize(  # (the clip coordinates are the rasterizer's only: freed with it;
         # pooled: fresh pages of a frame's vertices are faulted in again in many frames)
@@ -103,13 +111,7 @@ def render_mesh(
     rd.trim(W * s * H * s)  # (a big frame: the scan's freed temporaries go back to the OS)
     t1 = time.perf_counter()
 
-    eye = EyeMesh(mesh.vertices, mesh.faces, mesh.normals, mesh.normal_faces, cam.view)
-    lights = eye_space_lights(scene.lights, cam.view)
     vertex_colors = _vertex_colors(scene, mesh)
-    shadow = None
-    if scene.render.shadows != "none":
-        shadow = scene_visibility(scene, eye.points, eye.faces, lights, rd)
-    ts = time.perf_counter()
     if not materials and not back_materials and scene.back_material is not None:
         materials, back_materials = (scene.material,), (scene.back_material,)
     inputs = ShadingInputs(
@@ -140,10 +142,10 @@ def render_mesh(
     rd.trim(W * s * H * s)  # and the shading's, before the image is made beside them
     rgb, mask = _compose(pixels, colours, scene.image.background[:3], W, H, s, rd, rows)
     t4 = time.perf_counter()
-    _add(timings, "rasterize", t1 - t0)
+    _add(timings, "rasterize", t1 - ts)
     if scene.render.shadows != "none":
-        _add(timings, "shadow", ts - t1)
-    _add(timings, "shade", (t2 - ts) + (t4 - t3))
+        _add(timings, "shadow", ts - t0)
+    _add(timings, "shade", (t2 - t1) + (t4 - t3))
     image = Image(rgb=rgb, mask=mask, timings=timings, background=scene.image.background[:3])
     image.extras.update(extras)
     return image

@@ -285,26 +285,26 @@ def shadow_maps(
     return out
 
 
-def _light_window(view: LightView, points: np.ndarray, size: int, rd: Renderer):
-    """Points (k, 3) in the light's window: (x, y) (k,) texel coordinates (rows from the
-    top), r (k,) window depth clamped to [0, 1], and ahead (k,) bool in front of the light
-    (None: all, an orthographic view); in ``rd``'s pooled memory."""
+def _light_window(view: LightView, points: np.ndarray, size: int, rd: Renderer, out):
+    """Points (k, 3) in the light's window, into the rows of ``out`` (3, k): (x, y) texel
+    coordinates (rows from the top), r window depth clamped to [0, 1], and ahead (k,) bool
+    in front of the light (None: all, an orthographic view); temporaries from ``rd``."""
     m = view.matrix
-    k = len(points)
     if np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
         # an orthographic view (directional light): w is exactly 1, so skipping its row and
         # the division by it (a third of the work) gives the same bits
-        x, y, z = transform_rows(m, points.T, 3, out=rd.empty((3, k)))  # (no BLAS: lights.py)
+        x, y, z = transform_rows(m, points.T, 3, out=out)  # (no BLAS: lights.py)
         ahead = None
     else:
-        x, y, z, w = transform_rows(m, points.T, 4, out=rd.empty((4, k)))
+        w = transform_rows(m[3:], points.T, 1, out=rd.empty((1, len(points))))[0]
+        x, y, z = transform_rows(m, points.T, 3, out=out)
         ahead = w > 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = np.where(ahead, 1.0 / w, 0.0)
         for q in (x, y, z):
             q *= inv
-    # (x_ndc + 1) size / 2, (1 - y_ndc) size / 2, (z_ndc + 1) / 2: in place in the rows
-    # (fresh ones), the same operations in the same order as written out
+    # (x_ndc + 1) size / 2, (1 - y_ndc) size / 2, (z_ndc + 1) / 2: in place in the rows,
+    # the same operations in the same order as written out
     x += 1.0
     x *= 0.5 * size
     np.subtract(1.0, y, out=y)
@@ -315,12 +315,13 @@ def _light_window(view: LightView, points: np.ndarray, size: int, rd: Renderer):
     return x, y, z, ahead
 
 
-def _texels(x: np.ndarray, y: np.ndarray, ahead: np.ndarray | None, size: int, rd: Renderer):
-    """The texels under light-window points x, y (k,): (inside (k,) bool on the map and
-    ahead, texel (k,) int64 flat index, 0 where not inside); in ``rd``'s pooled memory."""
+def _texels(x, y, ahead, size: int, rd: Renderer, inside: np.ndarray, texel: np.ndarray):
+    """The texels under light-window points x, y (k,): into ``inside`` (k,) bool on the map
+    and ahead, and ``texel`` (k,) int64 the flat index, 0 where not inside; temporaries
+    in ``rd``'s pooled memory."""
     k = len(x)
     col, row = np.floor(x, out=rd.empty(k)), np.floor(y, out=rd.empty(k))
-    inside, test = rd.empty(k, bool), rd.empty(k, bool)
+    test = rd.empty(k, bool)
     np.greater_equal(col, 0, out=inside)
     for q, op, bound in ((col, np.less, size), (row, np.greater_equal, 0), (row, np.less, size)):
         inside &= op(q, bound, out=test)
@@ -329,33 +330,45 @@ def _texels(x: np.ndarray, y: np.ndarray, ahead: np.ndarray | None, size: int, r
     row *= size
     row += col
     np.putmask(row, np.logical_not(inside, out=test), 0.0)
-    texel = rd.empty(k, np.int64)
-    np.copyto(texel, row, casting="unsafe")  # (row.astype(np.int64), pooled)
-    return inside, texel
+    np.copyto(texel, row, casting="unsafe")  # (row.astype(np.int64), in place)
 
 
 def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> np.ndarray:
-    """(k,) the fraction of the pcf x pcf texel comparisons that find points (k, 3) lit."""
+    """(k,) the fraction of the pcf x pcf texel comparisons that find points (k, 3) lit.
+
+    The points' own work (their light window, texels and comparisons) in chunks
+    (``Renderer.chunks``), in threads from ``Tuning.threaded_lookups`` points; the map is
+    rendered once, at every comparison's texel. Arrays from the map's renderer's pool."""
     size, rd, n = depth.size, depth.renderer, len(points)
-    x, y, r, ahead = _light_window(view, points, size, rd)
     offsets = np.arange(pcf) - 0.5 * (pcf - 1)
-    # (an offset of 0 is not added: x + 0 differs from x only at -0, which floors alike)
-    looks = [
-        _texels(x + ox if ox else x, y + oy if oy else y, ahead, size, rd)
-        for oy in offsets
-        for ox in offsets
-    ]
-    inside, at = zip(*looks, strict=True)
-    # every comparison's texel in one lookup: the map is rendered once, at all of them
-    at = at[0] if len(at) == 1 else np.concatenate(at, out=rd.empty(len(at) * n, np.int64))
-    stored = depth.depth(at).reshape(len(inside), n)
-    lit, hit = rd.empty(n), rd.empty(n, bool)
-    lit.fill(0.0)
-    for k in range(len(inside)):
-        np.less_equal(r, stored[k], out=hit)
-        hit |= ~inside[k]
-        lit += hit
-    lit *= 1.0 / (pcf * pcf)
+    shifts = [(ox, oy) for oy in offsets for ox in offsets]
+    window = rd.empty((3, n))
+    inside = rd.empty((len(shifts), n), bool)
+    at = rd.empty((len(shifts), n), np.int64)  # every comparison's texel: one lookup
+
+    def look(sl: slice) -> None:
+        x, y, _, ahead = _light_window(view, points[sl], size, rd, window[:, sl])
+        # (an offset of 0 is not added: x + 0 differs from x only at -0, which floors alike)
+        for k, (ox, oy) in enumerate(shifts):
+            tx, ty = x + ox if ox else x, y + oy if oy else y
+            _texels(tx, ty, ahead, size, rd, inside[k, sl], at[k, sl])
+
+    big = n >= rd.tuning.threaded_lookups
+    chunks = rd.chunks(n, big)
+    rd.map(look, chunks, big)
+    stored = depth.depth(at.reshape(-1)).reshape(len(shifts), n)
+    r, lit = window[2], rd.empty(n)
+
+    def compare(sl: slice) -> None:
+        hit, out = rd.empty(sl.stop - sl.start, bool), lit[sl]
+        out.fill(0.0)
+        for k in range(len(shifts)):
+            np.less_equal(r[sl], stored[k, sl], out=hit)
+            hit |= ~inside[k, sl]
+            out += hit
+        out *= 1.0 / (pcf * pcf)
+
+    rd.map(compare, chunks, big)
     return lit
 
 

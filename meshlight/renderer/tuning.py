@@ -87,6 +87,10 @@ class Tuning:
       texels looked up) starts in a helper thread as the map is made, while the caller
       shades on, and the looked-up texels are resolved in one band of map rows per thread
       (``shadowmap.DepthMap.depth``).
+    - ``threaded_lookups``: shadow lookups of at least this many points use the threads:
+      the covered pixels' eye-space points (``ShadingInputs``, for the shadows only) and a
+      map's light-window texels and depth comparisons (``shadowmap``), in chunks of
+      ``pixel_chunk`` points.
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
@@ -104,6 +108,7 @@ class Tuning:
     gathered_compose: int = 1 << 19
     trim_samples: int = 1 << 21
     threaded_map_texels: int = 1 << 20
+    threaded_lookups: int = 1 << 16
     threaded_rays: int = 1 << 18
     ray_chunk: int = 1 << 17
 

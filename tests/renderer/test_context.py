@@ -148,6 +148,7 @@ def test_no_memory_mode_or_tuning_changes_a_pixel(shading, samples, tables):
         gathered_compose=0,
         trim_samples=1,
         threaded_map_texels=1,
+        threaded_lookups=1,
     )
     poisoned = Renderer(busy, pool=BufferPool(max_bytes=64 << 20, min_bytes=KB), poison=True)
     other = scene.with_overrides({"render.shading": "phong", "image.samples": 1})

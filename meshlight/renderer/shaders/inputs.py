@@ -367,10 +367,12 @@ class ShadingInputs:
 
     @cached_property
     def _pixel_points(self) -> np.ndarray:
-        """(P, 3) float64 column-major: every covered pixel's eye-space surface point."""
+        """(P, 3) float64 column-major: every covered pixel's eye-space surface point (for
+        the shadow lookups only: in threads from ``Tuning.threaded_lookups`` pixels)."""
         table = np.ascontiguousarray(self.mesh.points.T)
         frags = self.frags
-        return at_pixels(frags, table, frags.tri_corners, "perspective", np.float64)
+        big = len(frags.pixels) >= frags.renderer.tuning.threaded_lookups
+        return at_pixels(frags, table, frags.tri_corners, "perspective", np.float64, big)
 
     def lit_pixel_visibility(self, normals: np.ndarray) -> np.ndarray | None:
         """``pixel_visibility`` for a shader lighting every pixel with its own unit normal,
