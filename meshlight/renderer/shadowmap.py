@@ -94,7 +94,13 @@ class DepthMap:
 
     def depth(self, texels: np.ndarray) -> np.ndarray:
         """The stored depth (clamped to [0, 1], quantised to 24 bits, 1 where nothing is) at
-        flat texel indices (k,) int64 (row 0 at the top, as images).
+        flat texel indices (k,) int64 (row 0 at the top, as images): see ``stored_at``."""
+        stored, rank = self.stored_at(texels)
+        return np.take(stored, rank, out=self.renderer.empty(len(texels)), mode="clip")
+
+    def stored_at(self, texels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The stored depths of the distinct texels of ``texels`` (k,) int64, (d,) float64,
+        and each texel's row there (k,) int64 (``depth`` is the one gathered by the other).
 
         Each call renders the map at these texels only (``raster.fragments_in``: the same
         triangle at each texel and the same depth plane as the full depth render, bit for
@@ -115,7 +121,7 @@ class DepthMap:
 
         bands = self._bands(want.members)
         rd.map(resolve, bands, big=len(bands) > 1)
-        return np.take(stored, rank, out=rd.empty(len(texels)), mode="clip")
+        return stored, rank
 
     def _bands(self, members: np.ndarray) -> list[tuple[int, int] | None]:
         """The bands of map rows (first, end) flat texel indices whose texels ``members``
@@ -356,14 +362,17 @@ def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> 
     big = n >= rd.tuning.threaded_lookups
     chunks = rd.chunks(n, big)
     rd.map(look, chunks, big)
-    stored = depth.depth(at.reshape(-1)).reshape(len(shifts), n)
+    stored, rank = depth.stored_at(at.reshape(-1))
+    rank = rank.reshape(len(shifts), n)
     r, lit = window[2], rd.empty(n)
 
     def compare(sl: slice) -> None:
-        hit, out = rd.empty(sl.stop - sl.start, bool), lit[sl]
+        m = sl.stop - sl.start
+        hit, out, d = rd.empty(m, bool), lit[sl], rd.empty(m)
         out.fill(0.0)
         for k in range(len(shifts)):
-            np.less_equal(r[sl], stored[k, sl], out=hit)
+            np.take(stored, rank[k, sl], out=d, mode="clip")  # (each comparison's depth)
+            np.less_equal(r[sl], d, out=hit)
             hit |= ~inside[k, sl]
             out += hit
         out *= 1.0 / (pcf * pcf)

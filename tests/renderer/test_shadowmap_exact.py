@@ -110,8 +110,8 @@ class _Full:
         self.size, self.renderer = dm.size, dm.renderer  # (the lookups' memory: the map's)
         self.full = _full_depth(dm).reshape(-1)
 
-    def depth(self, texels: np.ndarray) -> np.ndarray:
-        return self.full[texels]
+    def stored_at(self, texels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.full, texels  # (each texel's depth: its own row of the map)
 
 
 def test_a_pixel_sets_membership_and_rank_are_numpys():
