@@ -23,6 +23,10 @@ import numpy as np
 Empty = Callable[..., np.ndarray]
 """empty(shape, dtype) -> an uninitialised array (``np.empty``, ``Renderer.empty``)."""
 
+Each = Callable[[Callable[[slice], None]], object]
+"""each(work): work(s) called for slices s that cover the pixels once together, in any order
+or at once (e.g. ``Renderer.map`` over ``Renderer.chunks``, in threads)."""
+
 
 class PixelSet:
     """The distinct pixels ``members`` (k,) int64 flat indices, ascending, of an image of
@@ -46,19 +50,27 @@ class PixelSet:
 
     @classmethod
     def ranked(
-        cls, pixels: np.ndarray, n: int, empty: Empty = np.empty
+        cls, pixels: np.ndarray, n: int, empty: Empty = np.empty, each: Each | None = None
     ) -> tuple[PixelSet, np.ndarray]:
         """(the set of ``pixels`` (k,) int64, any order, repeats allowed, in an image of
         ``n`` pixels; (k,) int64 each pixel's rank in it, its row of ``members``).
 
         No sort: a flag per pixel of the image (n bytes, from ``empty``: zeroed, set at the
         pixels, packed into the bitmap) and the members written at their ranks, so about
-        k + n / 8 operations (a 2048 x 2048 map's 175 k lookups: 1.1 ms, 3.6 ms sorted)."""
+        k + n / 8 operations (a 2048 x 2048 map's 175 k lookups: 1.1 ms, 3.6 ms sorted).
+        ``each``: how the per-pixel steps (the flags, the ranks, the members) run over the
+        pixels (``Each``; None: all at once), e.g. in threads: a flag or member written
+        twice is written with the same value."""
         p = np.asarray(pixels, dtype=np.int64).reshape(-1)
+        each = each or (lambda work: work(slice(0, len(p))))
         m = -(-n // 64)  # the words the image's pixels fill (n itself lies in word n // 64)
         flags = empty(64 * m, bool)  # (a 4096 x 4096 map's exactly: the pool's largest)
         flags.fill(False)
-        flags[p] = True
+
+        def flag(sl: slice) -> None:
+            flags[p[sl]] = True
+
+        each(flag)
         # little bit order: flag 8 j + i is bit i of byte j, so bit p & 63 of word p >> 6
         # once the bytes are read as little-endian words
         words = empty(n // 64 + 1, np.uint64)
@@ -69,9 +81,13 @@ class PixelSet:
         before = np.cumsum(counts, out=empty(len(counts), np.int64))
         k = int(before[-1])
         before -= counts
-        rank = _rank(words, before, p, empty)
-        members = empty(k, np.int64)
-        members[rank] = p  # (every member is one of the pixels: each written by all of them)
+        rank, members = empty(len(p), np.int64), empty(k, np.int64)
+
+        def place(sl: slice) -> None:
+            _rank(words, before, p[sl], empty, rank[sl])
+            members[rank[sl]] = p[sl]  # (every member is one of the pixels: each written)
+
+        each(place)
         return cls(words, before, members, empty), rank
 
     def contains(self, p: np.ndarray) -> np.ndarray:

@@ -109,7 +109,11 @@ class DepthMap:
         resolved in bands of rows (``_bands``), in threads: each texel's depth is its own
         band's, the same bits. Its arrays are the renderer's pooled memory (``rd.empty``)."""
         size, rd = self.size, self.renderer
-        want, rank = PixelSet.ranked(texels, size * size, rd.empty)
+        big = len(texels) >= rd.tuning.threaded_lookups  # (the set's per-texel steps)
+        chunks = rd.chunks(len(texels), big)
+        want, rank = PixelSet.ranked(
+            texels, size * size, rd.empty, lambda work: rd.map(work, chunks, big)
+        )
         sc = self.scanned()  # (made meanwhile in a helper thread, for a big map)
         stored = rd.empty(len(want.members))  # one per distinct texel (no map-sized table)
         stored.fill(1.0)
