@@ -88,9 +88,15 @@ class Tuning:
       shades on, and the looked-up texels are resolved in one band of map rows per thread
       (``shadowmap.DepthMap.depth``).
     - ``threaded_lookups``: shadow lookups of at least this many points use the threads:
-      the covered pixels' eye-space points (``ShadingInputs``, for the shadows only) and a
-      map's light-window texels and depth comparisons (``shadowmap``), in chunks of
-      ``pixel_chunk`` points.
+      the covered pixels' eye-space points (``ShadingInputs``, for the shadows only), the
+      texel set and a map's light-window texels and depth comparisons (``shadowmap``), in
+      chunks of ``pixel_chunk`` points. Both defaults are for a machine with a core to
+      spare: ``benchmarks/shadows.py``'s map 2048 frame (175 k lookups) on 2 cores shared
+      with three other jobs (load 2-4, the second core mostly taken) spent 51 ms of CPU in
+      its main thread (the frame's critical path once the second core is free) against
+      78 ms in one thread (25 ms unshadowed), but took longer (76 ms against 60 ms, minima:
+      the threads contended for the one core left), so on a loaded machine use threads=1
+      or raise them (``shadows.py --threads``, ``--one-thread-row``).
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
