@@ -59,6 +59,12 @@ class Fragments:
     none covers it), when the rasterizer made it (its test that no pixel had two candidates,
     on images small enough to be composed by one gather): the compositor's map, in this
     order only (a reordered record has none).
+
+    ``span_bounds`` (s + 1,) int64 or None: b_0 <= ... <= b_s = P, where the pixels of the
+    rasterizer's span passes start and end: ``pixel_tri`` rises within each pass b_i ..
+    b_{i+1}; the pixels before b_0 (the small boxes' centres, centre by centre) are in no
+    order it states. None where it did not say (a reordered record, a depth test that
+    dropped candidates): ``key_runs`` then finds where ``pixel_tri`` rises itself.
     """
 
     width: int
@@ -76,6 +82,7 @@ class Fragments:
     clip_depth: np.ndarray
     renderer: Renderer
     pixel_rows: np.ndarray | None = None
+    span_bounds: np.ndarray | None = None
 
     @cached_property
     def tri_depth(self) -> np.ndarray:
@@ -150,6 +157,7 @@ class Fragments:
             pixels=self.pixels.take(order),
             pixel_tri=self.pixel_tri.take(order),
             pixel_rows=None,
+            span_bounds=None,
         )
 
     def key_runs(self, tri_key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -158,27 +166,35 @@ class Fragments:
         int64 > 0, keys (r,)) (two runs in a row may have one key).
 
         The rasterizer lists a pass's pixels in order of triangle, so ``pixel_tri`` rises
-        in a few stretches; in one, the pixels of a run of triangles of one key are one
-        range, found by a binary search: one pass over the pixels (finding the stretches)
-        rather than a gather of each pixel's key and a pass over them. Where the stretches
-        times the triangles' runs are many (another order), the pixels' keys are
-        gathered."""
+        in a few stretches (its span passes, ``span_bounds``, and those found among the
+        pixels before them); in one, the pixels of a run of triangles of one key are one
+        range, found by a binary search: one pass over the pixels that precede the span
+        passes (finding the stretches) rather than a gather of each pixel's key and a pass
+        over them. Where the stretches times the triangles' runs are many (another order),
+        the pixels' keys are gathered."""
         pixel_tri = self.pixel_tri
         P = len(pixel_tri)
         if P == 0:
             return np.zeros(0, np.int64), np.zeros(0, tri_key.dtype)
         tri_start = np.flatnonzero(np.concatenate(([True], tri_key[1:] != tri_key[:-1])))
-        # (the P - 1 comparisons in pooled memory: a fresh array of them faulted its pages)
-        down = np.less(pixel_tri[1:], pixel_tri[:-1], out=self.renderer.empty(P - 1, bool))
-        bounds = np.concatenate(([0], np.flatnonzero(down) + 1, [P]))
+        # the span passes' stretches as the rasterizer says (``span_bounds``): the stretches
+        # found only among the small boxes' pixels before them (a 512^2 frame of 16
+        # spheres: 60 k of 185 k pixels; every comparison is a pass over them)
+        spans = np.array([P]) if self.span_bounds is None else self.span_bounds
+        n = max(int(spans[0]) - 1, 0)  # comparisons of neighbours before the spans
+        # (in pooled memory: a fresh array of them faulted its pages)
+        down = np.less(pixel_tri[1 : n + 1], pixel_tri[:n], out=self.renderer.empty(n, bool))
+        bounds = np.concatenate(([0], np.flatnonzero(down) + 1, spans))
         S, R = len(bounds) - 1, len(tri_start)
         if S * R <= P // 8:
-            start = np.empty((S, R), np.int64)
-            for i, (a, b) in enumerate(zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True)):
-                start[i] = np.searchsorted(pixel_tri[a:b], tri_start)
-                start[i] += a
-            start = start.reshape(-1)
-            keys = np.broadcast_to(np.take(tri_key, tri_start), (S, R)).reshape(-1)
+            # (the method, not np.searchsorted: its dispatch cost 1.6 of a search's 2.4 us;
+            # 21 stretches 90 -> 20 us)
+            b = bounds.tolist()
+            start = np.concatenate(
+                [pixel_tri[x:y].searchsorted(tri_start) for x, y in zip(b[:-1], b[1:], strict=True)]
+            )
+            start += np.repeat(bounds[:-1], R)
+            keys = np.tile(tri_key.take(tri_start), S)
         else:
             pixel_key = np.take(tri_key, pixel_tri)
             start = np.flatnonzero(np.concatenate(([True], pixel_key[1:] != pixel_key[:-1])))

@@ -143,12 +143,15 @@ class _BoxHits:
 class _Spans:
     """Runs of covered centres of one span pass (see ``_span_pass``), triangle by triangle:
     ``start`` (s,) int64 each span's first pixel, ``own`` (s,) int32 its triangle,
-    ``counts`` (s,) int32 > 0 its pixels, ``total`` their sum."""
+    ``counts`` (s,) int32 > 0 its pixels, ``total`` their sum; ``breaks`` the pixels'
+    offsets in the pass where the triangles' size class changes (classes merged into one
+    pass, ``_class_groups``): between them the triangles ascend."""
 
     start: np.ndarray
     own: np.ndarray
     counts: np.ndarray
     total: int
+    breaks: list[int]
 
 
 @dataclass(frozen=True, eq=False)
@@ -326,13 +329,18 @@ def rasterize(
         seen[rows_own] = True
     local = seen.cumsum() - 1
     local.take(own[:at], out=own[:at], mode="clip")
+    span_bounds = [at]  # (each span pass's pixels in order of triangle: Fragments.span_bounds)
     for (sp, _), rows_own in _drained(list(zip(spans, span_own, strict=True))):
         end = at + sp.total
         _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
+        span_bounds += [at + b for b in sp.breaks]
         at = end
+        span_bounds.append(at)
     del spans, span_own
     pix, own, vis, rows = _visibility(pix, own, seen.nonzero()[0], cs, tri, A, back, W, H, rd)
-    return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd, rows)
+    # (the depth test keeps the candidates' order; the bounds hold while it drops none)
+    bounds = np.array(span_bounds, np.int64) if len(pix) == n else None
+    return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd, rows, bounds)
 
 
 def _drained(items: list):
@@ -873,13 +881,14 @@ def _spans(sel, XY, bmin, bmax, W, H, rd: Renderer) -> list[_Spans]:
     # the work: passes of at most ``span_cells`` box rows (rows x triangles), a band of rows
     # of one triangle when it is taller than that
     cells = rd.tuning.span_cells
+    changes = np.flatnonzero(np.diff(cls)) + 1  # where the class changes (the _Spans breaks)
     out = []
     for s0, s1, ph in _class_groups(cls, rd.tuning.merge_rows):
         per, band = max(1, cells // ph), min(ph, cells)
         for c0 in range(s0, s1, per):
             for r0 in range(0, ph, band):
                 g = slice(c0, min(c0 + per, s1))
-                out.append(_span_pass(g, r0, min(band, ph - r0), tri, W, rd))
+                out.append(_span_pass(g, r0, min(band, ph - r0), tri, W, rd, changes))
     return out
 
 
@@ -933,10 +942,11 @@ def _class_groups(cls: np.ndarray, merge_rows: int):
     return out
 
 
-def _span_pass(g: slice, r0, ph, tri: _SpanSetup, W, rd: Renderer) -> _Spans:
+def _span_pass(g: slice, r0, ph, tri: _SpanSetup, W, rd: Renderer, changes) -> _Spans:
     """Rows r0 .. r0 + ph of the boxes of the triangles g: their exact spans, triangle by
-    triangle (``own`` from ``tri.own``; see ``_expand_spans``). The work arrays are (rows,
-    triangles): the long axis last.
+    triangle (``own`` from ``tri.own``; see ``_expand_spans``), and where among them the
+    size class changes (``changes``: the triangles, in the set-up's order, that start a
+    class). The work arrays are (rows, triangles): the long axis last.
 
     In a row of its box a triangle's span is bounded by its edges alone: the box is its
     pixel bounding box, and rows past its last (the size class pads the boxes) are empty.
@@ -979,7 +989,12 @@ def _span_pass(g: slice, r0, ph, tri: _SpanSetup, W, rd: Renderer) -> _Spans:
     keep = keep.astype(np.int32)
     keep //= ph
     keep += g.start
-    return _Spans(start, own.take(keep).astype(np.int32), counts, int(counts.sum()))
+    breaks = []
+    cuts = changes[(changes > g.start) & (changes < g.stop)]
+    if len(cuts):  # (keep rises: each cut's first span by a search, its pixel by a sum)
+        ends = counts.cumsum(dtype=np.int64)
+        breaks = [int(ends[i - 1]) if i else 0 for i in keep.searchsorted(cuts).tolist()]
+    return _Spans(start, own.take(keep).astype(np.int32), counts, int(counts.sum()), breaks)
 
 
 def _ccw(cs: _Corners, tri, back, empty=np.empty) -> np.ndarray:
@@ -1084,11 +1099,24 @@ def _rows_of(own, t: int, rd: Renderer):
 
 
 def _fragments(
-    pix, pixel_tri, vis, tri, A, back, cs: _Corners, faces, W, H, rd: Renderer, rows=None
+    pix,
+    pixel_tri,
+    vis,
+    tri,
+    A,
+    back,
+    cs: _Corners,
+    faces,
+    W,
+    H,
+    rd: Renderer,
+    rows=None,
+    span_bounds=None,
 ) -> Fragments:
     """The Fragments of the winning candidates (pix, pixel_tri: rows of vis, the visible
     triangles as rows of tri, A, back, see ``_raster_range``; faces (m, 3) the mesh's): the
-    visible triangles' planes and corners (see ``Fragments``); rows: its ``pixel_rows``."""
+    visible triangles' planes and corners (see ``Fragments``); rows, span_bounds: its
+    ``pixel_rows`` and ``span_bounds``."""
     # (every array the frame's triangles' size in pooled memory: fresh ones come as fresh
     # pages, a page fault per 4 kB, in many frames; "clip": the rows are valid, unbuffered)
     n = len(vis)
@@ -1154,4 +1182,5 @@ def _fragments(
         clip_depth=clip_depth,
         renderer=rd,
         pixel_rows=rows,
+        span_bounds=span_bounds,
     )

@@ -402,6 +402,30 @@ def test_threads_change_nothing():
     assert np.array_equal(np.sort(one.pixels), np.flatnonzero(one.mask))  # each pixel once
 
 
+@pytest.mark.parametrize("cells", [7, 1 << 16])
+def test_span_bounds_are_stretches_in_which_the_triangles_rise(cells):
+    # Fragments.span_bounds: the span passes, cut where merged size classes meet, each in
+    # order of triangle (key_runs searches them and finds stretches only among the small
+    # boxes' pixels before them), for one range of triangles or several, passes of any
+    # size; None once a depth test dropped candidates
+    W = H = 96
+    mesh = sphere("icosahedron", level=3)
+    for eye, triangles in (((0.0, 0.0, 6.0), 1 << 16), ((0.3, 0.2, 2.2), 100)):
+        renderer = Renderer(Tuning(span_cells=cells, triangle_range=triangles))
+        clip = clip_of(camera(W, H, eye=eye), mesh.vertices)
+        frags = rasterize(clip, mesh.faces, W, H, renderer=renderer)
+        b, tri = frags.span_bounds, frags.pixel_tri
+        assert b[-1] == len(tri) and (np.diff(b) >= 0).all()
+        falls = np.flatnonzero(tri[b[0] + 1 :] < tri[b[0] : -1]) + b[0] + 1
+        assert len(falls) and np.isin(falls, b).all()  # every fall is at a bound
+        tri_key = np.repeat(np.arange(5, dtype=np.uint16), -(-len(frags.tri_face) // 5))
+        tri_key = tri_key[: len(frags.tri_face)]
+        counts, keys = frags.key_runs(tri_key)
+        assert np.array_equal(np.repeat(keys, counts), tri_key[tri])
+    both = rasterize(clip, mesh.faces, W, H, cull_backfaces=False)  # back faces lose
+    assert both.span_bounds is None
+
+
 @pytest.mark.parametrize("level", [1, 3])
 def test_key_runs_are_the_runs_of_each_pixels_key_in_any_pixel_order(level):
     # Fragments.key_runs: binary searches in the stretches where pixel_tri rises (the
