@@ -136,6 +136,7 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
     else:
         preparations = _prepared_meshes(task, prepared, deadline)
     times: dict[str, list[float]] = {s: [] for s in STAGES}
+    compared = None
     for i in range(task["repeats"]):
         timings: dict[str, float] = {}
         if preparations is None:
@@ -151,9 +152,11 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
         for s in STAGES:
             times[s].append(float(got[s]))
         deadline.check()
-    reference, arrays = _reference(scene, task["scene"], loop_levels is not None)
-    deadline.check()
-    metrics, images = _compared(image, reference, arrays, scene, params["ppd"], task["images"])
+        if compared is None:  # every repeat renders these pixels: compared while the rest run
+            reference, arrays = _reference(scene, task["scene"], loop_levels is not None)
+            deadline.check()
+            compared = _compared(image, reference, arrays, scene, params["ppd"], task["images"])
+    metrics, images = compared()
     if scene.objects:
         mesh = mesh.merged.mesh  # every object's faces, in world coordinates
     q = _quality(mesh)
@@ -188,23 +191,39 @@ _KEEP_COMPARED = 24
 
 
 def _compared(image, reference, arrays, scene, ppd: float, images: bool):
-    """(metrics, the 8-bit image and band map if ``images``, else {}):
-    ``metrics.compare_with_band_map`` and ``_row_images``, computed again only for an image
-    (or reference) none of the latest rows had."""
-    from .metrics import compare_with_band_map
+    """The function giving (metrics, the 8-bit image and band map if ``images``, else {}):
+    ``metrics.start_compare`` and ``_row_images``, computed again only for an image (or
+    reference) none of the latest rows had. Where this worker has cores to spare
+    (``sbc.FILTER_THREADS``) the luminance and the filterings, most of a comparison's
+    work, begin at once in a thread of their own (``behind``), while the caller renders
+    the row's other timed repeats on its core: the second core idled through the renders,
+    and a compared row waited for its filterings after them."""
+    from . import sbc
+    from .metrics import start_compare
 
     key = digest(image.rgb, image.mask)
     key += repr((float(ppd), scene.image.samples, scene.image.width, images)).encode()
     for k, ref, (metrics, pixels) in _COMPARED:
         if k == key and ref is reference:
-            return dict(metrics), dict(pixels)
-    metrics, bands = compare_with_band_map(
-        image, reference, scene, ppd=ppd, silhouette=_silhouette, arrays=arrays
+            return lambda metrics=metrics, pixels=pixels: (dict(metrics), dict(pixels))
+    finish = start_compare(
+        image,
+        reference,
+        scene,
+        ppd=ppd,
+        silhouette=_silhouette,
+        arrays=arrays,
+        behind=sbc.FILTER_THREADS > 1,
     )
-    pixels = _row_images(image, bands) if images else {}
-    _COMPARED.append((key, reference, (metrics, pixels)))
-    del _COMPARED[:-_KEEP_COMPARED]
-    return dict(metrics), dict(pixels)
+
+    def result():
+        metrics, bands = finish()
+        pixels = _row_images(image, bands) if images else {}
+        _COMPARED.append((key, reference, (metrics, pixels)))
+        del _COMPARED[:-_KEEP_COMPARED]
+        return dict(metrics), dict(pixels)
+
+    return result
 
 
 #: the latest prepared mesh: (its key, (mesh, the timings of each of its preparations)).
@@ -235,20 +254,24 @@ def _prepared_meshes(task: dict[str, Any], prepare, deadline):
     return _PREPARED[0][1]
 
 
-#: the latest mesh's quality: (digest of the mesh, quality). The rows of one tessellation
-#: differ only in shading and reflection and follow each other: they measure the same mesh.
-_QUALITY: list[tuple[bytes, dict[str, Any]]] = []
+#: the latest mesh's quality: (the mesh, digest of the mesh, quality). The rows of one
+#: tessellation differ only in shading and reflection and follow each other: they measure
+#: the same mesh, mostly the very object ``_PREPARED`` keeps (only read), which is then not
+#: digested again (0.5-1 ms a row at levels 4-5).
+_QUALITY: list[tuple[Any, bytes, dict[str, Any]]] = []
 
 
 def _quality(mesh) -> dict[str, Any]:
     """``geometry.quality.quality(mesh)``, computed again only for a mesh that differs."""
     from ..geometry.quality import quality
 
+    if _QUALITY and _QUALITY[0][0] is mesh:
+        return _QUALITY[0][2]
     key = digest(mesh.vertices, mesh.faces, mesh.normals, mesh.normal_faces, mesh.colors)
     key += repr((mesh.surface, mesh.name)).encode()
-    if not _QUALITY or _QUALITY[0][0] != key:
-        _QUALITY[:] = [(key, quality(mesh))]
-    return _QUALITY[0][1]
+    q = _QUALITY[0][2] if _QUALITY and _QUALITY[0][1] == key else quality(mesh)
+    _QUALITY[:] = [(mesh, key, q)]
+    return q
 
 
 #: the latest coverages' silhouette errors: (digest of the mask and samples, outline, values).
@@ -360,10 +383,24 @@ def _finest_meshes(scene) -> dict[int, Any] | None:
     return out
 
 
+#: the latest normal errors: (the mesh, its scene's mesh table, the values): the rows of one
+#: tessellation share the prepared mesh (``_QUALITY``; about 1 ms a row at level 5)
+_NORMAL_ERRORS: list[tuple[Any, Any, dict[str, float]]] = []
+
+
 def _normal_error(scene, mesh) -> dict[str, float]:
     """``normal_error_mean_deg``, ``normal_error_max_deg``: the angle between the mesh's
     vertex normals and the exact surface's normal at the vertices (NaN for a mesh file, or
-    per-corner normals)."""
+    per-corner normals); kept for the latest mesh object and mesh table."""
+    if _NORMAL_ERRORS and _NORMAL_ERRORS[0][0] is mesh and _NORMAL_ERRORS[0][1] == scene.mesh:
+        return dict(_NORMAL_ERRORS[0][2])
+    values = _normal_error_of(scene, mesh)
+    _NORMAL_ERRORS[:] = [(mesh, scene.mesh, values)]
+    return dict(values)
+
+
+def _normal_error_of(scene, mesh) -> dict[str, float]:
+    """``_normal_error``, computed."""
     from ..shapes import Sphere
 
     spec = scene.mesh

@@ -18,6 +18,7 @@ mix in the background and belong to the silhouette error, not to the shading met
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -402,6 +403,23 @@ def compare_with_band_map(
     ``radius_px`` NaN; ``outline_px`` the estimated outline length), and so is the exact
     reference of a scene of objects (``ReferenceImage.objects``: they hide each other).
     """
+    return start_compare(image, reference, scene, ppd, silhouette, arrays)()
+
+
+def start_compare(
+    image,
+    reference,
+    scene,
+    ppd: float = sbc.DEFAULT_PPD,
+    silhouette=None,
+    arrays: ReferenceArrays | None = None,
+    behind: bool = False,
+) -> Callable[[], tuple[dict[str, float], np.ndarray]]:
+    """:func:`compare_with_band_map` begun: its inputs checked (bad ones raise here) and its
+    filterings started; the function returned measures the rest and gives (metrics, band
+    map). ``behind``: the luminance and the filterings in a thread of their own
+    (``sbc.start_dog_filters``), so the caller may work on before it asks for the result
+    (a study row renders its other timed repeats meanwhile)."""
     mask = getattr(image, "mask", None)
     if mask is None:
         raise MeshlightError("compare: the image needs a coverage mask (an Image)")
@@ -428,21 +446,25 @@ def compare_with_band_map(
     }
     m = _interior(interior, a.shape[:2], "shading_error")
     # the filterings run in their threads while this one measures the rest
-    bands = sbc.start_band_contrasts(sbc.luminance(a), ref.luminance, m, covered, ppd)
-    shading = _shading_error(a, ref.rgb, m)
-    rest: dict[str, float] = {}
-    if limit:
-        sil = coverage_difference(mask, reference.mask)
-        rest.update(silhouette_mean_px=sil["silhouette_mean_px"], silhouette_max_px=float("nan"))
-        rest["outline_px"] = sil["outline_length_px"]
-    else:
-        rest.update((silhouette or silhouette_error)(mask, outline, scene.image.samples))
-    if hasattr(outline, "interior"):
-        rest["outline_px"] = float(outline.length_px)
-        rest["inner_contour_px"] = float(outline.interior.length_px)
-    rest.update(_highlight_error(a @ np.asarray(sbc.LUMA), ref.luma, m))
-    sbc_values, maps = bands()
-    out.update(shading)
-    out.update(sbc_values)
-    out.update(rest)
-    return out, maps[sbc.PRIMARY_ARCMIN]
+    y = (lambda: sbc.luminance(a)) if behind else sbc.luminance(a)
+    bands = sbc.start_band_contrasts(y, ref.luminance, m, covered, ppd, behind=behind)
+
+    def result() -> tuple[dict[str, float], np.ndarray]:
+        shading = _shading_error(a, ref.rgb, m)
+        rest: dict[str, float] = {}
+        if limit:
+            sil = coverage_difference(mask, reference.mask)
+            rest.update(
+                silhouette_mean_px=sil["silhouette_mean_px"], silhouette_max_px=float("nan")
+            )
+            rest["outline_px"] = sil["outline_length_px"]
+        else:
+            rest.update((silhouette or silhouette_error)(mask, outline, scene.image.samples))
+        if hasattr(outline, "interior"):
+            rest["outline_px"] = float(outline.length_px)
+            rest["inner_contour_px"] = float(outline.interior.length_px)
+        rest.update(_highlight_error(a @ np.asarray(sbc.LUMA), ref.luma, m))
+        sbc_values, maps = bands()
+        return {**out, **shading, **sbc_values, **rest}, maps[sbc.PRIMARY_ARCMIN]
+
+    return result

@@ -101,31 +101,63 @@ def dog_filters(d: np.ndarray, sigmas_px: list[float]) -> list[np.ndarray]:
     return start_dog_filters(d, sigmas_px)()
 
 
-def start_dog_filters(d: np.ndarray, sigmas_px: list[float]) -> Callable[[], list[np.ndarray]]:
+def start_dog_filters(
+    d: np.ndarray | Callable[[], np.ndarray], sigmas_px: list[float], behind: bool = False
+) -> Callable[[], list[np.ndarray]]:
     """Start :func:`dog_filters` in up to ``FILTER_THREADS`` threads and return the function
     that waits for its result, so the caller works on meanwhile: scipy's filters release the
     GIL, and the large sizes' kernels (171 taps for the 21 px surround of 7.08' at 60 ppd)
     make these filterings the largest part of a study row. Each centre and each surround is
     a task, the widest first (a blur costs about its kernel's width), so the threads finish
     together: the widest DoG's two blurs are half the work of the default four sizes, its
-    widest alone two fifths. With one thread the filterings run in the returned function."""
+    widest alone two fifths. With one thread the filterings run in the returned function.
+
+    ``behind``: the blurs in one thread of their own (``_behind_pool``), widest first, and
+    ``d`` may be the function that makes it (called there first), so a caller that keeps
+    one core busy (a study row rendering its timed repeats) leaves them the other; the
+    returned function blurs itself, narrowest first, those that thread has not begun."""
+    if behind:
+        return _behind(d, sigmas_px)
     d = np.asarray(d, dtype=np.float64)
     if FILTER_THREADS <= 1 or len(sigmas_px) <= 1:
         return lambda: [dog_filter(d, s) for s in sigmas_px]
-    centres = [as_positive(s, "sigma_c_px") for s in sigmas_px]
-    surrounds = {SURROUND_RATIO * s for s in centres}
-    blurs = sorted({*centres, *surrounds}, reverse=True)
+    centres, surrounds, blurs = _blurs_of(sigmas_px)
     pool = _filter_pool()
     futures = {s: pool.submit(_blur, d, s) for s in blurs}
+    return lambda: _dogs({s: f.result() for s, f in futures.items()}, centres, surrounds)
+
+
+def _behind(d, sigmas_px: list[float]) -> Callable[[], list[np.ndarray]]:
+    """``start_dog_filters(d, sigmas_px, behind=True)``."""
+    centres, surrounds, blurs = _blurs_of(sigmas_px)
+    pool = _behind_pool()
+    made = pool.submit(lambda: np.asarray(d() if callable(d) else d, dtype=np.float64))
+    futures = {s: pool.submit(lambda s=s: _blur(made.result(), s)) for s in blurs}
 
     def result() -> list[np.ndarray]:
-        done = {s: f.result() for s, f in futures.items()}
-        return [
-            _difference(done[s].copy() if s in surrounds else done[s], done[SURROUND_RATIO * s])
-            for s in centres
-        ]
+        # a future not yet begun is cancelled and blurred here, beside the thread's
+        done = {
+            s: _blur(made.result(), s) if futures[s].cancel() else futures[s].result()
+            for s in reversed(blurs)
+        }
+        return _dogs(done, centres, surrounds)
 
     return result
+
+
+def _blurs_of(sigmas_px: list[float]) -> tuple[list[float], set[float], list[float]]:
+    """(the centres, the surrounds, every blur widest first) of DoGs of ``sigmas_px``."""
+    centres = [as_positive(s, "sigma_c_px") for s in sigmas_px]
+    surrounds = {SURROUND_RATIO * s for s in centres}
+    return centres, surrounds, sorted({*centres, *surrounds}, reverse=True)
+
+
+def _dogs(done: dict[float, np.ndarray], centres, surrounds) -> list[np.ndarray]:
+    """The DoG of each centre from the blurs ``done`` (blur width -> G * d)."""
+    return [
+        _difference(done[s].copy() if s in surrounds else done[s], done[SURROUND_RATIO * s])
+        for s in centres
+    ]
 
 
 @cache
@@ -133,6 +165,12 @@ def _filter_pool() -> ThreadPoolExecutor:
     """The threads of ``dog_filters``, started once: starting threads for every image took
     longer than a filtering on a busy machine (a new thread waits to be scheduled)."""
     return ThreadPoolExecutor(FILTER_THREADS, thread_name_prefix="meshlight-dog")
+
+
+@cache
+def _behind_pool() -> ThreadPoolExecutor:
+    """The one thread of ``start_dog_filters(..., behind=True)``, started once."""
+    return ThreadPoolExecutor(1, thread_name_prefix="meshlight-dog-behind")
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
@@ -204,15 +242,18 @@ def band_contrasts(
 
 
 def start_band_contrasts(
-    y: np.ndarray,
+    y: np.ndarray | Callable[[], np.ndarray],
     y_ref: np.ndarray,
     interior: np.ndarray,
     covered: np.ndarray | None,
     ppd: float = DEFAULT_PPD,
     scales_arcmin: tuple[float, ...] = SCALES_ARCMIN,
+    behind: bool = False,
 ) -> Callable[[], tuple[dict[str, float], dict[float, np.ndarray]]]:
     """:func:`band_contrasts` with its filterings started (:func:`start_dog_filters`): the
-    function returned waits for them and gives the result. Bad inputs raise here."""
+    function returned waits for them and gives the result. Bad inputs raise here.
+    ``behind``: filtered in a thread of their own (``start_dog_filters``), and ``y`` may be
+    the function that makes the luminance (called in that thread, with D)."""
     if not interior.any():
         raise MeshlightError("spurious_band_contrast: the interior mask is empty")
     mean_ref = float(y_ref[interior].mean())
@@ -221,12 +262,17 @@ def start_band_contrasts(
             "spurious_band_contrast: the exact image is black on the interior mask; "
             "SBC (contrast relative to the mean luminance) is undefined there"
         )
-    d = y - y_ref
-    if covered is not None:
-        d[~covered] = 0.0
     if not scales_arcmin:
         raise MeshlightError("spurious_band_contrast: scales_arcmin is empty")
-    filtered = start_dog_filters(d, [sigma_px(arcmin, ppd) for arcmin in scales_arcmin])
+
+    def difference() -> np.ndarray:
+        d = (y() if callable(y) else y) - y_ref
+        if covered is not None:
+            d[~covered] = 0.0
+        return d
+
+    sigmas = [sigma_px(arcmin, ppd) for arcmin in scales_arcmin]
+    filtered = start_dog_filters(difference if behind else difference(), sigmas, behind)
 
     def result() -> tuple[dict[str, float], dict[float, np.ndarray]]:
         out: dict[str, float] = {}

@@ -201,4 +201,8 @@ def test_compare_with_kept_reference_arrays_is_compare_bit_for_bit(disc):
     for _ in range(2):  # the arrays are only read: a second row sees the same
         kept, kept_bands = metrics.compare_with_band_map(image, disc, scene, arrays=arrays)
         assert kept == fresh and np.array_equal(kept_bands, bands)
+    # begun with its filterings behind, finished later: the same, in the same key order
+    finish = metrics.start_compare(image, disc, scene, arrays=arrays, behind=True)
+    late, late_bands = finish()
+    assert list(late.items()) == list(fresh.items()) and np.array_equal(late_bands, bands)
     assert fresh["shading_rms"] > 0 and fresh["sbc_max"] > 0

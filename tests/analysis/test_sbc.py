@@ -164,3 +164,11 @@ def test_threaded_filters_are_the_filters_one_by_one():
     sigmas = [sbc.sigma_px(a) for a in sbc.SCALES_ARCMIN]
     for got, s in zip(sbc.dog_filters(d, sigmas), sigmas, strict=True):
         assert np.array_equal(got, sbc.dog_filter(d, s))  # bit for bit, in the given order
+    # behind: one thread of their own from the function making d, the rest blurred by the
+    # caller when it asks (here at once, so both share the blurs)
+    for wait in (False, True):
+        result = sbc.start_dog_filters(lambda: d.copy(), sigmas, behind=True)
+        if wait:  # the thread has blurred everything once this is through its queue
+            sbc._behind_pool().submit(lambda: None).result()
+        for got, s in zip(result(), sigmas, strict=True):
+            assert np.array_equal(got, sbc.dog_filter(d, s))

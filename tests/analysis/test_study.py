@@ -432,9 +432,9 @@ def test_rows_share_preparations_and_comparisons_and_keep_their_values(tmp_path,
     measure._PREPARED.clear()
     measure._COMPARED.clear()
     compared = []
-    compare = metrics.compare_with_band_map
+    compare = metrics.start_compare
     monkeypatch.setattr(
-        metrics, "compare_with_band_map", lambda *a, **k: compared.append(1) or compare(*a, **k)
+        metrics, "start_compare", lambda *a, **k: compared.append(1) or compare(*a, **k)
     )
     shared = {}
     for t in tasks:  # in the study's order: 4 rows (shading x reflection) per mesh
