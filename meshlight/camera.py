@@ -80,21 +80,34 @@ def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool 
     BLAS threads (which stall badly when the machine is busy); strided rows (``points.T``)
     are read as they are, without a copy, a block of ``_BLOCK`` points at a time (all rows
     of a block while it is in the cache: 2.5x faster than row by row over a million
-    points)."""
+    points). Up to ``_BROADCAST`` points, each step does all output rows at once, by the
+    matrix's columns as (rows, 1) arrays: the same products and sums element by element,
+    in 6 calls rather than 6 a row (12-256 points: 22-28 us instead of 47; past that a
+    broadcast (rows, 1) operand's slower inner loop outweighs the calls saved: 1.8x the
+    time at 1024 points)."""
     n = xyz.shape[1]
     out = np.empty((rows, n)) if out is None else out
-    tmp = np.empty(min(n, _BLOCK))
+    wide = n <= _BROADCAST
+    tmp = np.empty((rows, n) if wide else min(n, _BLOCK))
     # strided rows feeding several output rows: the block's coordinates copied into
     # contiguous rows first (each is read 3 times or more: 0.8x the time at 164 k-655 k points)
     packed = None
-    if rows > 1 and xyz.dtype == np.float64 and xyz.strides[1] != xyz.itemsize:
+    if not wide and rows > 1 and xyz.dtype == np.float64 and xyz.strides[1] != xyz.itemsize:
         packed = np.empty((3, min(n, _BLOCK)))
     for s0 in range(0, n, _BLOCK):
         block = slice(s0, min(s0 + _BLOCK, n))
-        x, t = xyz[:, block], tmp[: block.stop - s0]
+        x, t = xyz[:, block], tmp[..., : block.stop - s0]
         if packed is not None:
             np.copyto(packed[:, : block.stop - s0], x)
             x = packed[:, : block.stop - s0]
+        if wide:  # (one block)
+            np.multiply(x[0], m[:rows, 0:1], out=out)
+            for j in (1, 2):
+                np.multiply(x[j], m[:rows, j : j + 1], out=t)
+                out += t
+            if not rotate_only:
+                out += m[:rows, 3:4]
+            break
         for i in range(rows):
             o = out[i, block]
             np.multiply(x[0], m[i, 0], out=o)
@@ -107,6 +120,7 @@ def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool 
 
 
 _BLOCK = 1 << 14  # points per block of transform_rows (its 7 rows of them fit in L2)
+_BROADCAST = 256  # points up to which transform_rows does all rows at once
 
 
 def _affine(m: np.ndarray, points: np.ndarray, translate: bool = True) -> np.ndarray:

@@ -63,10 +63,12 @@ class BufferPool:
 
     def empty(self, shape, dtype=np.float64) -> np.ndarray:
         """An uninitialised C-contiguous array of ``shape`` and ``dtype`` (as ``np.empty``)."""
-        shape = (shape,) if isinstance(shape, int | np.integer) else tuple(shape)
+        # (a frame makes 40 of these, most of them small: the common cases tested first)
+        if type(shape) is not tuple:
+            shape = (shape,) if isinstance(shape, int | np.integer) else tuple(shape)
         dtype = np.dtype(dtype)
         nbytes = math.prod(shape) * dtype.itemsize
-        if not (self.recycles and self.min_bytes <= nbytes <= self.max_bytes // 4):
+        if nbytes < self.min_bytes or nbytes > self.max_bytes // 4 or not self.recycles:
             return np.empty(shape, dtype)
         top = nbytes + nbytes // 4 + 4096
         with self._lock:

@@ -9,6 +9,7 @@ order. Interpolation (``interpolate.py``) and the shaders only build planes and 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -16,6 +17,8 @@ import numpy as np
 
 from .context import Renderer
 from .planes import depth_plane, pixel_rows_columns, plane_at
+
+_AT_ONCE = 1024  # covered pixels up to which ``Fragments.evaluate`` does all planes at once
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,15 +116,19 @@ class Fragments:
         faster than gathers of short rows) and the sums are taken in float64, in chunks of
         ``Tuning.pixel_chunk`` pixels (so the temporaries stay small; in a few threads when
         ``big``, by default when the pixels are at least ``Tuning.threaded_pixels``: NumPy
-        releases the GIL; each pixel's value is the same bits either way).
+        releases the GIL; each pixel's value is the same bits either way). Up to
+        ``_AT_ONCE`` pixels, every plane's coefficients come in one gather and each step is
+        one call for all the planes (``_evaluate_at_once``).
         """
         planes = np.asarray(planes)
         lead = planes.shape[:-2]
-        flat = planes.reshape(int(np.prod(lead)), 3, planes.shape[-1])
+        flat = planes.reshape(math.prod(lead), 3, planes.shape[-1])
         P = len(self.pixels)
         rd = self.renderer
-        out = rd.empty((len(flat), P), dtype)
         W = self.width
+        if P <= _AT_ONCE:
+            return self._evaluate_at_once(flat, denominator, dtype).reshape(*lead, P)
+        out = rd.empty((len(flat), P), dtype)
 
         def run(sl: slice) -> None:
             t = self.pixel_tri[sl]
@@ -147,6 +154,25 @@ class Fragments:
         big = P >= rd.tuning.threaded_pixels if big is None else big
         rd.map(run, rd.chunks(P, big), big)
         return out.reshape(*lead, P)
+
+    def _evaluate_at_once(self, flat, denominator, dtype) -> np.ndarray:
+        """``evaluate`` of planes (k, 3, T) at a few pixels: (k, P) in ``dtype``. The same
+        operations in the same order as ``plane_at`` plane by plane (q0 + c q1, then + r
+        q2, then times 1 / the denominator), each for all planes at once: a 1 x 1 frame's
+        three colours took 9 calls instead of 35."""
+        t = self.pixel_tri
+        r, c = pixel_rows_columns(self.pixels, self.width, np.empty)
+        q = flat.take(t, axis=2)  # (k, 3, P)
+        v = np.multiply(q[:, 1], c)
+        v += q[:, 0]
+        g = np.multiply(q[:, 2], r)
+        v += g
+        if denominator is None:
+            return v.astype(dtype, copy=False)
+        inv, scratch = np.empty((2, len(t)))
+        plane_at(denominator, t, c, r, inv, scratch)
+        np.reciprocal(inv, out=inv)
+        return np.multiply(v, inv, out=np.empty(v.shape, dtype))
 
     def reordered(self, order: np.ndarray) -> Fragments:
         """The same fragments with the covered pixels in the order ``order`` (P,), a

@@ -29,6 +29,7 @@ from .raycast import RayScene
 
 IDENTITY = np.eye(4)
 IDENTITY.flags.writeable = False  # (every object placed as it is shares it)
+_ZERO = bytes(8)  # an int64 0, read-only (the object rows of a world of one object)
 
 
 def _model_matrix(model, name: str) -> np.ndarray:
@@ -183,9 +184,12 @@ class World:
         meshes = self.world_meshes
         if len(meshes) == 1:
             m = meshes[0]
-            # (every face and vertex object 0: read-only views of one zero, not m zeros)
-            zero = np.zeros(1, np.int64)
-            faces, vertices = (np.broadcast_to(zero, (n,)) for n in (m.n_faces, m.n_vertices))
+            # (every face and vertex object 0: read-only arrays of stride 0 over one zero,
+            # not m zeros; made directly, 2.6 us instead of broadcast_to's 8.8 each: every
+            # frame of one mesh makes them)
+            faces, vertices = (
+                np.ndarray((n,), np.int64, _ZERO, strides=(0,)) for n in (m.n_faces, m.n_vertices)
+            )
             return MergedWorld(m, faces, np.array([0, m.n_faces], np.int64), vertices)
         counts = np.array([m.n_faces for m in meshes], dtype=np.int64)
         face_offset = np.concatenate([[0], np.cumsum(counts)])
