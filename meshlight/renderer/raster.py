@@ -541,10 +541,11 @@ def _candidates_at(
 
 
 def _band_spans(sp: _Spans, p0: int, p1: int) -> _Spans:
-    """The spans of ``sp`` whose first pixel lies in p0 .. p1 - 1."""
+    """The spans of ``sp`` whose first pixel lies in p0 .. p1 - 1 (without ``breaks``:
+    the lookups, its only users, do not read them)."""
     k = np.flatnonzero((sp.start >= p0) & (sp.start < p1))
     counts = sp.counts.take(k)
-    return _Spans(sp.start.take(k), sp.own.take(k), counts, int(counts.sum()))
+    return _Spans(sp.start.take(k), sp.own.take(k), counts, int(counts.sum()), [])
 
 
 def _joined(parts: list[np.ndarray], rd: Renderer) -> np.ndarray:
