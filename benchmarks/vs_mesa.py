@@ -26,9 +26,13 @@ VBO upload and glReadPixels included); its peak resident memory (VmHWM) after th
 after the mesh alone.
 
 Run: .venv/bin/python benchmarks/vs_mesa.py [--repeats 9] [--quick] [--no-level8] [--strict]
-[--no-memory | --memory-only] [--shading phong] (--quick: the 1 x 1 frame, levels 0, 5 and one
-2048 case, 5 repeats, no memory line; --memory-only: the memory line alone; --shading: only
-that shading's cases, no memory line; --strict: exit 1 if a target is missed).
+[--no-memory | --memory-only] [--shading phong] [--tuning threaded_triangles=100000,...]
+(--quick: the 1 x 1 frame, levels 0, 5 and one 2048 case, 5 repeats, no memory line;
+--memory-only: the memory line alone; --shading: only that shading's cases, no memory line;
+--strict: exit 1 if a target is missed; --tuning: meshlight renders with these fields of
+``Tuning`` changed, e.g. ``threaded_triangles=100000,threaded_pixels=100000`` to measure two
+threads on big frames, in the timed cases and the memory line alike; the output is the same
+bits for any tuning).
 """
 
 from __future__ import annotations
@@ -43,7 +47,10 @@ import sys
 import time
 
 from meshlight.assembly import prepare_mesh, render
+from meshlight.errors import MeshlightError
+from meshlight.renderer.context import Renderer
 from meshlight.renderer.gl_replay import OpenGLRenderer, opengl_available
+from meshlight.renderer.tuning import Tuning
 from meshlight.scene import Scene
 
 
@@ -57,12 +64,29 @@ def _scene(level: int, size: int, shading: str) -> Scene:
     )
 
 
-def _interleaved(scene: Scene, repeats: int) -> dict[str, float]:
-    """Seconds of meshlight and Mesa, one call of each in turn, after one warm-up of each."""
+def _tuning(text: str) -> dict[str, int]:
+    """``--tuning``'s "name=value,..." as keyword arguments of ``Tuning`` (checked by it)."""
+    fields = {}
+    for item in filter(None, text.split(",")):
+        name, _, value = item.partition("=")
+        try:
+            fields[name.strip()] = int(value.replace("_", ""))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{item!r} is not name=integer") from None
+    try:
+        Tuning(**fields)
+    except (TypeError, MeshlightError) as e:  # (an unknown field, a value out of range)
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return fields
+
+
+def _interleaved(scene: Scene, repeats: int, renderer: Renderer) -> dict[str, float]:
+    """Seconds of meshlight (drawing with ``renderer``) and Mesa, one call of each in turn,
+    after one warm-up of each."""
     mesh = prepare_mesh(scene)
     ml, gl_times, ratios = [], [], []
     with OpenGLRenderer(scene, mesh) as gl:  # context, state and VBO upload: not timed
-        render(scene, mesh)
+        render(scene, mesh, renderer=renderer)
         gl.draw()
         # no collection inside a timed call (it would be charged to it), and none just before
         # one either: after a full collection (cleared free lists, its walk of every object
@@ -73,7 +97,7 @@ def _interleaved(scene: Scene, repeats: int) -> dict[str, float]:
         try:
             for _ in range(repeats):
                 t0 = time.perf_counter()
-                render(scene, mesh)
+                render(scene, mesh, renderer=renderer)
                 t1 = time.perf_counter()
                 gl.draw()
                 t2 = time.perf_counter()
@@ -105,7 +129,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--shading", choices=("gouraud", "phong"), help="only this shading's cases (no memory)"
     )
+    ap.add_argument(
+        "--tuning",
+        type=_tuning,
+        default={},
+        help="meshlight's Tuning fields to change, name=value,... (e.g. threaded_pixels=100000)",
+    )
     args = ap.parse_args(argv)
+    renderer = Renderer(tuning=Tuning(**args.tuning))
     ok, why = opengl_available()
     if not ok:
         print(f"error: {why}", file=sys.stderr)
@@ -123,6 +154,8 @@ def main(argv: list[str] | None = None) -> int:
         cases = [c for c in cases if c[2] == args.shading]
     print(f"Mesa: {why}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', '(default)')}")
     print(f"load {os.getloadavg()[0]:.1f}")
+    if args.tuning:
+        print(f"meshlight's tuning: {renderer.tuning}")
     if args.memory_only:
         cases = []
     else:
@@ -134,7 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     for level, size, shading in cases:
         scene = _scene(level, size, shading)
         # (the 1 x 1 frame is cheap: ten times the pairs, for a steadier median)
-        r = results[level, size, shading] = _interleaved(scene, repeats * (10 if size == 1 else 1))
+        pairs = repeats * (10 if size == 1 else 1)
+        r = results[level, size, shading] = _interleaved(scene, pairs, renderer)
         target = _target(level, size, shading, results)
         print(
             f"{f'{size}^2 level {level} {shading}':<24}{r['faces']:>9}"
@@ -146,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     missed = [k for k, r in results.items() if _verdict(r, _target(*k, results)).endswith("MISSED")]
     no_memory = args.quick or args.no_memory or args.no_level8 or args.shading
     if args.memory_only or not no_memory:
-        mem = {who: _peak_memory(who, 8, 2048) for who in ("meshlight", "mesa")}
+        mem = {who: _peak_memory(who, 8, 2048, args.tuning) for who in ("meshlight", "mesa")}
         ml, gl = (mem[w]["after_frames_kb"] / 1024 for w in ("meshlight", "mesa"))
         ok = ml <= 1.2 * gl
         if cases:
@@ -165,6 +199,8 @@ _MEMORY_CHILD = """
 import json, resource
 from benchmarks.vs_mesa import _scene
 from meshlight.assembly import prepare_mesh, render
+from meshlight.renderer.context import Renderer
+from meshlight.renderer.tuning import Tuning
 
 
 def peak_kb():
@@ -181,8 +217,9 @@ scene = _scene({level}, {size}, "gouraud")
 mesh = prepare_mesh(scene)
 after_mesh = peak_kb()
 if {who!r} == "meshlight":
-    render(scene, mesh)
-    render(scene, mesh)
+    renderer = Renderer(tuning=Tuning(**{tuning!r}))
+    render(scene, mesh, renderer=renderer)
+    render(scene, mesh, renderer=renderer)
 else:
     from meshlight.renderer.gl_replay import OpenGLRenderer
     with OpenGLRenderer(scene, mesh) as gl:
@@ -192,10 +229,10 @@ print(json.dumps({{"after_mesh_kb": after_mesh, "after_frames_kb": peak_kb()}}))
 """
 
 
-def _peak_memory(who: str, level: int, size: int) -> dict:
+def _peak_memory(who: str, level: int, size: int, tuning: dict[str, int]) -> dict:
     """Peak memory (kB, VmHWM) of a fresh process after building the mesh and after two
-    frames drawn by ``who`` ("meshlight" or "mesa")."""
-    code = _MEMORY_CHILD.format(who=who, level=level, size=size)
+    frames drawn by ``who`` ("meshlight", with ``Tuning(**tuning)``, or "mesa")."""
+    code = _MEMORY_CHILD.format(who=who, level=level, size=size, tuning=tuning)
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root
