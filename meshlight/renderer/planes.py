@@ -28,13 +28,32 @@ def screen_planes(X, Y, A, out=None, empty=np.empty) -> np.ndarray:
     E_k(c, r) = dy_k (256 c + 128 - X_a) - dx_k (256 r + 128 - Y_a) of edge k (from corner
     a = k + 1 to k + 2). X, Y: three (t,) rows each of fixed-point corners; A (t,) > 0 twice
     the fixed-point area; out: a (3, 3, t) array to fill; empty: where the temporaries
-    (and the planes without ``out``) come from (e.g. ``Renderer.empty``)."""
+    (and the planes without ``out``) come from (e.g. ``Renderer.empty``).
+
+    Up to ``_PLANES_AT_ONCE`` triangles each step is taken for the three edges at once (on
+    (3, t) arrays of the edges' corners: the same operations on each element, 16 calls
+    instead of 31)."""
     t = len(A)
     inv_a = np.divide(1.0, A, out=empty(t))
     # (dy / A) 256 is dy (256 / A) exactly: scaling by 2^8 is exact
     step = np.multiply(inv_a, ONE, out=empty(t))
     neg_step = np.multiply(inv_a, -ONE, out=empty(t))
     planes = empty((3, 3, t)) if out is None else out
+    if t <= _PLANES_AT_ONCE:
+        X, Y = np.asarray(X), np.asarray(Y)  # (3, t)
+        Xa, Ya = X.take(_FROM, axis=0), Y.take(_FROM, axis=0)  # edge k from corner k + 1
+        dx = np.subtract(X.take(_TO, axis=0), Xa)  # to corner k + 2
+        dy = np.subtract(Y.take(_TO, axis=0), Ya)
+        q0, q1, q2 = planes[:, 0], planes[:, 1], planes[:, 2]
+        np.subtract(HALF, Xa, out=q0)
+        q0 *= dy
+        np.subtract(HALF, Ya, out=q1)
+        q1 *= dx
+        q0 -= q1
+        q0 *= inv_a
+        np.multiply(dy, step, out=q1)
+        np.multiply(dx, neg_step, out=q2)
+        return planes
     dx, dy = empty(t), empty(t)
     for k in range(3):
         a, b = (k + 1) % 3, (k + 2) % 3
@@ -50,6 +69,13 @@ def screen_planes(X, Y, A, out=None, empty=np.empty) -> np.ndarray:
         np.multiply(dy, step, out=q[1])
         np.multiply(dx, neg_step, out=q[2])
     return planes
+
+
+_PLANES_AT_ONCE = 256  # triangles up to which screen_planes takes the three edges at once
+_FROM, _TO = (
+    np.array([1, 2, 0]),
+    np.array([2, 0, 1]),
+)  # each edge's corners (edge k: k + 1 -> k + 2)
 
 
 def pixel_rows_columns(pixels, width: int, empty) -> tuple[np.ndarray, np.ndarray]:

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from itertools import accumulate
 
 import numpy as np
 
@@ -305,10 +306,10 @@ def rasterize(
     rd = default_renderer() if renderer is None else renderer
     faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
     # kept triangles of all ranges, ascending in face order (their index is the GL_LESS rank)
-    tri, A, back = (np.concatenate([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
+    tri, A, back = (_joined_ranges([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
     # the candidates of all ranges, written once into their final arrays: first the small
     # boxes' centres of all ranges, then the spans of all ranges
-    offsets = np.cumsum([0] + [len(d.tri) for d in done]).tolist()
+    offsets = [0, *accumulate(len(d.tri) for d in done)]
     boxes = [(b, off) for d, off in zip(done, offsets, strict=False) for b in d.boxes]
     spans = [(sp, off) for d, off in zip(done, offsets, strict=False) for sp in d.spans]
     del done  # (each part of the scan is dropped once written out: they do not add up)
@@ -341,6 +342,12 @@ def rasterize(
     # (the depth test keeps the candidates' order; the bounds hold while it drops none)
     bounds = np.array(span_bounds, np.int64) if len(pix) == n else None
     return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd, rows, bounds)
+
+
+def _joined_ranges(parts: list[np.ndarray]) -> np.ndarray:
+    """The ranges' arrays ``parts`` end to end: the one part itself when there is one range
+    (every frame below ``Tuning.triangle_range`` triangles: no copy)."""
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def _drained(items: list):
@@ -462,7 +469,7 @@ def scan(
     depend on the pixels looked up, so a shadow map makes it before they are known."""
     rd = default_renderer() if renderer is None else renderer
     faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
-    tri, A, back = (np.concatenate([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
+    tri, A, back = (_joined_ranges([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
     return Scan(faces, W, H, cs, done, tri, A, back, rd)
 
 
@@ -500,7 +507,7 @@ def _candidates_at(
     triangles, concatenated). A span start .. start + counts - 1 holds the slots
     rank(start) .. rank(start + counts) - 1: no other pixel of it is enumerated."""
     slot, own = [], []
-    offsets = np.cumsum([0] + [len(d.tri) for d in done]).tolist()
+    offsets = [0, *accumulate(len(d.tri) for d in done)]
     spans = [(sp, off) for d, off in zip(done, offsets, strict=False) for sp in d.spans]
     for d, off in zip(done, offsets, strict=False):
         for b in d.boxes:
