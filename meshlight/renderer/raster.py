@@ -768,14 +768,14 @@ def _small_boxes(order, bounds, XY, bmin, W, rd: Renderer) -> list[_BoxHits]:
         if s0 == s1:
             continue
         nc, nr, m = g // _SMALL + 1, g % _SMALL + 1, s1 - s0
-        inside, tmp = np.empty((2, nr, nc, m), dtype=bool)
-        for k in range(3):
-            row = np.multiply(_STEPS[:nr], dx[k, s0:s1])
-            row += base[k, s0:s1]
-            col = np.multiply(_STEPS[:nc], dy[k, s0:s1])
-            np.greater_equal(row[:, None], col[None], out=inside if k == 0 else tmp)
-            if k:
-                inside &= tmp
+        # the three edges' tests at once, (3, rows, columns, m), then and-ed: 6 calls a
+        # group instead of 13
+        row = np.multiply(_STEPS[:nr], dx[:, None, s0:s1])
+        row += base[:, None, s0:s1]
+        col = np.multiply(_STEPS[:nc], dy[:, None, s0:s1])
+        tests = np.greater_equal(row[:, :, None], col[:, None])
+        inside = np.logical_and(tests[0], tests[1], out=tests[0])
+        inside &= tests[2]
         # (centre, triangle) pairs, centres row by row; int32 division is fast (libdivide)
         at = inside.ravel().nonzero()[0].astype(np.int32)
         pos = at // m
