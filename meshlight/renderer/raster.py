@@ -489,7 +489,7 @@ def fragments_in(
         slot, own, want.members[lo:hi], sc.corners, sc.tri, sc.A, sc.back, W, rd
     )
     local, vis = _rows_of(own, len(sc.tri), rd)
-    pix = want.members.take(slot + lo)
+    pix = want.members[lo:hi].take(slot, out=rd.empty(len(slot), np.int64), mode="clip")
     frags = _fragments(
         pix, local, vis, sc.tri, sc.A, sc.back, sc.corners, sc.faces, W, sc.height, rd
     )

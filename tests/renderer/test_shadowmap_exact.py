@@ -20,6 +20,7 @@ from meshlight.renderer.shadowmap import (
     shadow_maps,
     visibility,
 )
+from meshlight.renderer.tuning import Tuning
 from meshlight.scene import Scene
 from meshlight.scene.tables import DEPTH_UNIT
 
@@ -82,13 +83,25 @@ def _full_depth(dm: DepthMap) -> np.ndarray:
     return out.reshape(n, n)
 
 
+# threads for everything (the scans started in a helper, the lookups in chunks and bands
+# of rows), or none
+THREADED = Tuning(threads=3, threaded_map_texels=1, threaded_lookups=1, pixel_chunk=97)
+
+
 @pytest.mark.parametrize("light", [DIRECTIONAL, SPOT, WIDE_SPOT, POINT, AMID])
-@pytest.mark.parametrize("spec", [{"size": 96}, {"size": 128, "bias": 3.0, "slope_bias": 1.5}])
-def test_maps_rendered_where_looked_up_are_the_full_maps(light, spec):
+@pytest.mark.parametrize(
+    ("spec", "tuning"),
+    [
+        ({"size": 96}, Tuning(threads=1)),
+        ({"size": 128, "bias": 3.0, "slope_bias": 1.5}, Tuning(threads=1)),
+        ({"size": 96}, THREADED),
+    ],
+)
+def test_maps_rendered_where_looked_up_are_the_full_maps(light, spec, tuning):
     sc = Scene.from_dict({"lights": [light], "shadow_map": spec})
     lights = eye_space_lights(sc.lights, np.eye(4))
     # (a poisoning renderer: the lookups' pooled arrays are written before they are read)
-    poisoned = Renderer(poison=True)
+    poisoned = Renderer(tuning, poison=True)
     (sm,) = shadow_maps(MESH.vertices, MESH.faces, lights, sc.shadow_map, poisoned)
     rng = np.random.default_rng(3)
     for dm in sm.maps:
