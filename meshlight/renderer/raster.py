@@ -443,7 +443,9 @@ class Scan:
     (``fragments_in``): ``faces`` (m, 3) int64, the image ``width`` x ``height``, the
     ``_Corners``, one ``_RangeScan`` per range of triangles (``ranges``), their kept
     triangles ``tri``, ``A``, ``back`` (k,) end to end (a triangle's row there is its
-    GL_LESS rank) and the ``renderer`` whose memory and tuning the lookups use."""
+    GL_LESS rank), the ``renderer`` whose memory and tuning the lookups use, and
+    ``row_spans`` (height,) int64 the spans starting in each image row (what a band of rows
+    costs a lookup besides its pixels: ``shadowmap.DepthMap``'s bands)."""
 
     faces: np.ndarray
     width: int
@@ -454,6 +456,7 @@ class Scan:
     A: np.ndarray
     back: np.ndarray
     renderer: Renderer
+    row_spans: np.ndarray
 
 
 def scan(
@@ -470,7 +473,10 @@ def scan(
     rd = default_renderer() if renderer is None else renderer
     faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
     tri, A, back = (_joined_ranges([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
-    return Scan(faces, W, H, cs, done, tri, A, back, rd)
+    row_spans = np.zeros(H, np.int64)
+    for sp in (sp for d in done for sp in d.spans):
+        row_spans += np.bincount(sp.start // W, minlength=H)
+    return Scan(faces, W, H, cs, done, tri, A, back, rd, row_spans)
 
 
 def fragments_in(

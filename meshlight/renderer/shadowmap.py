@@ -123,20 +123,28 @@ class DepthMap:
             if len(frags.pixels):
                 stored[slot] = self._quantised(frags)  # (the bands' slots are disjoint)
 
-        bands = self._bands(want.members)
+        bands = self._bands(want.members, sc)
         rd.map(resolve, bands, big=len(bands) > 1)
         return stored, rank
 
-    def _bands(self, members: np.ndarray) -> list[tuple[int, int] | None]:
+    def _bands(self, members: np.ndarray, sc: Scan) -> list[tuple[int, int] | None]:
         """The bands of map rows (first, end) flat texel indices whose texels ``members``
-        (ascending) are resolved at once: one per thread, of about equal shares of them,
-        for a map of at least ``Tuning.threaded_map_texels`` texels; else [None] (the whole
-        map, in the caller's thread)."""
+        (ascending) are resolved at once: one per thread, of about equal work, for a map
+        of at least ``Tuning.threaded_map_texels`` texels; else [None] (the whole map, in
+        the caller's thread).
+
+        A row's work is taken as its texels looked up plus the spans starting there
+        (``Scan.row_spans``: an occluder's footprint, where the depth tests are). A map
+        2048 frame's two bands (CPU, minima of 25, load 3): cut by texels alone (at row
+        1086) 6.4 and 8.7 ms, by texels and spans (row 1109) 6.8 and 7.7 ms.
+        """
         n, tuning = self.size, self.renderer.tuning
         parts = tuning.threads if n * n >= tuning.threaded_map_texels else 1
         if parts <= 1 or len(members) < parts:
             return [None]
-        rows = members.take(np.arange(1, parts) * len(members) // parts) // n
+        texels = np.diff(np.searchsorted(members, np.arange(n + 1) * n))  # per row
+        work = np.cumsum(texels + sc.row_spans)
+        rows = np.searchsorted(work, np.arange(1, parts) * (work[-1] / parts))
         cuts = [0, *(rows * n).tolist(), n * n]
         return [(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
 
