@@ -18,7 +18,10 @@ steadier figure then, and so is the process's CPU time ("cpu ratio": the same ra
 ``time.process_time``; Embree's threads add theirs to the "ray" row's).
 
 --stages: where a map 2048 frame's time goes instead: timers around the shadow path's
-functions (``stage_table``), each stage's median and minimum time per frame.
+functions (``stage_table``), each stage's median and minimum time per frame, summed over
+the threads it ran in (with threads, the light-view scan runs in a helper while the camera
+rasterizes, and the stages under "map depth at the texels" in both threads at once: their
+sum exceeds the frame's share of them).
 
 --skip: what leaving the pixels that face away from the light out of the lookups
 (``ShadingInputs.lit_pixel_visibility``) gains, for lights at several heights: the share of
@@ -39,8 +42,10 @@ target is missed; --target-only: the unshadowed and map 2048 rows only).
 from __future__ import annotations
 
 import argparse
+import collections
 import statistics
 import sys
+import threading
 import time
 
 import numpy as np
@@ -87,16 +92,16 @@ def stage_table():
     from meshlight.renderer.pixelsets import PixelSet
     from meshlight.renderer.shaders import inputs
 
-    depth, inside = "map depth at the texels", "depth render at the texels"
+    depth, inside = "map depth at the texels", "texels resolved (bands)"
     return [
         ("eye points of the samples", inputs, "at_pixels", None),
         ("shadow-map visibility", shadows, "visibility", None),
         ("light window (transform)", shadowmap, "_light_window", None),
         ("texels under the points", shadowmap, "_texels", None),
-        (depth, shadowmap.DepthMap, "depth", None),
+        (depth, shadowmap.DepthMap, "stored_at", None),
         ("set of texels, lookups' ranks", PixelSet, "ranked", depth),
-        (inside, shadowmap, "rasterize_in", None),
-        ("light-view scan", raster, "_scanned", inside),
+        ("light-view scan", shadowmap, "scan", None),
+        (inside, shadowmap, "fragments_in", None),
         ("candidates at the texels", raster, "_candidates_at", None),
         ("nearest triangle (GL_LESS)", raster, "_nearest_at", None),
         ("winners' planes", raster, "_fragments", inside),
@@ -111,17 +116,17 @@ def stages(mesh: Mesh, frames: int, rd: Renderer) -> None:
     functions (a stage run in a helper thread is timed there, alongside the others)."""
     table = stage_table()
     spent = {label: [0.0] for label, *_ in table}
-    active = dict.fromkeys(spent, 0)  # how deep inside each stage's calls we are
+    active = collections.Counter()  # how deep each thread is inside each stage's calls
 
     def timed(label, fn, within):
         def run(*args, **kwargs):
-            t0 = time.perf_counter()
-            active[label] += 1
+            t0, me = time.perf_counter(), threading.get_ident()
+            active[label, me] += 1
             try:
                 return fn(*args, **kwargs)
             finally:
-                active[label] -= 1
-                if within is None or active[within]:
+                active[label, me] -= 1
+                if within is None or active[within, me]:
                     spent[label][-1] += time.perf_counter() - t0
 
         return run
