@@ -14,9 +14,11 @@ beside it) and the ratio of the minima; the target holds when both do. Building 
 average is printed before and after (2 cores shared: a loaded run is noisier).
 
 Run: .venv/bin/python benchmarks/objects.py [--objects 16] [--size 512] [--repeats 9]
-[--shading flat gouraud phong] [--clock wall|cpu] [--strict] (--strict: exit status 1 if the
-target is missed; --clock cpu: the process's CPU time, all threads, instead of the wall clock:
-less disturbed by other processes on a shared machine, though not by their use of the caches).
+[--shading flat gouraud phong] [--clock wall|cpu] [--stages] [--strict] (--strict: exit status
+1 if the target is missed; --clock cpu: the process's CPU time, all threads, instead of the wall
+clock: less disturbed by other processes on a shared machine, though not by their use of the
+caches; --stages: also the median wall time of each stage of the renders, ``Image.timings``,
+world and mesh, and their difference: where the world's extra time goes).
 """
 
 from __future__ import annotations
@@ -74,6 +76,7 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--clock", choices=("wall", "cpu"), default="wall", help="cpu: this process's CPU time"
     )
+    parser.add_argument("--stages", action="store_true", help="median time of each stage")
     parser.add_argument("--strict", action="store_true")
     args = parser.parse_args(argv)
     clock = time.perf_counter if args.clock == "wall" else time.process_time
@@ -95,11 +98,14 @@ def main(argv=None) -> int:
         for run in runs.values():  # warm-up
             run()
         times = {name: [] for name in runs}
+        stages = {name: {} for name in runs}  # name -> stage -> seconds per run
         for _ in range(args.repeats):
             for name, run in runs.items():
                 t0 = clock()
-                run()
+                timings = run().timings  # (the image dropped at once: its memory is reused)
                 times[name].append(clock() - t0)
+                for stage, seconds in timings.items():
+                    stages[name].setdefault(stage, []).append(seconds)
         med = {k: statistics.median(v) for k, v in times.items()}
         low = {k: min(v) for k, v in times.items()}
         # each world run against the mesh run beside it (a busy machine slows both alike)
@@ -111,6 +117,14 @@ def main(argv=None) -> int:
             f" {ratio_med:>7.3f}/{ratio_min:<7.3f}"
         )
         missed |= max(ratio_med, ratio_min) > TARGET
+        if args.stages:
+            for stage, seconds in stages["world"].items():
+                w = statistics.median(seconds)
+                m = statistics.median(stages["mesh"].get(stage, [0.0]))
+                print(
+                    f"  {stage:<10} world {1e3 * w:7.2f} mesh {1e3 * m:7.2f}"
+                    f" world - mesh {1e3 * (w - m):+6.2f} ms (wall, medians)"
+                )
     print(f"load average {os.getloadavg()[0]:.2f}")
     print(f"target: world / mesh <= {TARGET} (both ratios){' MISSED' if missed else ''}")
     return 1 if missed and args.strict else 0
