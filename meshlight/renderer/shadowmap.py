@@ -303,19 +303,18 @@ def shadow_maps(
     return out
 
 
-def _light_window(view: LightView, points: np.ndarray, size: int, rd: Renderer, out):
-    """Points (k, 3) in the light's window, into the rows of ``out`` (3, k): (x, y) texel
-    coordinates (rows from the top), r window depth clamped to [0, 1], and ahead (k,) bool
-    in front of the light (None: all, an orthographic view); temporaries from ``rd``."""
+def _light_window(view: LightView, points: np.ndarray, size: int, out: np.ndarray):
+    """Points (k, 3) in the light's window, into the rows of ``out`` (4, k) (the fourth is
+    scratch): (x, y) texel coordinates (rows from the top), r window depth clamped to
+    [0, 1], and ahead (k,) bool in front of the light (None: all, an orthographic view)."""
     m = view.matrix
     if np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
         # an orthographic view (directional light): w is exactly 1, so skipping its row and
         # the division by it (a third of the work) gives the same bits
-        x, y, z = transform_rows(m, points.T, 3, out=out)  # (no BLAS: lights.py)
+        x, y, z = transform_rows(m, points.T, 3, out=out[:3])  # (no BLAS: lights.py)
         ahead = None
     else:
-        w = transform_rows(m[3:], points.T, 1, out=rd.empty((1, len(points))))[0]
-        x, y, z = transform_rows(m, points.T, 3, out=out)
+        x, y, z, w = transform_rows(m, points.T, 4, out=out)
         ahead = w > 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = np.where(ahead, 1.0 / w, 0.0)
@@ -360,12 +359,12 @@ def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> 
     size, rd, n = depth.size, depth.renderer, len(points)
     offsets = np.arange(pcf) - 0.5 * (pcf - 1)
     shifts = [(ox, oy) for oy in offsets for ox in offsets]
-    window = rd.empty((3, n))
+    window = rd.empty((4, n))
     inside = rd.empty((len(shifts), n), bool)
     at = rd.empty((len(shifts), n), np.int64)  # every comparison's texel: one lookup
 
     def look(sl: slice) -> None:
-        x, y, _, ahead = _light_window(view, points[sl], size, rd, window[:, sl])
+        x, y, _, ahead = _light_window(view, points[sl], size, window[:, sl])
         # (an offset of 0 is not added: x + 0 differs from x only at -0, which floors alike)
         for k, (ox, oy) in enumerate(shifts):
             tx, ty = x + ox if ox else x, y + oy if oy else y
