@@ -141,7 +141,7 @@ class Renderer:
     def chunks(self, n: int, big: bool) -> list[slice]:
         """Slices of 0 .. n - 1, in order, of at most ``tuning.pixel_chunk`` items: as few as
         that allows, or for a ``big`` job (see ``map``) a multiple of ``tuning.threads`` of
-        about equal sizes (3 chunks in 2 threads took as long as 4)."""
+        about equal sizes (2 threads given 3 chunks take as long as for 4: one does two)."""
         count = max(1, -(-n // self.tuning.pixel_chunk))
         if big:
             count = -(-count // self.tuning.threads) * self.tuning.threads

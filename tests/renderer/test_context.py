@@ -189,6 +189,15 @@ def test_later_runs_a_job_once_in_a_helper_or_in_the_caller():
     assert len(ran) == 1
 
 
+def test_chunks_cover_the_items_in_order_and_share_them_among_the_threads():
+    rd = Renderer(Tuning(threads=3, pixel_chunk=10))
+    for n, big, count in ((0, False, 1), (25, False, 3), (25, True, 3), (31, True, 6)):
+        chunks = rd.chunks(n, big)
+        assert len(chunks) == count
+        assert [i for c in chunks for i in range(n)[c]] == list(range(n))
+        assert max(c.stop - c.start for c in chunks) <= 10
+
+
 def test_only_a_big_frame_trims_the_heap_after_rasterizing_and_before_composing(monkeypatch):
     from meshlight.renderer import context
 

@@ -140,6 +140,16 @@ def test_a_pixel_sets_membership_and_rank_are_numpys():
         assert np.array_equal(ps.rank(q), np.searchsorted(members, q))
 
 
+def test_a_pixel_set_made_a_slice_at_a_time_in_any_order_is_the_same():
+    rng = np.random.default_rng(9)
+    n = 64 * 20 + 7
+    pixels = rng.integers(0, n, 900)
+    whole, rank = PixelSet.ranked(pixels, n)
+    slices = [slice(600, 900), slice(0, 250), slice(250, 600)]
+    parts, part_rank = PixelSet.ranked(pixels, n, each=lambda work: [work(s) for s in slices])
+    assert np.array_equal(parts.members, whole.members) and np.array_equal(part_rank, rank)
+
+
 def test_ranks_in_blocks_and_in_place_are_numpys(monkeypatch):
     # PixelSet.rank a block of RANK_BLOCK queries at a time (7 here: blocks and a remainder),
     # into the queries' own array as the rasterizer asks
