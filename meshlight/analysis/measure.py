@@ -194,11 +194,22 @@ def _compared(image, reference, arrays, scene, ppd: float, images: bool):
     """The function giving (metrics, the 8-bit image and band map if ``images``, else {}):
     ``metrics.start_compare`` and ``_row_images``, computed again only for an image (or
     reference) none of the latest rows had. Where this worker has cores to spare
-    (``sbc.FILTER_THREADS``) the luminance and the filterings, most of a comparison's
-    work, begin at once in a thread of their own (``behind``), while the caller renders
-    the row's other timed repeats on its core: the second core idled through the renders,
-    and a compared row waited for its filterings after them."""
+    (``sbc.FILTER_THREADS``) the image's digest, and for a new image the luminance, the
+    filterings and the shading error, most of a comparison's work, are queued at once on
+    a thread of their own (``sbc.later``), while the caller renders the row's other timed
+    repeats on its core: the second core idled through the renders, and the row then
+    digested its image and waited for its filterings."""
     from . import sbc
+
+    if sbc.FILTER_THREADS <= 1:
+        return _begin_compare(image, reference, arrays, scene, ppd, images, False)
+    begun = sbc.later(lambda: _begin_compare(image, reference, arrays, scene, ppd, images, True))
+    return lambda: begun()()
+
+
+def _begin_compare(image, reference, arrays, scene, ppd: float, images: bool, behind: bool):
+    """``_compared``'s function: the kept values, or the comparison begun (``behind``: its
+    work queued, ``metrics.start_compare``)."""
     from .metrics import start_compare
 
     key = digest(image.rgb, image.mask)
@@ -207,13 +218,7 @@ def _compared(image, reference, arrays, scene, ppd: float, images: bool):
         if k == key and ref is reference:
             return lambda metrics=metrics, pixels=pixels: (dict(metrics), dict(pixels))
     finish = start_compare(
-        image,
-        reference,
-        scene,
-        ppd=ppd,
-        silhouette=_silhouette,
-        arrays=arrays,
-        behind=sbc.FILTER_THREADS > 1,
+        image, reference, scene, ppd=ppd, silhouette=_silhouette, arrays=arrays, behind=behind
     )
 
     def result():

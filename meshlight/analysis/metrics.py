@@ -417,9 +417,10 @@ def start_compare(
 ) -> Callable[[], tuple[dict[str, float], np.ndarray]]:
     """:func:`compare_with_band_map` begun: its inputs checked (bad ones raise here) and its
     filterings started; the function returned measures the rest and gives (metrics, band
-    map). ``behind``: the luminance and the filterings in a thread of their own
-    (``sbc.start_dog_filters``), so the caller may work on before it asks for the result
-    (a study row renders its other timed repeats meanwhile)."""
+    map). ``behind``: the luminance, the filterings, the band contrasts and the shading error
+    queued on a thread of their own (``sbc.later``), so the caller may work on before it
+    asks for the result (a study row renders its other timed repeats meanwhile); what that
+    thread has not begun by then, the caller computes."""
     mask = getattr(image, "mask", None)
     if mask is None:
         raise MeshlightError("compare: the image needs a coverage mask (an Image)")
@@ -448,9 +449,10 @@ def start_compare(
     # the filterings run in their threads while this one measures the rest
     y = (lambda: sbc.luminance(a)) if behind else sbc.luminance(a)
     bands = sbc.start_band_contrasts(y, ref.luminance, m, covered, ppd, behind=behind)
+    shaded = sbc.later(lambda: _shading_error(a, ref.rgb, m)) if behind else None
 
     def result() -> tuple[dict[str, float], np.ndarray]:
-        shading = _shading_error(a, ref.rgb, m)
+        shading = shaded() if shaded is not None else _shading_error(a, ref.rgb, m)
         rest: dict[str, float] = {}
         if limit:
             sil = coverage_difference(mask, reference.mask)

@@ -29,9 +29,11 @@ Sizes: sigma_px = sigma_arcmin / 60 * ppd, ppd = pixels per degree of visual ang
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -130,19 +132,33 @@ def start_dog_filters(
 def _behind(d, sigmas_px: list[float]) -> Callable[[], list[np.ndarray]]:
     """``start_dog_filters(d, sigmas_px, behind=True)``."""
     centres, surrounds, blurs = _blurs_of(sigmas_px)
-    pool = _behind_pool()
-    made = pool.submit(lambda: np.asarray(d() if callable(d) else d, dtype=np.float64))
-    futures = {s: pool.submit(lambda s=s: _blur(made.result(), s)) for s in blurs}
+    made = later(lambda: np.asarray(d() if callable(d) else d, dtype=np.float64))
+    blurred = {s: later(lambda s=s: _blur(made(), s)) for s in blurs}
+    # narrowest first: those the thread, which goes widest first, has not begun
+    return lambda: _dogs({s: blurred[s]() for s in reversed(blurs)}, centres, surrounds)
 
-    def result() -> list[np.ndarray]:
-        # a future not yet begun is cancelled and blurred here, beside the thread's
-        done = {
-            s: _blur(made.result(), s) if futures[s].cancel() else futures[s].result()
-            for s in reversed(blurs)
-        }
-        return _dogs(done, centres, surrounds)
 
-    return result
+def later(fn: Callable[[], Any]) -> Callable[[], Any]:
+    """Queue ``fn()`` on the one thread of ``_behind_pool`` and return the function that
+    gives its value (or raises its error): the thread's result, or, if the thread has not
+    begun it, ``fn()`` computed there and then by the first caller (any thread), once."""
+    future = _behind_pool().submit(fn)
+    lock = threading.Lock()
+    got: list[tuple[bool, Any]] = []
+
+    def value():
+        with lock:
+            if not got:
+                try:
+                    got.append((True, fn() if future.cancel() else future.result()))
+                except Exception as exc:
+                    got.append((False, exc))
+        ok, v = got[0]
+        if not ok:
+            raise v
+        return v
+
+    return value
 
 
 def _blurs_of(sigmas_px: list[float]) -> tuple[list[float], set[float], list[float]]:
@@ -169,7 +185,7 @@ def _filter_pool() -> ThreadPoolExecutor:
 
 @cache
 def _behind_pool() -> ThreadPoolExecutor:
-    """The one thread of ``start_dog_filters(..., behind=True)``, started once."""
+    """The one thread of ``later`` (``start_dog_filters(..., behind=True)``), started once."""
     return ThreadPoolExecutor(1, thread_name_prefix="meshlight-dog-behind")
 
 
@@ -293,7 +309,7 @@ def start_band_contrasts(
         out["sbc_scale_arcmin"] = float(scales_arcmin[i])
         return out, maps
 
-    return result
+    return later(result) if behind else result
 
 
 # ---------------------------------------------------------------------------------------------
