@@ -156,10 +156,10 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
             reference, arrays = _reference(scene, task["scene"], loop_levels is not None)
             deadline.check()
             compared = _compared(image, reference, arrays, scene, params["ppd"], task["images"])
+            # (a scene of objects: every object's faces, in world coordinates)
+            measured = _measured(scene, mesh.merged.mesh if scene.objects else mesh)
     metrics, images = compared()
-    if scene.objects:
-        mesh = mesh.merged.mesh  # every object's faces, in world coordinates
-    q = _quality(mesh)
+    q, normal_error = measured()
     out: dict[str, Any] = {
         "n_vertices": q["vertices"],
         "n_edges": q["edges"],
@@ -167,7 +167,7 @@ def render_row(task: dict[str, Any], deadline) -> dict[str, Any]:
         "edge_mean": q["edge_length_mean"],
         "edge_max": q["edge_length_max"],
         "radius": _radius(scene),
-        **_normal_error(scene, mesh),
+        **normal_error,
     }
     for s in STAGES:
         out[f"time_{s}"] = statistics.median(times[s])
@@ -229,6 +229,18 @@ def _begin_compare(image, reference, arrays, scene, ppd: float, images: bool, be
         return dict(metrics), dict(pixels)
 
     return result
+
+
+def _measured(scene, mesh):
+    """The function giving (``_quality(mesh)``, ``_normal_error(scene, mesh)``), queued as
+    ``_compared``'s work is where the worker has cores to spare: a new mesh's quality was
+    about 11 ms of its first row."""
+    from . import sbc
+
+    def both():
+        return _quality(mesh), _normal_error(scene, mesh)
+
+    return sbc.later(both) if sbc.FILTER_THREADS > 1 else both
 
 
 #: the latest prepared mesh: (its key, (mesh, the timings of each of its preparations)).

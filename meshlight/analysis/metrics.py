@@ -417,8 +417,8 @@ def start_compare(
 ) -> Callable[[], tuple[dict[str, float], np.ndarray]]:
     """:func:`compare_with_band_map` begun: its inputs checked (bad ones raise here) and its
     filterings started; the function returned measures the rest and gives (metrics, band
-    map). ``behind``: the luminance, the filterings, the band contrasts and the shading error
-    queued on a thread of their own (``sbc.later``), so the caller may work on before it
+    map). ``behind``: the luminance, the filterings, the band contrasts, the shading error and
+    the others queued on a thread of their own (``sbc.later``), so the caller may work on before it
     asks for the result (a study row renders its other timed repeats meanwhile); what that
     thread has not begun by then, the caller computes."""
     mask = getattr(image, "mask", None)
@@ -449,10 +449,9 @@ def start_compare(
     # the filterings run in their threads while this one measures the rest
     y = (lambda: sbc.luminance(a)) if behind else sbc.luminance(a)
     bands = sbc.start_band_contrasts(y, ref.luminance, m, covered, ppd, behind=behind)
-    shaded = sbc.later(lambda: _shading_error(a, ref.rgb, m)) if behind else None
 
-    def result() -> tuple[dict[str, float], np.ndarray]:
-        shading = shaded() if shaded is not None else _shading_error(a, ref.rgb, m)
+    def others() -> dict[str, float]:
+        """The silhouette and highlight errors (and a surface's outline lengths)."""
         rest: dict[str, float] = {}
         if limit:
             sil = coverage_difference(mask, reference.mask)
@@ -466,7 +465,17 @@ def start_compare(
             rest["outline_px"] = float(outline.length_px)
             rest["inner_contour_px"] = float(outline.interior.length_px)
         rest.update(_highlight_error(a @ np.asarray(sbc.LUMA), ref.luma, m))
+        return rest
+
+    def shading() -> dict[str, float]:
+        return _shading_error(a, ref.rgb, m)
+
+    if behind:
+        shading, others = sbc.later(shading), sbc.later(others)
+
+    def result() -> tuple[dict[str, float], np.ndarray]:
+        shaded, rest = shading(), others()
         sbc_values, maps = bands()
-        return {**out, **shading, **sbc_values, **rest}, maps[sbc.PRIMARY_ARCMIN]
+        return {**out, **shaded, **sbc_values, **rest}, maps[sbc.PRIMARY_ARCMIN]
 
     return result
