@@ -182,11 +182,12 @@ def _viewer(surface: Surface, local_viewer: bool, phong: bool):
 @dataclass(frozen=True)
 class _Terms:
     """A material's terms as the equation adds them to its points, each a triple of
-    channels (scalars of the points' float type, or (k,) columns of it): ``base`` the
-    emission plus the scene ambient term, ``lights`` per light (ambient, diffuse, specular,
-    where): specular None where it is 0 (no specular term at all), where (k,) bool the
-    points that have a specular term when only some do (None: all), and ``shininess`` (a
-    float, or (k,) one per point)."""
+    channels (scalars of the points' float type, (k,) columns of it, or ``_ByRun`` one
+    scalar per run of a block): ``base`` the emission plus the scene ambient term,
+    ``lights`` per light (ambient, diffuse, specular, where): specular None where it is 0
+    (no specular term at all), where (k,) bool the points that have a specular term when
+    only some do (None: all), and ``shininess`` (a float, (k,) one per point, or a
+    ``_ByRun``)."""
 
     base: list
     lights: list[tuple[list, list, list | None, np.ndarray | None]]
@@ -272,12 +273,13 @@ class _RunTerms:
         """The k points in blocks of ``step`` as ``_pieces`` gives them (made as the kernel
         takes them, so one block's columns are released before the next's are made): a
         block inside one run one piece of its scalars; a block of several runs one piece,
-        its terms scalars where the runs share them and columns of each run's values over
-        its points where they differ (the same values as the runs': every point gets the
-        same operations), in memory from ``empty``. With float64 points and shininesses
-        that differ, a piece per run instead: NumPy's float64 power by a scalar exponent
-        has code of its own for some exponents (2, 0.5, ...), so an exponent per point
-        might round otherwise."""
+        its terms scalars where the runs share them and, where they differ, each run's
+        values applied run by run (``_ByRun``, up to ``BY_RUN`` runs) or written out as
+        columns over its points (the same values as the runs': every point gets the same
+        operations), in memory from ``empty``. With float64 points and shininesses that
+        differ, a piece per run instead: NumPy's float64 power by a scalar exponent has
+        code of its own for some exponents (2, 0.5, ...), so an exponent per point might
+        round otherwise."""
         starts = self.ends - self.counts
         edges = np.arange(0, k + step, step).clip(max=k)
         first = np.searchsorted(self.ends, edges[:-1], side="right").tolist()

@@ -330,7 +330,7 @@ def rasterize(
         seen[rows_own] = True
     local = seen.cumsum() - 1
     local.take(own[:at], out=own[:at], mode="clip")
-    span_bounds = [at]  # (each span pass's pixels in order of triangle: Fragments.span_bounds)
+    span_bounds = [at]  # (the span passes, cut at their breaks: Fragments.span_bounds)
     for (sp, _), rows_own in _drained(list(zip(spans, span_own, strict=True))):
         end = at + sp.total
         _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
