@@ -294,7 +294,10 @@ def _scattered(pixels, colours, bg, n: int, rd: Renderer) -> np.ndarray:
         k = min(step, P - s0)
         for c in range(3):
             palette[:k, c] = colours[s0 : s0 + k, c]
-        image[pixels[s0 : s0 + k]] = _rows(palette[:k])
+        # (put, "clip": the pixels are valid; the scatter alone of 2.9 M 32-byte items into
+        # a 2048 x 2048 image took 30 ms instead of an indexed assignment's 57, the whole
+        # compose 55-80 instead of 66-107 ms, min-median of 16 alternated, load ~4)
+        image.put(pixels[s0 : s0 + k], _rows(palette[:k]), mode="clip")
     return rgba
 
 
