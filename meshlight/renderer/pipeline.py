@@ -303,4 +303,7 @@ def _scattered(pixels, colours, bg, n: int, rd: Renderer) -> np.ndarray:
 
 def _rows(a: np.ndarray) -> np.ndarray:
     """A C-contiguous (k, 4) float64 array as (k,) 32-byte void items (a view)."""
-    return a.view(np.dtype((np.void, 32))).reshape(len(a))
+    return a.view(_ROW).reshape(len(a))
+
+
+_ROW = np.dtype((np.void, 32))  # (made once: made per call, it was 5 of the view's 6.5 us)
