@@ -332,13 +332,13 @@ def _light_window(view: LightView, points: np.ndarray, size: int, out: np.ndarra
     return x, y, z, ahead
 
 
-def _texels(x, y, ahead, size: int, rd: Renderer, inside: np.ndarray, texel: np.ndarray):
-    """The texels under light-window points x, y (k,): into ``inside`` (k,) bool on the map
-    and ahead, and ``texel`` (k,) int64 the flat index, 0 where not inside; temporaries
-    in ``rd``'s pooled memory."""
+def _texels(x, y, ahead, size: int, rd: Renderer, outside: np.ndarray, texel: np.ndarray):
+    """The texels under light-window points x, y (k,): into ``outside`` (k,) bool off the
+    map or behind the light (lit: the border), and ``texel`` (k,) int64 the flat index, 0
+    where outside; temporaries in ``rd``'s pooled memory."""
     k = len(x)
     col, row = np.floor(x, out=rd.empty(k)), np.floor(y, out=rd.empty(k))
-    test = rd.empty(k, bool)
+    inside, test = rd.empty(k, bool), rd.empty(k, bool)
     np.greater_equal(col, 0, out=inside)
     for q, op, bound in ((col, np.less, size), (row, np.greater_equal, 0), (row, np.less, size)):
         inside &= op(q, bound, out=test)
@@ -346,7 +346,7 @@ def _texels(x, y, ahead, size: int, rd: Renderer, inside: np.ndarray, texel: np.
         inside &= ahead
     row *= size
     row += col
-    np.putmask(row, np.logical_not(inside, out=test), 0.0)
+    np.putmask(row, np.logical_not(inside, out=outside), 0.0)
     np.copyto(texel, row, casting="unsafe")  # (row.astype(np.int64), in place)
 
 
@@ -360,7 +360,7 @@ def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> 
     offsets = np.arange(pcf) - 0.5 * (pcf - 1)
     shifts = [(ox, oy) for oy in offsets for ox in offsets]
     window = rd.empty((4, n))
-    inside = rd.empty((len(shifts), n), bool)
+    outside = rd.empty((len(shifts), n), bool)
     at = rd.empty((len(shifts), n), np.int64)  # every comparison's texel: one lookup
 
     def look(sl: slice) -> None:
@@ -368,7 +368,7 @@ def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> 
         # (an offset of 0 is not added: x + 0 differs from x only at -0, which floors alike)
         for k, (ox, oy) in enumerate(shifts):
             tx, ty = x + ox if ox else x, y + oy if oy else y
-            _texels(tx, ty, ahead, size, rd, inside[k, sl], at[k, sl])
+            _texels(tx, ty, ahead, size, rd, outside[k, sl], at[k, sl])
 
     big = n >= rd.tuning.threaded_lookups
     chunks = rd.chunks(n, big)
@@ -380,13 +380,16 @@ def _compare(view: LightView, depth: DepthMap, points: np.ndarray, pcf: int) -> 
     def compare(sl: slice) -> None:
         m = sl.stop - sl.start
         hit, out, d = rd.empty(m, bool), lit[sl], rd.empty(m)
-        out.fill(0.0)
         for k in range(len(shifts)):
             np.take(stored, rank[k, sl], out=d, mode="clip")  # (each comparison's depth)
             np.less_equal(r[sl], d, out=hit)
-            hit |= ~inside[k, sl]
-            out += hit
-        out *= 1.0 / (pcf * pcf)
+            hit |= outside[k, sl]
+            if k:
+                out += hit
+            else:
+                np.copyto(out, hit)  # (0 + hit, exactly)
+        if pcf > 1:
+            out *= 1.0 / (pcf * pcf)
 
     rd.map(compare, chunks, big)
     return lit
