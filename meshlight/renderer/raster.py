@@ -445,7 +445,8 @@ class Scan:
     triangles ``tri``, ``A``, ``back`` (k,) end to end (a triangle's row there is its
     GL_LESS rank), the ``renderer`` whose memory and tuning the lookups use, and
     ``row_spans`` (height,) int64 the spans starting in each image row (what a band of rows
-    costs a lookup besides its pixels: ``shadowmap.DepthMap``'s bands)."""
+    costs a lookup besides its pixels: ``shadowmap.DepthMap``'s bands) or None (not
+    counted: ``scan``'s count_rows)."""
 
     faces: np.ndarray
     width: int
@@ -456,7 +457,7 @@ class Scan:
     A: np.ndarray
     back: np.ndarray
     renderer: Renderer
-    row_spans: np.ndarray
+    row_spans: np.ndarray | None
 
 
 def scan(
@@ -466,16 +467,21 @@ def scan(
     height: int,
     cull_backfaces: bool = True,
     renderer: Renderer | None = None,
+    count_rows: bool = False,
 ) -> Scan:
     """The ``Scan`` of ``rasterize``'s triangles (same arguments): every triangle culled, set
     up and scanned to its candidates (boxes and spans), no pixel resolved yet. It does not
-    depend on the pixels looked up, so a shadow map makes it before they are known."""
+    depend on the pixels looked up, so a shadow map makes it before they are known.
+    count_rows: count the spans starting in each row too (``Scan.row_spans``, else None:
+    0.3 ms at 126 k spans, for lookups in bands only)."""
     rd = default_renderer() if renderer is None else renderer
     faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
     tri, A, back = (_joined_ranges([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
-    row_spans = np.zeros(H, np.int64)
-    for sp in (sp for d in done for sp in d.spans):
-        row_spans += np.bincount(sp.start // W, minlength=H)
+    row_spans = None
+    if count_rows:
+        row_spans = np.zeros(H, np.int64)
+        for sp in (sp for d in done for sp in d.spans):
+            row_spans += np.bincount(sp.start // W, minlength=H)
     return Scan(faces, W, H, cs, done, tri, A, back, rd, row_spans)
 
 

@@ -277,11 +277,13 @@ def depth_map(
     clip = transform_rows(view.matrix, points.T, 4).T
     faces = np.asarray(faces, dtype=np.int64)
     n = spec.size
+    big = n * n >= rd.tuning.threaded_map_texels  # (see DepthMap._bands)
 
     def scanned() -> Scan:
-        return scan(clip, faces, n, n, False, rd)  # (every face: no culling)
+        # every face (no culling); the spans' rows counted for bands of rows
+        return scan(clip, faces, n, n, False, rd, count_rows=big and rd.tuning.threads > 1)
 
-    later = rd.later(scanned, big=n * n >= rd.tuning.threaded_map_texels)
+    later = rd.later(scanned, big)
     return DepthMap(n, clip, faces, spec.bias, spec.slope_bias, rd, later)
 
 
