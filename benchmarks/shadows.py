@@ -106,7 +106,7 @@ def stage_table():
         ("nearest triangle (GL_LESS)", raster, "_nearest_at", None),
         ("winners' planes", raster, "_fragments", inside),
         ("offset, quantised depth", shadowmap.DepthMap, "_quantised", None),
-        ("texel ranks of the spans", PixelSet, "rank", depth),
+        ("texel ranks of the spans", PixelSet, "rank", inside),  # (in the bands' threads)
     ]
 
 
