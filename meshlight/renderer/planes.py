@@ -130,50 +130,76 @@ def corner_planes(
     instead (the sum's planes rotated: T of them, not the vectors at P pixels).
 
     ``_CORNER_BLOCK`` triangles at a time: a block's temporaries stay in the cache through
-    every step (a million-face frame's (3, T) arrays do not). A block's corner values come
-    in one gather (c, 3, b), and each corner's products and sums are taken for every
-    channel at once (broadcasting): the same products, summed in the same order, as
-    channel by channel, in 7 calls instead of 4 per channel and corner (36 for three
-    colours). 20 triangles: 17 us instead of 49, 4 k: 144 instead of 192 (load ~2)."""
+    every step (a million-face frame's (3, T) arrays do not). Up to ``_CORNER_BROADCAST``
+    triangles, all channels at once (``_corner_planes_at_once``)."""
     T = planes.shape[-1]
-    c = len(table)
-    out = empty((c, 3, T))
+    if T <= _CORNER_BROADCAST:
+        return _corner_planes_at_once(planes, table, rows, empty, rotation)
+    out = empty((len(table), 3, T))
     b = max(1, min(T, _CORNER_BLOCK))
-    tmp = empty((c, 3, b))
-    vec = None if rotation is None else empty((c, 3, b))
+    tmp = empty((3, b))
+    vec = None if rotation is None else empty((3, 3, b))
     by_row = not table.flags.c_contiguous and table.T.flags.c_contiguous
-    # a block's corner values: whole rows (3 corners, b, c), or channel-major (c, 3, b),
-    # flat (a short last block's are contiguous too: gathered straight into them)
-    picked = empty(3 * b * c, table.dtype)
+    # a block's corner values: whole rows (3 corners, b, c), or one column at a time (b,)
+    picked = empty((3, b, len(table)) if by_row else b, table.dtype)
     # float32 values widened (exactly) before the products: a float64 by float32 multiply
-    # casts as it goes, 1.5x the time of widening the values first
-    wide = None if table.dtype == np.float64 else empty(3 * b * c)
+    # casts as it goes, 1.5x the time of widening the (b,) column first
+    wide = None if by_row or table.dtype == np.float64 else empty(b)
     for s0 in range(0, T, b):
         sl = slice(s0, min(s0 + b, T))
         n = sl.stop - s0
+        tb = tmp[:, :n]
+        sums = out[:, :, sl] if vec is None else vec[:, :, :n]
         if by_row:  # ("clip": the rows are valid; unbuffered)
-            value = picked[: 3 * n * c].reshape(3, n, c)
-            table.T.take(rows[:, sl], axis=0, out=value, mode="clip")
-            value = value.transpose(2, 0, 1)
-        else:
-            value = picked[: 3 * n * c].reshape(c, 3, n)
-            table.take(rows[:, sl], axis=1, out=value, mode="clip")
-        if wide is not None:
-            widened = wide[: 3 * n * c].reshape(value.shape)
-            np.copyto(widened, value)
-            value = widened
-        tb = tmp[..., :n]
-        sums = out[:, :, sl] if vec is None else vec[..., :n]
-        for k in range(3):
-            np.multiply(planes[k, :, sl], value[:, k, None], out=sums if k == 0 else tb)
-            if k:
-                sums += tb
+            for k in range(3):
+                table.T.take(rows[k, sl], axis=0, out=picked[k, :n], mode="clip")
+        for ch, col in enumerate(table):
+            o = sums[ch]
+            for k in range(3):
+                if by_row:
+                    value = picked[k, :n, ch]
+                else:
+                    value = col.take(rows[k, sl], out=picked[:n], mode="clip")
+                    if wide is not None:
+                        value = wide[:n]
+                        np.copyto(value, picked[:n])
+                np.multiply(planes[k, :, sl], value, out=o if k == 0 else tb)
+                if k:
+                    o += tb
         if vec is not None:
-            _rotate(rotation, sums, out[:, :, sl], tb[0])
+            _rotate(rotation, sums, out[:, :, sl], tb)
     return out
 
 
-_CORNER_BLOCK = 1 << 12  # triangles per block of corner_planes
+_CORNER_BLOCK = 1 << 14  # triangles per block of corner_planes
+# triangles up to which corner_planes does all channels at once: past that the broadcast
+# products ran several times slower than channel by channel (4-16 k triangles, load ~7)
+_CORNER_BROADCAST = 256
+
+
+def _corner_planes_at_once(planes, table, rows, empty, rotation) -> np.ndarray:
+    """``corner_planes`` of a few triangles: every channel's corner values in one gather
+    (c, 3, T), widened to float64 (exactly), and each corner's products and sums for all
+    channels in one call (the same products, summed in the same order, as channel by
+    channel: 7 calls instead of 4 per channel and corner, 36 for three colours; 20
+    triangles 17 us instead of 49, load ~2)."""
+    c, T = len(table), planes.shape[-1]
+    if not table.flags.c_contiguous and table.T.flags.c_contiguous:
+        # whole rows of the (n, c) array: a take along axis 1 would copy the whole table
+        values = table.T.take(rows, axis=0).transpose(2, 0, 1)  # (c, 3, T)
+    else:
+        values = table.take(rows, axis=1)
+    values = values.astype(np.float64, copy=False)
+    out = empty((c, 3, T))
+    tmp = empty((c, 3, T))
+    for k in range(3):
+        np.multiply(planes[k], values[:, k, None], out=out if k == 0 else tmp)
+        if k:
+            out += tmp
+    if rotation is not None:
+        vec, out = out, empty((c, 3, T))
+        _rotate(rotation, vec, out, tmp[0])
+    return out
 
 
 def _rotate(R: np.ndarray, planes: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
