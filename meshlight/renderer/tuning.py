@@ -91,12 +91,12 @@ class Tuning:
       the covered pixels' eye-space points (``ShadingInputs``, for the shadows only), the
       texel set and a map's light-window texels and depth comparisons (``shadowmap``), in
       chunks of ``pixel_chunk`` points. Both defaults are for a machine with a core to
-      spare: ``benchmarks/shadows.py``'s map 2048 frame (175 k lookups) on 2 cores shared
-      with three other jobs (load 2-4, the second core mostly taken) spent 51 ms of CPU in
-      its main thread (the frame's critical path once the second core is free) against
-      78 ms in one thread (25 ms unshadowed), but took longer (76 ms against 60 ms, minima:
-      the threads contended for the one core left), so on a loaded machine use threads=1
-      or raise them (``shadows.py --threads``, ``--one-thread-row``).
+      spare: ``benchmarks/shadows.py --target-only --one-thread-row``'s map 2048 frame
+      (175 k lookups) on 2 cores at load 0.1-0.3 took 64/49 ms (median/min of 25) with two
+      threads against 77/51 ms with one (15 runs: 55/42 against 66/46), the ratio to the
+      unshadowed frame 2.3-2.6 against 3.0 (median of pairs); at load 2-7, with the second
+      core taken, two threads were slower (+10-25 % wall minima, +12 % CPU), so on a loaded
+      machine use threads=1 or raise them (``shadows.py --threads``).
     - ``threaded_rays``, ``ray_chunk``: ray batches (``RayScene.intersect``, ``occluded``)
       from this many rays are cut into chunks of ``ray_chunk`` rays traced in threads
       (Embree runs without the GIL); smaller ones go in one call, where thread start-up
