@@ -7,18 +7,8 @@ import signal
 import pytest
 
 import meshlight_cli.info
-from meshlight_cli.main import main
 
 PILLOW = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\n"  # a triangle and its reverse
-
-
-def run(capsys, *argv):
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exc:  # argparse
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.mark.parametrize(
@@ -41,16 +31,16 @@ def run(capsys, *argv):
         (["study", "--out", "{tmp}/f", "--level", "1"], 1, "is a file, not a folder"),
     ],
 )
-def test_errors_are_one_line_with_their_status(tmp_path, capsys, monkeypatch, argv, status, words):
+def test_errors_are_one_line_with_their_status(tmp_path, cli, monkeypatch, argv, status, words):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "f").write_text("")
-    code, out, err = run(capsys, *(a.format(tmp=tmp_path) for a in argv))
+    code, out, err = cli(*(a.format(tmp=tmp_path) for a in argv))
     assert (code, out) == (status, "")
     assert err.startswith("error: ") and words in err and len(err.splitlines()) == 1, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]  # nothing written
 
 
-def test_shade_checks_its_output_before_rendering(tmp_path, capsys, monkeypatch):
+def test_shade_checks_its_output_before_rendering(tmp_path, cli, monkeypatch):
     import meshlight.assembly
 
     def never(*args, **kwargs):
@@ -59,32 +49,30 @@ def test_shade_checks_its_output_before_rendering(tmp_path, capsys, monkeypatch)
     monkeypatch.setattr(meshlight.assembly, "render", never)
     monkeypatch.setattr(meshlight.assembly, "prepare_mesh", never)
     for target in (tmp_path, "/sys/x.png", tmp_path / "no" / "x.png"):
-        code, _, err = run(capsys, "shade", "-o", target)
+        code, _, err = cli("shade", "-o", target)
         assert code == 1 and err.startswith("error: ")
 
 
-def test_warnings_are_one_formatted_line_without_file_paths(tmp_path, capsys):
+def test_warnings_are_one_formatted_line_without_file_paths(tmp_path, cli):
     # issue 10, item 11: shade printed raw Python warnings ("...normals.py:300: Normal...")
     mesh = tmp_path / "pillow.obj"
     mesh.write_text(PILLOW)
-    code, out, err = run(
-        capsys, "shade", "--mesh", mesh, "-o", tmp_path / "x.png", "--size", "16x16"
-    )
+    code, out, err = cli("shade", "--mesh", mesh, "-o", tmp_path / "x.png", "--size", "16x16")
     assert code == 0, err
     lines = err.splitlines()
     assert lines and all(line.startswith("warning: ") for line in lines), err
     assert "had no usable average" in err and ".py:" not in err and "warnings.warn" not in err
 
 
-def test_messages_do_not_name_a_scene_the_user_never_gave(tmp_path, capsys):
-    code, _, err = run(capsys, "shade", "--mesh", tmp_path / "none.obj", "-o", tmp_path / "x.png")
+def test_messages_do_not_name_a_scene_the_user_never_gave(tmp_path, cli):
+    code, _, err = cli("shade", "--mesh", tmp_path / "none.obj", "-o", tmp_path / "x.png")
     assert code == 1 and "default.toml" not in err and "none.obj: no such mesh file" in err
-    code, _, err = run(capsys, "shade", "-o", tmp_path / "x.png", "--samples", "99")
+    code, _, err = cli("shade", "-o", tmp_path / "x.png", "--samples", "99")
     assert code == 2 and err.startswith("error: command line: image.samples")
 
 
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
-def test_an_interrupt_swallowed_by_a_finaliser_still_ends_with_130(capsys, monkeypatch):
+def test_an_interrupt_swallowed_by_a_finaliser_still_ends_with_130(cli, monkeypatch):
     # issue 10, item 10: Ctrl-C while a study drew its charts landed in a finaliser,
     # Python printed "Exception ignored ... KeyboardInterrupt", and the study exited 0
     class Finaliser:
@@ -99,17 +87,17 @@ def test_an_interrupt_swallowed_by_a_finaliser_still_ends_with_130(capsys, monke
         return 0
 
     monkeypatch.setattr(meshlight_cli.info, "run", command)
-    code, out, err = run(capsys, "info", "octahedron")
+    code, out, err = cli("info", "octahedron")
     assert code == 130 and out == "done\n" and err.splitlines()[-1] == "interrupted"
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
 
 
-def test_an_interrupt_ends_a_command_with_130(capsys, monkeypatch):
+def test_an_interrupt_ends_a_command_with_130(cli, monkeypatch):
     def command(args):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(meshlight_cli.info, "run", command)
-    code, _, err = run(capsys, "info", "octahedron")
+    code, _, err = cli("info", "octahedron")
     assert code == 130 and err == "interrupted\n"
 
 
@@ -121,7 +109,7 @@ def test_an_interrupt_ends_a_command_with_130(capsys, monkeypatch):
     ],
 )
 def test_images_past_their_sample_limit_are_refused_before_any_work(
-    tmp_path, capsys, monkeypatch, size, samples, words
+    tmp_path, cli, monkeypatch, size, samples, words
 ):
     import meshlight.assembly
 
@@ -130,18 +118,18 @@ def test_images_past_their_sample_limit_are_refused_before_any_work(
 
     monkeypatch.setattr(meshlight.assembly, "prepare_mesh", never)
     argv = ["shade", "--size", size, "--samples", samples, "-o", tmp_path / "x.png"]
-    code, _, err = run(capsys, *argv)
+    code, _, err = cli(*argv)
     assert code == 1 and words in err and "--max-samples" in err
     from meshlight import memory
 
     monkeypatch.setattr(memory, "available_bytes", lambda: 2**30)  # raised, the memory refuses
-    code, _, err = run(capsys, *argv, "--max-samples", 10**12)
+    code, _, err = cli(*argv, "--max-samples", 10**12)
     assert code == 1 and "more than the 1.0 GiB of memory available" in err
     assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("source", ["mesh", "scene"])
-def test_refine_refuses_a_far_too_small_bound_in_the_first_passes(tmp_path, capsys, source):
+def test_refine_refuses_a_far_too_small_bound_in_the_first_passes(tmp_path, cli, source):
     from meshlight import io
     from meshlight.geometry.sphere import sphere
 
@@ -152,7 +140,7 @@ def test_refine_refuses_a_far_too_small_bound_in_the_first_passes(tmp_path, caps
         given = tmp_path / "scene.toml"
         given.write_text("[image]\nwidth = 4096\nheight = 4096\n")
     argv = ["refine", given, "--max-error-px", "1e-9", "-o", tmp_path / "r.ply"]
-    code, _, err = run(capsys, *argv)
+    code, _, err = cli(*argv)
     assert code == 1 and "refine passes: 0/40" in err and "refine passes: 3/40" not in err
     line = err.strip().splitlines()[-1]
     assert line.startswith("error: refine_silhouette: ") and "--max-error-px" in line
@@ -160,13 +148,13 @@ def test_refine_refuses_a_far_too_small_bound_in_the_first_passes(tmp_path, caps
     assert not (tmp_path / "r.ply").exists()
 
 
-def test_refine_predicts_each_pass_and_shows_its_progress(tmp_path, capsys):
+def test_refine_predicts_each_pass_and_shows_its_progress(tmp_path, cli):
     from meshlight import io
     from meshlight.geometry.sphere import sphere
 
     io.save_mesh(sphere("icosahedron", level=1), tmp_path / "ico.ply")
     argv = ["refine", tmp_path / "ico.ply", "--max-error-px", "1e-9", "--max-faces", "5000"]
-    code, _, err = run(capsys, *argv, "-o", tmp_path / "r.ply")
+    code, _, err = cli(*argv, "-o", tmp_path / "r.ply")
     assert code == 1 and "refine passes: 0/40" in err
     assert "would grow to" in err and "more than max_faces = 5,000" in err
     assert not (tmp_path / "r.ply").exists()

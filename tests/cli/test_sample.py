@@ -9,22 +9,12 @@ import pytest
 from meshlight.analysis.study_spec import StudySpec
 from meshlight.data import samples
 from meshlight.scene import Scene
-from meshlight_cli.main import main
 
 SCENES = [s.qualified for s in samples() if s.kind == "scene"]
 
 
-def run(capsys, *argv):
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exc:  # argparse
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def test_no_name_lists_every_sample_once(capsys):
-    code, out, _ = run(capsys, "sample")
+def test_no_name_lists_every_sample_once(cli):
+    code, out, _ = cli("sample")
     assert code == 0
     names = [line.split()[0] for line in out.splitlines()]
     assert names == [s.qualified for s in samples()]
@@ -32,23 +22,23 @@ def test_no_name_lists_every_sample_once(capsys):
 
 
 @pytest.mark.parametrize("name", SCENES)
-def test_a_scene_without_o_is_its_toml_on_stdout_and_with_o_the_same_file(capsys, tmp_path, name):
-    code, out, err = run(capsys, "sample", name)
+def test_a_scene_without_o_is_its_toml_on_stdout_and_with_o_the_same_file(cli, tmp_path, name):
+    code, out, err = cli("sample", name)
     assert code == 0 and err == ""
     assert isinstance(Scene.from_dict(tomllib.loads(out)), Scene)
     target = tmp_path / "s.toml"
-    code, written, _ = run(capsys, "sample", name, "-o", target)
+    code, written, _ = cli("sample", name, "-o", target)
     assert code == 0 and written.strip() == str(target.resolve())
     assert target.read_text() == out
     assert Scene.from_toml(target) == Scene.from_dict(tomllib.loads(out))
 
 
 def test_a_study_is_written_with_its_scene_beside_it_and_works_from_another_folder(
-    capsys, tmp_path, monkeypatch
+    cli, tmp_path, monkeypatch
 ):
     target = tmp_path / "mine" / "s.toml"
     target.parent.mkdir()
-    code, out, _ = run(capsys, "sample", "study/default", "-o", target)
+    code, out, _ = cli("sample", "study/default", "-o", target)
     assert code == 0
     scene = target.with_name("s.scene.toml")
     assert out.split() == [str(target.resolve()), str(scene.resolve())]
@@ -68,8 +58,8 @@ def test_a_study_is_written_with_its_scene_beside_it_and_works_from_another_fold
         (["sample", "scene/defualt"], "did you mean 'scene/default'?"),
     ],
 )
-def test_refusals_are_one_error_line_and_write_nothing(capsys, tmp_path, argv, words):
-    code, out, err = run(capsys, *[a.format(tmp=tmp_path) for a in argv])
+def test_refusals_are_one_error_line_and_write_nothing(cli, tmp_path, argv, words):
+    code, out, err = cli(*[a.format(tmp=tmp_path) for a in argv])
     assert code == 1, err
     assert out == ""
     assert err.count("\n") == 1 and words in err
