@@ -32,7 +32,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "name", nargs="?", metavar="NAME", help="scene/NAME, study/NAME or mesh/NAME (or NAME)"
     )
-    p.add_argument("-o", "--output", type=Path, metavar="FILE", help="where to write it")
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        metavar="FILE",
+        help="where to write it (without it, a scene is printed on stdout)",
+    )
 
 
 def _list() -> int:
