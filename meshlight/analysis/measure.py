@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MeshlightError
+from .behind import later
 from .rows import BAND_MAP_FULL_SCALE, METRICS, STAGES
 
 _warmed = False
@@ -196,14 +197,14 @@ def _compared(image, reference, arrays, scene, ppd: float, images: bool):
     reference) none of the latest rows had. Where this worker has cores to spare
     (``sbc.FILTER_THREADS``) the image's digest, and for a new image the luminance, the
     filterings and the shading error, most of a comparison's work, are queued at once on
-    a thread of their own (``sbc.later``), while the caller renders the row's other timed
+    a thread of their own (``behind.later``), while the caller renders the row's other timed
     repeats on its core: the second core idled through the renders, and the row then
     digested its image and waited for its filterings."""
     from . import sbc
 
     if sbc.FILTER_THREADS <= 1:
         return _begin_compare(image, reference, arrays, scene, ppd, images, False)
-    begun = sbc.later(lambda: _begin_compare(image, reference, arrays, scene, ppd, images, True))
+    begun = later(lambda: _begin_compare(image, reference, arrays, scene, ppd, images, True))
     return lambda: begun()()
 
 
@@ -240,7 +241,7 @@ def _measured(scene, mesh):
     def both():
         return _quality(mesh), _normal_error(scene, mesh)
 
-    return sbc.later(both) if sbc.FILTER_THREADS > 1 else both
+    return later(both) if sbc.FILTER_THREADS > 1 else both
 
 
 #: the latest prepared mesh: (its key, (mesh, the timings of each of its preparations)).

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import MeshlightError
 from . import sbc
+from .behind import later
 
 COVERED = 1.0 - 1e-6  # coverage at or above which a pixel counts as covered
 N_DOT_V_MIN = 0.3  # interior mask: exact n . v at least this
@@ -417,10 +418,10 @@ def start_compare(
 ) -> Callable[[], tuple[dict[str, float], np.ndarray]]:
     """:func:`compare_with_band_map` begun: its inputs checked (bad ones raise here) and its
     filterings started; the function returned measures the rest and gives (metrics, band
-    map). ``behind``: the luminance, the filterings, the band contrasts, the shading error and
-    the others queued on a thread of their own (``sbc.later``), so the caller may work on before it
-    asks for the result (a study row renders its other timed repeats meanwhile); what that
-    thread has not begun by then, the caller computes."""
+    map). ``behind``: the luminance, the filterings, the band contrasts, the shading error
+    and the others queued on a thread of their own (``behind.later``), so the caller may work
+    on before it asks for the result (a study row renders its other timed repeats
+    meanwhile); what that thread has not begun by then, the caller computes."""
     mask = getattr(image, "mask", None)
     if mask is None:
         raise MeshlightError("compare: the image needs a coverage mask (an Image)")
@@ -471,7 +472,7 @@ def start_compare(
         return _shading_error(a, ref.rgb, m)
 
     if behind:
-        shading, others = sbc.later(shading), sbc.later(others)
+        shading, others = later(shading), later(others)
 
     def result() -> tuple[dict[str, float], np.ndarray]:
         shaded, rest = shading(), others()

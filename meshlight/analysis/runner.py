@@ -46,6 +46,7 @@ import numpy as np
 
 from ..errors import MeshlightError
 from ..files import atomic_write_bytes
+from . import behind
 from .executors import RowFailure, make_executor, resolve
 from .rows import RowRecord
 
@@ -89,6 +90,8 @@ def run_task(task: dict[str, Any]) -> RowRecord:
         status = "error"
         where = traceback.extract_tb(exc.__traceback__)[-1]
         error = f"{type(exc).__name__}: {exc} (at {Path(where.filename).name}:{where.lineno})"
+    if status != "ok":  # its metrics queued behind it would run into the next row's time
+        behind.drop_queued()
     images = values.pop("_images", {}) if status == "ok" else {}
     return RowRecord(
         id=task["id"],

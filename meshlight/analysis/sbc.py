@@ -29,16 +29,15 @@ Sizes: sigma_px = sigma_arcmin / 60 * ppd, ppd = pixels per degree of visual ang
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
-from typing import Any
 
 import numpy as np
 
 from ..errors import MeshlightError
 from ..renderer.tuning import available_cores
+from .behind import later
 
 SCALES_ARCMIN = (0.886, 1.77, 3.54, 7.08)  # centre sigma of each DoG, arc minutes
 PRIMARY_ARCMIN = 1.77  # peak response at 4 cycles/degree
@@ -114,7 +113,7 @@ def start_dog_filters(
     together: the widest DoG's two blurs are half the work of the default four sizes, its
     widest alone two fifths. With one thread the filterings run in the returned function.
 
-    ``behind``: the blurs in one thread of their own (``_behind_pool``), widest first, and
+    ``behind``: the blurs in one thread of their own (``behind.later``), widest first, and
     ``d`` may be the function that makes it (called there first), so a caller that keeps
     one core busy (a study row rendering its timed repeats) leaves them the other; the
     returned function blurs itself, narrowest first, those that thread has not begun."""
@@ -138,29 +137,6 @@ def _behind(d, sigmas_px: list[float]) -> Callable[[], list[np.ndarray]]:
     return lambda: _dogs({s: blurred[s]() for s in reversed(blurs)}, centres, surrounds)
 
 
-def later(fn: Callable[[], Any]) -> Callable[[], Any]:
-    """Queue ``fn()`` on the one thread of ``_behind_pool`` and return the function that
-    gives its value (or raises its error): the thread's result, or, if the thread has not
-    begun it, ``fn()`` computed there and then by the first caller (any thread), once."""
-    future = _behind_pool().submit(fn)
-    lock = threading.Lock()
-    got: list[tuple[bool, Any]] = []
-
-    def value():
-        with lock:
-            if not got:
-                try:
-                    got.append((True, fn() if future.cancel() else future.result()))
-                except Exception as exc:
-                    got.append((False, exc))
-        ok, v = got[0]
-        if not ok:
-            raise v
-        return v
-
-    return value
-
-
 def _blurs_of(sigmas_px: list[float]) -> tuple[list[float], set[float], list[float]]:
     """(the centres, the surrounds, every blur widest first) of DoGs of ``sigmas_px``."""
     centres = [as_positive(s, "sigma_c_px") for s in sigmas_px]
@@ -181,12 +157,6 @@ def _filter_pool() -> ThreadPoolExecutor:
     """The threads of ``dog_filters``, started once: starting threads for every image took
     longer than a filtering on a busy machine (a new thread waits to be scheduled)."""
     return ThreadPoolExecutor(FILTER_THREADS, thread_name_prefix="meshlight-dog")
-
-
-@cache
-def _behind_pool() -> ThreadPoolExecutor:
-    """The one thread of ``later`` (``start_dog_filters(..., behind=True)``), started once."""
-    return ThreadPoolExecutor(1, thread_name_prefix="meshlight-dog-behind")
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from meshlight.analysis import sbc
+from meshlight.analysis import behind, sbc
 from meshlight.errors import MeshlightError
 
 H, W, INSET = 100, 240, 45  # INSET > 4 surround sigmas (largest tested: 3 * 3.54 px)
@@ -169,26 +169,6 @@ def test_threaded_filters_are_the_filters_one_by_one():
     for wait in (False, True):
         result = sbc.start_dog_filters(lambda: d.copy(), sigmas, behind=True)
         if wait:  # the thread has blurred everything once this is through its queue
-            sbc._behind_pool().submit(lambda: None).result()
+            behind.pool().submit(lambda: None).result()
         for got, s in zip(result(), sigmas, strict=True):
             assert np.array_equal(got, sbc.dog_filter(d, s))
-
-
-def test_later_gives_one_value_whoever_computes_it():
-    import threading
-
-    gate = threading.Event()
-    blocker = sbc.later(gate.wait)  # holds the thread, so the next ones wait their turn
-    calls = []
-    queued = sbc.later(lambda: calls.append(1) or len(calls))
-    failing = sbc.later(lambda: 1 / 0)
-    assert queued() == 1 and queued() == 1  # not begun: computed here, once
-    with pytest.raises(ZeroDivisionError):
-        failing()
-    with pytest.raises(ZeroDivisionError):  # the same error again, not a cancelled future's
-        failing()
-    gate.set()
-    assert blocker() is True and calls == [1]
-    ran = sbc.later(lambda: threading.current_thread().name)
-    sbc._behind_pool().submit(lambda: None).result()  # through the queue: ran there
-    assert ran().startswith("meshlight-dog-behind")
