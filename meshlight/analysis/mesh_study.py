@@ -23,7 +23,6 @@ import json
 import math
 import os
 import statistics
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,7 +33,7 @@ from ..errors import MeshlightError
 from ..vocabulary import SIMPLIFY_METHODS
 from . import runner
 from .rows import DEFAULT_THRESHOLDS, METRICS, STAGES
-from .runner import Presented, StudyResult, StudyType
+from .runner import Presented, StudyType
 
 ROW_FN = "meshlight.analysis.mesh_study:mesh_row"
 RATIOS = (0.5, 0.2, 0.1, 0.05, 0.02)
@@ -342,27 +341,12 @@ MESH = StudyType(
     present=_present,
     columns=PARAM_KEYS,
     summarise=_summarise,
+    load=MeshStudySpec.for_mesh,
 )
 
 
-def mesh_study(
-    spec: MeshStudySpec | str | os.PathLike | None,
-    out_dir: str | os.PathLike,
-    jobs: int = 1,
-    dask: str | None = None,
-    resume: bool = False,
-    progress: Callable[[int, int], None] | None = None,
-    executor=None,
-) -> StudyResult:
-    """Run the study of a user's mesh into ``out_dir``: ``spec`` a MeshStudySpec or a mesh
-    file (studied in the default scene, the camera aimed at it); None with ``resume``.
-    Rows on ``jobs`` local processes or Dask (``dask``), every finished row kept; then
-    results.csv / results.json (with the recommendation), the charts and report.md."""
-    if isinstance(spec, (str, os.PathLike)):
-        spec = MeshStudySpec.for_mesh(spec)
-    return runner.run(MESH, spec, out_dir, jobs, dask, resume, progress, executor)
-
-
-def rebuild(out_dir: str | os.PathLike) -> StudyResult:
-    """Rewrite a mesh study's tables, charts and report from its row files."""
-    return runner.rebuild(MESH, out_dir)
+# ``mesh_study(spec, out_dir, jobs=1, ...)``: ``spec`` a MeshStudySpec or a mesh file
+# (studied in the default scene, the camera aimed at it); None with ``resume``. Then
+# results.csv / results.json (with the recommendation), the charts and report.md.
+mesh_study = MESH.run
+rebuild = MESH.rebuild

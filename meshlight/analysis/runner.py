@@ -126,7 +126,8 @@ class StudyType:
     ``present(out, spec, rows, missing, summary) -> Presented``: the charts and the report.
     ``rows`` are table rows (RowRecord.flat) in spec order; ``missing`` the ids not computed.
     ``warm()``: imports what ``present`` will (matplotlib, the report's modules), run in a
-    thread of the driver while the rows run (``warm_up``).
+    thread of the driver while the rows run (``warm_up``). ``load(path)``: the spec from a
+    file (a study file, a mesh) where ``run`` is given a path instead of a spec.
     """
 
     name: str
@@ -135,6 +136,25 @@ class StudyType:
     columns: tuple[str, ...] = ()
     summarise: Callable[[Any, list[dict[str, Any]]], dict[str, Any]] | None = None
     warm: Callable[[], None] | None = None
+    load: Callable[[str | os.PathLike], Any] | None = None
+
+    def run(
+        self,
+        spec,
+        out_dir: str | os.PathLike,
+        jobs: int = 1,
+        dask: str | None = None,
+        resume: bool = False,
+        progress: Callable[[int, int], None] | None = None,
+        executor=None,
+    ) -> StudyResult:
+        """Run a study of this type into ``out_dir``: :func:`run` (``spec`` may be a path
+        where the type has ``load``)."""
+        return run(self, spec, out_dir, jobs, dask, resume, progress, executor)
+
+    def rebuild(self, out_dir: str | os.PathLike) -> StudyResult:
+        """Rebuild a study's tables, charts and report from its row files: :func:`rebuild`."""
+        return rebuild(self, out_dir)
 
 
 @dataclass(frozen=True)
@@ -169,14 +189,17 @@ def run(
 ) -> StudyResult:
     """Run a study of type ``kind`` into ``out_dir`` and rebuild its tables and presentation.
 
-    ``spec``: the study's spec; with ``resume=True`` it may be None (the folder's own
-    study.json is used), otherwise it must match the folder's. ``jobs``: local worker
+    ``spec``: the study's spec (or a path, where ``kind.load`` makes the spec of it); with
+    ``resume=True`` it may be None (the folder's own study.json is used), otherwise it must
+    match the folder's. ``jobs``: local worker
     processes; ``dask``: "tcp://HOST:PORT" or "local:N" instead. ``progress(done, total)``
     counts finished rows (already finished ones included). ``executor``: an object with
     ``run(fn_name, [(key, task)], timeout_s, preload)`` and ``close()`` to use instead.
     KeyboardInterrupt stops the workers and propagates; the folder stays resumable.
     """
     out = Path(out_dir)
+    if isinstance(spec, (str, os.PathLike)) and kind.load is not None:
+        spec = kind.load(spec)
     spec = _open_folder(kind, spec, out, resume)
     tasks = spec.rows()
     by_id = {t.id: t for t in tasks}

@@ -16,14 +16,12 @@ that show the failure modes; ``ShadowSpec.full`` is the whole grid of ``full_tas
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 from ..errors import MeshlightError
-from . import runner
-from .runner import Presented, StudyResult, StudyType
+from .runner import Presented, StudyType
 from .shadow_rows import BASE, LIGHT_TYPES, TASK_KEYS
 from .task_lists import TaskList
 
@@ -116,21 +114,5 @@ SHADOWS = StudyType(
 )
 
 
-def shadow_study(
-    spec: ShadowSpec | None,
-    out_dir: str | Path,
-    jobs: int = 1,
-    dask: str | None = None,
-    resume: bool = False,
-    progress: Callable[[int, int], None] | None = None,
-    executor=None,
-) -> StudyResult:
-    """Run the shadow study ``spec`` (``ShadowSpec.quick()`` or ``.full()``; None with
-    ``resume``: the folder's own) into ``out_dir``: rows on ``jobs`` local processes or on
-    Dask (``dask``), every finished row kept, then the tables, charts and report."""
-    return runner.run(SHADOWS, spec, out_dir, jobs, dask, resume, progress, executor)
-
-
-def rebuild(out_dir: str | Path) -> StudyResult:
-    """Redraw the charts and rewrite the tables and report of a study from its row files."""
-    return runner.rebuild(SHADOWS, out_dir)
+shadow_study = SHADOWS.run  # (spec: ShadowSpec.quick() or .full(); None with resume)
+rebuild = SHADOWS.rebuild

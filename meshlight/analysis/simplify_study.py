@@ -12,15 +12,13 @@ study.json holds the list, so ``--resume`` knows them.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 from ..errors import MeshlightError
 from ..vocabulary import SIMPLIFY_METHODS as METHODS
-from . import runner
-from .runner import Presented, StudyResult, StudyType
+from .runner import Presented, StudyType
 from .simplify_rows import (
     ADAPTIVE_BASE_LEVEL,
     BOUNDS_PX,
@@ -141,22 +139,5 @@ SIMPLIFICATION = StudyType(
 )
 
 
-def simplify_study(
-    spec: SimplifySpec | None,
-    out_dir: str | Path,
-    jobs: int = 1,
-    dask: str | None = None,
-    resume: bool = False,
-    progress: Callable[[int, int], None] | None = None,
-    executor=None,
-) -> StudyResult:
-    """Run the simplification study ``spec`` (``SimplifySpec.full()`` or ``.quick()``; None
-    with ``resume``: the folder's own) into ``out_dir``: rows on ``jobs`` local processes or
-    on Dask (``dask``), every finished row kept, then the tables, charts and report.
-    ``resume=True`` computes only the rows the folder lacks."""
-    return runner.run(SIMPLIFICATION, spec, out_dir, jobs, dask, resume, progress, executor)
-
-
-def rebuild(out_dir: str | Path) -> StudyResult:
-    """Redraw the charts and rewrite the tables and report of a study from its row files."""
-    return runner.rebuild(SIMPLIFICATION, out_dir)
+simplify_study = SIMPLIFICATION.run  # (spec: SimplifySpec.full() or .quick(); None with resume)
+rebuild = SIMPLIFICATION.rebuild

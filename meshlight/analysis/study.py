@@ -16,7 +16,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from . import runner
 from .rows import PARAM_KEYS
 from .runner import Presented, StudyResult, StudyType
 from .study_spec import StudySpec
@@ -55,6 +54,7 @@ TESSELLATION = StudyType(
     columns=PARAM_KEYS,
     summarise=_summarise,
     warm=_warm,
+    load=StudySpec.from_toml,
 )
 
 
@@ -76,11 +76,7 @@ def study(
     with ``run(fn_name, [(key, task)], timeout_s)`` and ``close()`` to use instead.
     KeyboardInterrupt stops the workers and propagates; the folder stays resumable.
     """
-    if isinstance(spec, (str, Path)):
-        spec = StudySpec.from_toml(spec)
-    return runner.run(TESSELLATION, spec, out_dir, jobs, dask, resume, progress, executor)
+    return TESSELLATION.run(spec, out_dir, jobs, dask, resume, progress, executor)
 
 
-def rebuild(out_dir: str | Path) -> StudyResult:
-    """Rebuild a tessellation study's tables, charts and report from its row files."""
-    return runner.rebuild(TESSELLATION, out_dir)
+rebuild = TESSELLATION.rebuild
