@@ -281,11 +281,17 @@ def _scattered(pixels, colours, bg, n: int, rd: Renderer) -> np.ndarray:
     bytes a covered one) as big as the image, which for a big image are fresh memory every
     frame (page faults; measured 0.82x the gather's time at 2048 x 2048, 1.4x at 512 x 512)
     and would add to the peak."""
-    rgba = rd.empty((n, 4))
-    rgba[0, :3] = bg
-    rgba[0, 3] = 0.0
-    image = _rows(rgba)
-    image.fill(image[0])
+    if bg.any() or np.signbit(bg).any():
+        rgba = rd.empty((n, 4))
+        rgba[0, :3] = bg
+        rgba[0, 3] = 0.0
+        image = _rows(rgba)
+        image.fill(image[0])
+    else:  # black (+0.0): calloc'd, the OS's zeroed fresh pages are the background,
+        # where a fill writes them once more (an image this big is fresh memory every
+        # frame: beyond the pool's requests; 2048 x 2048 scatter 25-32 instead of 45-48 ms)
+        rgba = np.zeros((n, 4))
+        image = _rows(rgba)
     P = len(pixels)
     step = max(1, min(rd.tuning.pixel_chunk, P))
     palette = rd.empty((step, 4))

@@ -44,12 +44,14 @@ def test_empty_scene_is_background_only(shading, samples):
     assert np.allclose(img.rgb, [0.1, 0.2, 0.3])  # the background is never fogged
 
 
+@pytest.mark.parametrize("background", [[0.1, 0.2, 0.3], [0.0, 0.0, 0.0]])
 @pytest.mark.parametrize("mesh", ["sphere", "empty"])
-def test_the_gathered_and_the_scattered_compose_are_the_same_image(mesh):
+def test_the_gathered_and_the_scattered_compose_are_the_same_image(mesh, background):
+    # (a black background: the scatter's image is zeroed memory, not filled)
     from meshlight.renderer.context import Renderer
     from meshlight.renderer.tuning import Tuning
 
-    image = {"width": 40, "height": 30, "background": [0.1, 0.2, 0.3]}
+    image = {"width": 40, "height": 30, "background": background}
     scene = small(image=image)
     if mesh == "empty":
         m = Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), normals=np.zeros((0, 3)))
