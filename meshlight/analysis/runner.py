@@ -1,8 +1,8 @@
 """The resumable study runner: run a study's rows on an executor, keep every finished row on
 disk as it completes, and rebuild the tables and the study's own charts and report.
 
-Every study (the tessellation study of ``study.py``, the simplification study of
-``simplify_study.py``) runs here; what differs is a ``StudyType``: how its spec is read
+Every study (the tessellation study of ``study.py``, the simplification, shadow and mesh
+studies) runs here (``StudyType.run``); what differs is a ``StudyType``: how its spec is read
 back from the folder, and how its rows are presented. The study folder (everything is
 rebuilt from ``study.json`` + ``rows/``)::
 
@@ -148,13 +148,80 @@ class StudyType:
         progress: Callable[[int, int], None] | None = None,
         executor=None,
     ) -> StudyResult:
-        """Run a study of this type into ``out_dir``: :func:`run` (``spec`` may be a path
-        where the type has ``load``)."""
-        return run(self, spec, out_dir, jobs, dask, resume, progress, executor)
+        """Run a study of this type into ``out_dir`` and rebuild its tables and presentation.
+
+        ``spec``: the study's spec (or a path, where ``load`` makes the spec of it); with
+        ``resume=True`` it may be None (the folder's own study.json is used), otherwise it
+        must match the folder's. ``jobs``: local worker processes; ``dask``:
+        "tcp://HOST:PORT" or "local:N" instead. ``progress(done, total)`` counts finished
+        rows (already finished ones included). ``executor``: an object with ``run(fn_name,
+        [(key, task)], timeout_s, preload)`` and ``close()`` to use instead.
+        KeyboardInterrupt stops the workers and propagates; the folder stays resumable.
+        """
+        out = Path(out_dir)
+        if isinstance(spec, (str, os.PathLike)) and self.load is not None:
+            spec = self.load(spec)
+        spec = _open_folder(self, spec, out, resume)
+        tasks = spec.rows()
+        by_id = {t.id: t for t in tasks}
+        finished = {r.id for r in load_rows(out) if r.ok and r.id in by_id}
+        todo = [t for t in tasks if t.id not in finished]
+        done, total = len(tasks) - len(todo), len(tasks)
+        # the workers (or the Dask scheduler) first: a bad address or a failed start leaves
+        # no study.json behind
+        ex = (executor or make_executor(jobs, dask)) if todo else None
+        warm = None
+        try:
+            if not resume:
+                _start_folder(self, spec, out)
+            if progress:
+                progress(done, total)
+            if todo:
+                warm = warm_up(self)
+                work = [(t.id, t.to_dict()) for t in todo]
+                row_fns = sorted({task["row_fn"] for _, task in work})  # imported before the rows
+                with closing(ex.run(TASK_FN, work, spec.timeout_s, preload=row_fns)) as results:
+                    for key, outcome in results:
+                        if isinstance(outcome, RowFailure):
+                            t = by_id[key]
+                            outcome = RowRecord.failed(
+                                t.id, t.index, t.params, outcome.status, outcome.message
+                            )
+                        write_row(out, outcome)
+                        done += 1
+                        if progress:
+                            progress(done, total)
+        finally:
+            if ex is not None and executor is None:
+                ex.close()
+        if warm is not None:
+            warm.join()  # (the presentation may fork: no thread of ours left running)
+        return self.rebuild(out)
 
     def rebuild(self, out_dir: str | os.PathLike) -> StudyResult:
-        """Rebuild a study's tables, charts and report from its row files: :func:`rebuild`."""
-        return rebuild(self, out_dir)
+        """Rebuild results.csv, results.json, the charts and the report from the row files."""
+        out = Path(out_dir)
+        spec = read_spec(self, out)
+        order = {t.id: t.index for t in spec.rows()}
+        rows = sorted((r for r in load_rows(out) if r.id in order), key=lambda r: order[r.id])
+        have = {r.id for r in rows}
+        missing = [i for i in order if i not in have]
+        flat = [r.flat() for r in rows]
+        csv_path, json_path = out / "results.csv", out / "results.json"
+        atomic_write_bytes(csv_path, to_csv(flat, self.columns).encode())
+        summary = self.summarise(spec, flat) if self.summarise else {}
+        table = {
+            "spec": spec.to_dict(),
+            "rows": flat,
+            "failures": [f for f in flat if f["status"] != "ok"],
+            "missing": missing,
+            **summary,
+        }
+        atomic_write_bytes(json_path, dumps(table).encode())
+        shown = self.present(out, spec, flat, missing, summary)
+        return StudyResult(
+            out, spec, rows, missing, csv_path, json_path, shown.report, shown.charts
+        )
 
 
 @dataclass(frozen=True)
@@ -177,67 +244,6 @@ class StudyResult:
 
 
 # ---- running ------------------------------------------------------------------------------------
-def run(
-    kind: StudyType,
-    spec,
-    out_dir: str | Path,
-    jobs: int = 1,
-    dask: str | None = None,
-    resume: bool = False,
-    progress: Callable[[int, int], None] | None = None,
-    executor=None,
-) -> StudyResult:
-    """Run a study of type ``kind`` into ``out_dir`` and rebuild its tables and presentation.
-
-    ``spec``: the study's spec (or a path, where ``kind.load`` makes the spec of it); with
-    ``resume=True`` it may be None (the folder's own study.json is used), otherwise it must
-    match the folder's. ``jobs``: local worker
-    processes; ``dask``: "tcp://HOST:PORT" or "local:N" instead. ``progress(done, total)``
-    counts finished rows (already finished ones included). ``executor``: an object with
-    ``run(fn_name, [(key, task)], timeout_s, preload)`` and ``close()`` to use instead.
-    KeyboardInterrupt stops the workers and propagates; the folder stays resumable.
-    """
-    out = Path(out_dir)
-    if isinstance(spec, (str, os.PathLike)) and kind.load is not None:
-        spec = kind.load(spec)
-    spec = _open_folder(kind, spec, out, resume)
-    tasks = spec.rows()
-    by_id = {t.id: t for t in tasks}
-    finished = {r.id for r in load_rows(out) if r.ok and r.id in by_id}
-    todo = [t for t in tasks if t.id not in finished]
-    done, total = len(tasks) - len(todo), len(tasks)
-    # the workers (or the Dask scheduler) first: a bad address or a failed start leaves
-    # no study.json behind
-    ex = (executor or make_executor(jobs, dask)) if todo else None
-    warm = None
-    try:
-        if not resume:
-            _start_folder(kind, spec, out)
-        if progress:
-            progress(done, total)
-        if todo:
-            warm = warm_up(kind)
-            work = [(t.id, t.to_dict()) for t in todo]
-            row_fns = sorted({task["row_fn"] for _, task in work})  # imported before the rows
-            with closing(ex.run(TASK_FN, work, spec.timeout_s, preload=row_fns)) as results:
-                for key, outcome in results:
-                    if isinstance(outcome, RowFailure):
-                        t = by_id[key]
-                        outcome = RowRecord.failed(
-                            t.id, t.index, t.params, outcome.status, outcome.message
-                        )
-                    write_row(out, outcome)
-                    done += 1
-                    if progress:
-                        progress(done, total)
-    finally:
-        if ex is not None and executor is None:
-            ex.close()
-    if warm is not None:
-        warm.join()  # (the presentation may fork: no thread of ours left running)
-    return rebuild(kind, out)
-
-
 def warm_up(kind: StudyType) -> threading.Thread | None:
     """Start ``kind.warm`` in a daemon thread (None when it has none): the driver only waits
     for its workers while the rows run, and the presentation's imports (matplotlib alone
@@ -378,30 +384,6 @@ def load_rows(out: Path) -> list[RowRecord]:
 
 
 # ---- the tables and the presentation ------------------------------------------------------------
-def rebuild(kind: StudyType, out_dir: str | Path) -> StudyResult:
-    """Rebuild results.csv, results.json, the charts and the report from the row files."""
-    out = Path(out_dir)
-    spec = read_spec(kind, out)
-    order = {t.id: t.index for t in spec.rows()}
-    rows = sorted((r for r in load_rows(out) if r.id in order), key=lambda r: order[r.id])
-    have = {r.id for r in rows}
-    missing = [i for i in order if i not in have]
-    flat = [r.flat() for r in rows]
-    csv_path, json_path = out / "results.csv", out / "results.json"
-    atomic_write_bytes(csv_path, to_csv(flat, kind.columns).encode())
-    summary = kind.summarise(spec, flat) if kind.summarise else {}
-    table = {
-        "spec": spec.to_dict(),
-        "rows": flat,
-        "failures": [f for f in flat if f["status"] != "ok"],
-        "missing": missing,
-        **summary,
-    }
-    atomic_write_bytes(json_path, dumps(table).encode())
-    shown = kind.present(out, spec, flat, missing, summary)
-    return StudyResult(out, spec, rows, missing, csv_path, json_path, shown.report, shown.charts)
-
-
 def to_csv(flat: list[dict[str, Any]], columns: tuple[str, ...] = ()) -> str:
     """CSV text of table rows; columns in first-seen order (id, index, status, error and
     ``columns`` first)."""
