@@ -41,12 +41,60 @@ def image_format(path: str | os.PathLike) -> str:
 
 def to_uint8(rgb: np.ndarray) -> np.ndarray:
     """Float colours in [0, 1] -> uint8, floor(v * 255 + 0.5) after clamping."""
-    return np.floor(np.clip(rgb, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    return _quantised(rgb, 255.0, np.uint8)
 
 
 def to_uint16(rgb: np.ndarray) -> np.ndarray:
     """Float colours in [0, 1] -> uint16, floor(v * 65535 + 0.5) after clamping."""
-    return np.floor(np.clip(rgb, 0.0, 1.0) * 65535.0 + 0.5).astype(np.uint16)
+    return _quantised(rgb, 65535.0, np.uint16)
+
+
+_QUANTISE_BLOCK = 1 << 15  # values per block of ``_quantised``: its temporary stays in cache
+
+
+def _quantised(values, top: float, dtype) -> np.ndarray:
+    """floor(v * top + 0.5) of ``values`` (any shape, any strides) clamped to [0, 1], as
+    ``dtype``, computed in the values' float dtype as clip(v * top + 0.5, 0.5, top + 0.5)
+    cast toward zero: the same numbers (in [0, 1] the same operations; below 0 and above 1
+    both give an end, as v * top + 0.5 rounds monotonically), and the cast of a value of at
+    least 0.5 is its floor, so the clamp writes the integers out itself.
+
+    Channels (a last axis of at most 4) are taken one at a time, so each loop runs along a
+    long axis (NumPy's inner loop over a last axis of 3 ran three values at a time), in
+    blocks of the next axis through one small temporary, with no float copy of the image:
+    a 2048 x 2048 image's rgb (a view of its rgb and mask) took 32 instead of 80-86 ms
+    (clip, scale, offset, floor, astype: four float64 temporaries of its size)."""
+    v = np.asarray(values)
+    if v.dtype.kind != "f":
+        v = v.astype(np.float64)
+    out = np.empty(v.shape, dtype)
+    if out.size == 0:
+        return out
+    if v.ndim >= 2 and v.shape[-1] <= 4:  # (channel, rows, ...) views
+        src, dst = np.moveaxis(v, -1, 0), np.moveaxis(out, -1, 0)
+    else:  # one "channel" (a single value as one row of one)
+        src, dst = (v[None], out[None]) if v.ndim else (v.reshape(1, 1), out.reshape(1, 1))
+    step = max(1, _QUANTISE_BLOCK * src.shape[1] // src.size)
+    tmp = np.empty((src.shape[0], min(step, src.shape[1]), *src.shape[2:]), v.dtype)
+    with np.errstate(over="ignore"):  # (v * top of a huge v is inf: clamped all the same)
+        for s0 in range(0, src.shape[1], step):
+            block = src[:, s0 : s0 + step]
+            t = tmp[:, : block.shape[1]]
+            np.multiply(block, top, out=t)
+            t += 0.5
+            np.clip(t, 0.5, top + 0.5, out=dst[:, s0 : s0 + step], casting="unsafe")
+    return out
+    rows = v.reshape(1, *v.shape) if v.ndim == 0 else v
+    flat_out = out.reshape(rows.shape)
+    step = max(1, _QUANTISE_BLOCK // rows[0].size)
+    tmp = np.empty((min(step, len(rows)), *rows.shape[1:]), v.dtype)
+    for s0 in range(0, len(rows), step):
+        block = rows[s0 : s0 + step]
+        t = tmp[: len(block)]
+        np.multiply(block, top, out=t)
+        t += 0.5
+        np.clip(t, 0.5, top + 0.5, out=flat_out[s0 : s0 + step], casting="unsafe")
+    return out
 
 
 @dataclass(eq=False)

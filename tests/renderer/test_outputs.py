@@ -35,6 +35,30 @@ def soft():
     return meshlight.render(scene(**{"image.samples": 3}))
 
 
+@pytest.mark.parametrize("bits", [8, 16])
+def test_quantisation_is_the_floor_of_v_times_top_plus_a_half_after_clamping(bits):
+    # to_uint8 / to_uint16 clamp in place of a float floor: the same integers, at the ends,
+    # at the halves, out of range, in float32, in any layout (an rgb view of rgba, a mask)
+    top, dtype = (255.0, np.uint8) if bits == 8 else (65535.0, np.uint16)
+    quantise = to_uint8 if bits == 8 else to_uint16
+    edges = [0.0, -0.0, 1.0, 0.5, 1 + 1e-12, -1e-300, 1e300, -1.7e308, np.inf, -np.inf]
+    halves = (np.arange(int(top)) + 0.5) / top
+    values = np.concatenate([edges, halves, np.nextafter(halves, 2), np.nextafter(halves, -1)])
+    rgba = np.random.default_rng(3).uniform(-0.2, 1.2, (33, 17, 4))
+    for v in (
+        values,
+        np.clip(values, -1e30, 1e30).astype(np.float32),
+        rgba[..., :3],
+        rgba[..., 3],
+        rgba,
+        np.float64(0.3),
+    ):
+        want = np.floor(np.clip(v, 0.0, 1.0) * top + 0.5).astype(dtype)
+        got = quantise(v)
+        assert got.dtype == dtype and got.shape == np.shape(v) and np.array_equal(got, want)
+    assert quantise(np.zeros((0, 3))).shape == (0, 3)
+
+
 def test_encoder_round_trips_through_pypng(tmp_path):
     rng = np.random.default_rng(1)
     for dtype in (np.uint8, np.uint16):
