@@ -23,7 +23,9 @@ medians over the rounds, the per-round ratios this / baseline (median of the per
 ratios, and the ratio of the best runs) and jobs 2 / jobs 1 of each checkout, against issue
 15's targets: rows/s at least 3x the baseline with --jobs 1, --jobs 2 at least 1.7x
 --jobs 1. The first round also checks that both checkouts wrote the same study: every row's
-values (timings and run columns aside) and every row image's PNG bytes.
+values (timings and run columns aside; floats within 1e-12 relative, as the SBC's FFT
+filtering sums in another order than the baseline's direct blurs) and every row image's
+PNG bytes.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ HERE = Path(__file__).resolve().parent.parent
 TARGET_J1 = 3.0  # rows/s at --jobs 1 against the baseline
 TARGET_J2 = 1.7  # rows/s at --jobs 2 against --jobs 1
 BASELINE = "0fbbb7b"  # the commit before issue 15's speed work
+CLOSE = 1e-12  # floats this close (relative) count as the same value
 
 #: the child: run one study with the checkout on sys.path and print its times as JSON
 _CHILD = r"""
@@ -105,15 +108,34 @@ def same_study(a: Path, b: Path) -> str:
     ra, rb = rows(a), rows(b)
     if ra.keys() != rb.keys():
         return f"different row ids ({len(ra.keys() ^ rb.keys())} not in both)"
-    diff = [i for i in ra if ra[i] != rb[i]]
-    if diff:
-        keys = sorted({k for i in diff for k in ra[i] if ra[i][k] != rb[i].get(k)})
-        return f"{len(diff)} rows differ (columns {keys[:6]})"
+    # the SBC filterings are sums in another order since the FFT (sbc.dog_filter): their
+    # floats may differ in the last digits, so floats count as the same within CLOSE
+    close, far, worst = 0, set(), 0.0
+    for i in ra:
+        for k, v in ra[i].items():
+            w = rb[i].get(k)
+            if v == w:
+                continue
+            if isinstance(v, float) and isinstance(w, float):
+                rel = abs(v - w) / max(abs(v), abs(w))
+                if rel <= CLOSE:
+                    close, worst = close + 1, max(worst, rel)
+                    continue
+            far.add(k)
+    if far:
+        return f"rows differ (columns {sorted(far)[:6]})"
     images = sorted(p.name for p in (a / "images").glob("*.png"))
     if images != sorted(p.name for p in (b / "images").glob("*.png")):
         return "different row image files"
     bad = [n for n in images if (a / "images" / n).read_bytes() != (b / "images" / n).read_bytes()]
-    return f"{len(bad)} of {len(images)} row images differ" if bad else "identical"
+    values = (
+        f"{close} values within {worst:.1e} (relative), the others identical"
+        if close
+        else "identical"
+    )
+    return f"values: {values}; row images: " + (
+        f"{len(bad)} of {len(images)} differ" if bad else f"all {len(images)} identical"
+    )
 
 
 def _load() -> str:

@@ -20,9 +20,10 @@ exp(8 u) = 9, i.e. u* = ln(9) / 8 = ln(3) / 4, so the peak is at
 
 with height H* = 9^(-1/8) - 9^(-9/8) = (8/9) 3^(-1/4) = 0.67544, and c = 1 / H*.
 
-Filtering uses ``scipy.ndimage.gaussian_filter`` with ``mode="constant"`` (cval 0: D is 0
-outside the image, as it is on the background) and ``truncate=4.0`` (kernel radius
-ceil(4 sigma); scipy renormalises the truncated kernel, so K still sums to zero).
+Filtering is that of ``scipy.ndimage.gaussian_filter`` with ``mode="constant"`` (cval 0: D
+is 0 outside the image, as it is on the background) and ``truncate=4.0`` (kernel radius
+int(4 sigma + 0.5); the truncated kernel is renormalised, so K still sums to zero), done as
+one product of spectra per size (:func:`dog_filter`).
 Sizes: sigma_px = sigma_arcmin / 60 * ppd, ppd = pixels per degree of visual angle.
 """
 
@@ -31,7 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 
@@ -71,24 +72,63 @@ def dog_response(f: np.ndarray, sigma_c_px: float) -> np.ndarray:
 
 
 def dog_filter(d: np.ndarray, sigma_c_px: float) -> np.ndarray:
-    """K * d for the normalised DoG of centre ``sigma_c_px`` pixels; d (H, W) float64."""
+    """K * d (H, W) for the normalised DoG of centre ``sigma_c_px`` pixels; d (H, W) float64.
+
+    The same sum as ``scipy.ndimage.gaussian_filter(d, s, mode="constant", cval=0.0,
+    truncate=4.0)`` of the centre minus that of the surround, times ``DOG_GAIN`` (the same
+    truncated, renormalised kernels, zero outside the image), computed by FFT: the image
+    padded with zeros by the surround's radius (so no wrap-around reaches it), one forward
+    transform, a product with the DoG's transfer function, one inverse. The surround of the
+    widest default size has 171 taps, and the eight direct blurs of the four sizes were
+    about 55 ms of a 256 x 256 study row; the transforms take a few. The rounding differs
+    from the direct sums by ~1e-16 of max |d| (tests/analysis/test_sbc.py)."""
     s = as_positive(sigma_c_px, "sigma_c_px")
     d = np.asarray(d, dtype=np.float64)
-    return _difference(_blur(d, s), _blur(d, SURROUND_RATIO * s))
+    if d.ndim != 2:
+        raise MeshlightError(f"dog_filter: d must be an (H, W) array, got shape {d.shape}")
+    from scipy import fft
+
+    h, w = d.shape
+    reach = _radius(SURROUND_RATIO * s)
+    shape = (fft.next_fast_len(h + reach), fft.next_fast_len(w + reach, real=True))
+    spectrum = fft.rfft2(d, s=shape)
+    spectrum *= _transfer(shape, s)
+    return np.ascontiguousarray(fft.irfft2(spectrum, s=shape)[:h, :w])
 
 
-def _blur(d: np.ndarray, sigma: float) -> np.ndarray:
-    """G(sigma) * d, zero outside the image."""
-    from scipy.ndimage import gaussian_filter
-
-    return gaussian_filter(d, sigma, mode="constant", cval=0.0, truncate=TRUNCATE)
+def _radius(sigma: float) -> int:
+    """The kernel radius of ``gaussian_filter(..., truncate=TRUNCATE)`` for ``sigma``."""
+    return int(TRUNCATE * sigma + 0.5)
 
 
-def _difference(centre: np.ndarray, surround: np.ndarray) -> np.ndarray:
-    """The normalised DoG from its two blurs (into ``centre``)."""
-    centre -= surround
-    centre *= DOG_GAIN
-    return centre
+def _kernel_spectrum(n: int, sigma: float, real: bool) -> np.ndarray:
+    """The DFT (length n, or n // 2 + 1 if ``real``) of scipy's truncated, renormalised
+    Gaussian of ``sigma`` centred on index 0 (negative offsets wrapped to the end): real,
+    since the kernel is symmetric."""
+    from scipy import fft
+
+    r = _radius(sigma)
+    x = np.arange(-r, r + 1)
+    k = np.exp(-0.5 / sigma**2 * x.astype(np.float64) ** 2)
+    k /= k.sum()
+    wrapped = np.zeros(n)
+    wrapped[x % n] = k
+    return (fft.rfft(wrapped) if real else fft.fft(wrapped)).real
+
+
+@lru_cache(maxsize=32)
+def _transfer(shape: tuple[int, int], sigma_c: float) -> np.ndarray:
+    """The normalised DoG's transfer function (ny, nx // 2 + 1) on an FFT grid of ``shape``
+    (read-only: shared by every image of that size)."""
+    ny, nx = shape
+    surround = SURROUND_RATIO * sigma_c
+    t = np.multiply.outer(_kernel_spectrum(ny, sigma_c, False), _kernel_spectrum(nx, sigma_c, True))
+    t -= np.multiply.outer(
+        _kernel_spectrum(ny, surround, False), _kernel_spectrum(nx, surround, True)
+    )
+    t *= DOG_GAIN
+    t.flags.writeable = False
+    return t
 
 
 #: threads that filter the centre sizes of one image side by side (a study's local worker
@@ -106,50 +146,24 @@ def start_dog_filters(
     d: np.ndarray | Callable[[], np.ndarray], sigmas_px: list[float], behind: bool = False
 ) -> Callable[[], list[np.ndarray]]:
     """Start :func:`dog_filters` in up to ``FILTER_THREADS`` threads and return the function
-    that waits for its result, so the caller works on meanwhile: scipy's filters release the
-    GIL, and the large sizes' kernels (171 taps for the 21 px surround of 7.08' at 60 ppd)
-    make these filterings the largest part of a study row. Each centre and each surround is
-    a task, the widest first (a blur costs about its kernel's width), so the threads finish
-    together: the widest DoG's two blurs are half the work of the default four sizes, its
-    widest alone two fifths. With one thread the filterings run in the returned function.
+    that waits for its result, so the caller works on meanwhile (scipy's FFTs release the
+    GIL). Each size is a task. With one thread the filterings run in the returned function.
 
-    ``behind``: the blurs in one thread of their own (``behind.later``), widest first, and
-    ``d`` may be the function that makes it (called there first), so a caller that keeps
-    one core busy (a study row rendering its timed repeats) leaves them the other; the
-    returned function blurs itself, narrowest first, those that thread has not begun."""
+    ``behind``: the filterings in one thread of their own (``behind.later``), in the given
+    order, and ``d`` may be the function that makes it (called there first), so a caller
+    that keeps one core busy (a study row rendering its timed repeats) leaves them the
+    other; the returned function filters itself, last size first, those that thread has
+    not begun."""
+    sigmas = [as_positive(s, "sigma_c_px") for s in sigmas_px]
     if behind:
-        return _behind(d, sigmas_px)
+        made = later(lambda: np.asarray(d() if callable(d) else d, dtype=np.float64))
+        queued = [later(lambda s=s: dog_filter(made(), s)) for s in sigmas]
+        return lambda: [q() for q in reversed(queued)][::-1]
     d = np.asarray(d, dtype=np.float64)
-    if FILTER_THREADS <= 1 or len(sigmas_px) <= 1:
-        return lambda: [dog_filter(d, s) for s in sigmas_px]
-    centres, surrounds, blurs = _blurs_of(sigmas_px)
-    pool = _filter_pool()
-    futures = {s: pool.submit(_blur, d, s) for s in blurs}
-    return lambda: _dogs({s: f.result() for s, f in futures.items()}, centres, surrounds)
-
-
-def _behind(d, sigmas_px: list[float]) -> Callable[[], list[np.ndarray]]:
-    """``start_dog_filters(d, sigmas_px, behind=True)``."""
-    centres, surrounds, blurs = _blurs_of(sigmas_px)
-    made = later(lambda: np.asarray(d() if callable(d) else d, dtype=np.float64))
-    blurred = {s: later(lambda s=s: _blur(made(), s)) for s in blurs}
-    # narrowest first: those the thread, which goes widest first, has not begun
-    return lambda: _dogs({s: blurred[s]() for s in reversed(blurs)}, centres, surrounds)
-
-
-def _blurs_of(sigmas_px: list[float]) -> tuple[list[float], set[float], list[float]]:
-    """(the centres, the surrounds, every blur widest first) of DoGs of ``sigmas_px``."""
-    centres = [as_positive(s, "sigma_c_px") for s in sigmas_px]
-    surrounds = {SURROUND_RATIO * s for s in centres}
-    return centres, surrounds, sorted({*centres, *surrounds}, reverse=True)
-
-
-def _dogs(done: dict[float, np.ndarray], centres, surrounds) -> list[np.ndarray]:
-    """The DoG of each centre from the blurs ``done`` (blur width -> G * d)."""
-    return [
-        _difference(done[s].copy() if s in surrounds else done[s], done[SURROUND_RATIO * s])
-        for s in centres
-    ]
+    if FILTER_THREADS <= 1 or len(sigmas) <= 1:
+        return lambda: [dog_filter(d, s) for s in sigmas]
+    futures = [_filter_pool().submit(dog_filter, d, s) for s in sigmas]
+    return lambda: [f.result() for f in futures]
 
 
 @cache

@@ -102,6 +102,21 @@ def test_ppd_scales_the_filter():
     assert kink(120, 1.77)["sbc_max"] / kink(60, 1.77)["sbc_max"] == pytest.approx(2.0, rel=0.01)
 
 
+@pytest.mark.parametrize("shape", [(64, 80), (7, 300), (1, 1)])
+def test_dog_filter_is_scipys_direct_blurs(shape):
+    """The FFT filtering sums what scipy's direct, zero-padded, truncated blurs sum: the
+    same kernels, no wrap-around (a surround wider than the image included)."""
+    from scipy.ndimage import gaussian_filter
+
+    d = np.random.default_rng(5).normal(size=shape)
+    for s in (0.3, 0.886, 1.77, 7.08, 30.0):
+        blurs = [gaussian_filter(d, w, mode="constant", cval=0.0, truncate=4.0) for w in (s, 3 * s)]
+        direct = (blurs[0] - blurs[1]) * sbc.DOG_GAIN
+        got = sbc.dog_filter(d, s)
+        assert got.shape == shape and got.flags.c_contiguous
+        assert np.abs(got - direct).max() <= 1e-14 * np.abs(d).max()
+
+
 def test_dog_frequency_response_peaks_at_one():
     n, s_c = 512, sbc.sigma_px(sbc.PRIMARY_ARCMIN)
     delta = np.zeros((n, n))
