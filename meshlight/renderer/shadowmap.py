@@ -14,13 +14,15 @@ a map's ``matrix`` takes eye-space points to the light's clip space.
   are fitted to the occluders too (``_near_far``).
 - The depth render (``depth_map``): the rasterizer itself, at size x size texel centres,
   every face drawn (no culling), GL_LESS, rendered only at the texels looked up
-  (``DepthMap``: ``raster.scan`` once, which a big map starts in a helper thread as it is
-  made, then ``raster.fragments_in`` at the texels, in bands of rows, one per thread: the
-  same triangle and depth there as a full render); each fragment's window z is offset as
-  glPolygonOffset(slope_bias, bias) offsets it, by slope_bias m + bias r, m = max(|dz/dx|,
-  |dz/dy|) its triangle's depth slope per texel (OpenGL allows this bound; Mesa uses it)
-  and r = 2^-24 (``scene.tables.DEPTH_UNIT``), clamped to [0, 1] and quantised to 24 bits,
-  as a GL_DEPTH_COMPONENT24 texture stores it; texels nothing covers hold 1.
+  (``DepthMap``: ``raster.scan`` once, which a big map of one view starts in a helper
+  thread as it is made (a cube's faces at their first lookup; a face nothing looks up is
+  never rendered), then ``raster.fragments_in`` at the texels, in bands of rows, one per
+  thread: the same triangle and depth there as a full render); each fragment's window z is
+  offset as glPolygonOffset(slope_bias, bias) offsets it, by slope_bias m + bias r, m =
+  max(|dz/dx|, |dz/dy|) its triangle's depth slope per texel (OpenGL allows this bound;
+  Mesa uses it) and r = 2^-24 (``scene.tables.DEPTH_UNIT``), clamped to [0, 1] and
+  quantised to 24 bits, as a GL_DEPTH_COMPONENT24 texture stores it; texels nothing covers
+  hold 1.
 - The lookup (``visibility``): the point's light-window texel (GL_NEAREST), a fragment lit
   where its depth r <= the texel's depth (GL_TEXTURE_COMPARE_FUNC GL_LEQUAL), with r clamped
   to [0, 1]; a point outside the map or behind the light is lit (GL_CLAMP_TO_BORDER with a
@@ -269,10 +271,13 @@ def depth_map(
     faces: np.ndarray,
     spec: ShadowMapSpec,
     renderer: Renderer | None = None,
+    ahead: bool = True,
 ) -> DepthMap:
     """The occluders' (eye-space vertices ``points`` (n, 3), ``faces`` (m, 3)) depth map
     seen by ``view``, offset by slope_bias m + bias r (rendered where it is looked up:
-    ``DepthMap.depth``); ``renderer`` None: the default one."""
+    ``DepthMap.depth``); ``renderer`` None: the default one. ``ahead``: a big map's scan
+    may start in a helper thread now (see ``DepthMap``), for a map sure to be looked up;
+    else it is made at the first lookup."""
     rd = default_renderer() if renderer is None else renderer
     clip = transform_rows(view.matrix, points.T, 4).T
     faces = np.asarray(faces, dtype=np.int64)
@@ -283,7 +288,7 @@ def depth_map(
         # every face (no culling); the spans' rows counted for bands of rows
         return scan(clip, faces, n, n, False, rd, count_rows=big and rd.tuning.threads > 1)
 
-    later = rd.later(scanned, big)
+    later = rd.later(scanned, big and ahead)
     return DepthMap(n, clip, faces, spec.bias, spec.slope_bias, rd, later)
 
 
@@ -295,11 +300,14 @@ def shadow_maps(
     renderer: Renderer | None = None,
 ) -> list[ShadowMap]:
     """Every light's maps of the occluders (eye-space vertices ``points`` (n, 3), ``faces``
-    (m, 3))."""
+    (m, 3)). A cube's six are rendered only once looked up (none ahead in a helper thread):
+    the points lit by a light above a scene fall on a few faces (the area light of
+    ``meshlight sample scene/shadows`` with maps: 51 of its 102 maps looked up nowhere)."""
     out = []
     for li in lights:
         views = light_matrices(li, points)
-        maps = tuple(depth_map(v, points, faces, spec, renderer) for v in views)
+        ahead = len(views) == 1
+        maps = tuple(depth_map(v, points, faces, spec, renderer, ahead) for v in views)
         position = None if len(views) == 1 else li.position[:3] / li.position[3]
         out.append(ShadowMap(views, maps, position))
     return out
@@ -405,8 +413,22 @@ def visibility(maps: list[ShadowMap], points: np.ndarray, pcf: int = 1) -> np.nd
         if sm.position is None:
             out[:, i] = _compare(sm.views[0], sm.maps[0], points, pcf)
             continue
-        face = np.argmax((points - sm.position) @ CUBE_AXES.T, axis=1)
+        face = cube_faces(points - sm.position)
         for j, view in enumerate(sm.views):
             sel = np.flatnonzero(face == j)
-            out[sel, i] = _compare(view, sm.maps[j], points[sel], pcf)
+            if len(sel):  # (a face nothing looks up is never rendered)
+                out[sel, i] = _compare(view, sm.maps[j], points[sel], pcf)
     return out
+
+
+def cube_faces(d: np.ndarray) -> np.ndarray:
+    """(k,) intp: the cube face (a row of ``CUBE_AXES``) of each of directions d (k, 3): the
+    first of the six largest d . axis, as np.argmax of d @ CUBE_AXES.T, which are exactly
+    +-d_i: the first axis of the largest |d_i|, its face + for d_i >= 0, else - (a matrix
+    product and an argmax along rows of six took 40 % of an area light's lookups)."""
+    a = np.abs(d)
+    x, y, z = a.T
+    axis = np.where(y > x, 1, 0)
+    axis = np.where(z > np.maximum(x, y), 2, axis)
+    negative = np.take_along_axis(d, axis[:, None], axis=1)[:, 0] < 0.0
+    return 2 * axis + negative

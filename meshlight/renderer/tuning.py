@@ -84,7 +84,8 @@ class Tuning:
       memory save them their page faults); raise it to trade the memory back for speed.
     - ``threaded_map_texels``: shadow maps of at least this many texels (size^2) use the
       threads: the depth render's scan (``raster.scan``, which does not depend on the
-      texels looked up) starts in a helper thread as the map is made, while the caller
+      texels looked up) starts in a helper thread as the map is made (a directional
+      light's or a spot's; a cube's faces only once looked up), while the caller
       shades on, and the looked-up texels are resolved in one band of map rows per thread
       (``shadowmap.DepthMap.depth``).
     - ``threaded_lookups``: shadow lookups of at least this many points use the threads:

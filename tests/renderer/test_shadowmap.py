@@ -247,5 +247,6 @@ def test_pixels_facing_away_from_the_lights_are_not_looked_up_and_keep_their_col
     fast = render_world(sc, world).rgb
     monkeypatch.setattr(inputs, "facing_away", lambda normals, lights: None)
     assert np.array_equal(fast, render_world(sc, world).rgb)
-    # the sphere's far side, and under two-sided lighting the floor's back too
-    assert skipped[0] > (PX * PX // 2 if two_side else 100)
+    # the sphere's far side, and under two-sided lighting the floor's back too (the last
+    # test: the whole frame's, after its estimate on a sample)
+    assert skipped[-1] > (PX * PX // 2 if two_side else 100)

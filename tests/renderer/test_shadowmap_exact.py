@@ -8,15 +8,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from meshlight.renderer import shadowmap
 from meshlight.renderer.context import Renderer
 from meshlight.renderer.lights import eye_space_lights
 from meshlight.renderer.pixelsets import PixelSet
 from meshlight.renderer.raster import rasterize, rasterize_at
 from meshlight.renderer.shadowmap import (
+    CUBE_AXES,
     DEPTH_LEVELS,
     DepthMap,
     ShadowMap,
     bounds,
+    cube_faces,
     shadow_maps,
     visibility,
 )
@@ -171,3 +174,27 @@ def test_bounds_are_numpys_minima_and_maxima_along_the_rows():
     for p in (rng.normal(size=(1000, 3)), MESH.vertices, rng.normal(size=(1, 3))):
         lo, hi = bounds(p)
         assert np.array_equal(lo, p.min(axis=0)) and np.array_equal(hi, p.max(axis=0))
+
+
+def test_cube_faces_are_numpys_argmax_of_the_axes_products():
+    rng = np.random.default_rng(13)
+    d = rng.normal(size=(5000, 3))
+    d[:500] = np.round(d[:500])  # ties between axes and zeros
+    d[500:600] = 0.0
+    d[600:700] = -0.0
+    d[700:800, 0] = -d[700:800, 2]
+    assert np.array_equal(cube_faces(d), np.argmax(d @ CUBE_AXES.T, axis=1))
+
+
+def test_a_cube_face_nothing_looks_up_is_never_rendered(monkeypatch):
+    sc = Scene.from_dict({"lights": [POINT], "shadow_map": {"size": 64}})
+    lights = eye_space_lights(sc.lights, np.eye(4))
+    scans = []
+    scan = shadowmap.scan
+    monkeypatch.setattr(shadowmap, "scan", lambda *a, **k: scans.append(1) or scan(*a, **k))
+    # a threaded renderer, whose big maps of one view are scanned ahead
+    rd = Renderer(Tuning(threads=2, threaded_map_texels=1))
+    (sm,) = shadow_maps(MESH.vertices, MESH.faces, lights, sc.shadow_map, rd)
+    below = np.array(POINT["position"][:3]) - [0.0, 2.0, 0.0] + [[0.1, 0.0, 0.0], [0.0, 0.0, 0.1]]
+    vis = visibility([sm], below)
+    assert vis.shape == (2, 1) and len(scans) == 1  # the -y face alone

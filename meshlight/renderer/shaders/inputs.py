@@ -383,12 +383,15 @@ class ShadingInputs:
         (``lighting._light_block``: n . l clamped and the specular f_i are 0, and the
         visibility only multiplies them). Only when at least ``MIN_SKIPPED`` of the pixels
         face away: the gather of the others' points and the scatter of their visibility
-        cost about what fewer lookups save below that."""
+        cost about what fewer lookups save below that. The share is first estimated on
+        every ``FACING_SAMPLE``-th pixel, so that a frame that looks every pixel up does
+        not pay for the whole test (the choice only changes the speed)."""
         if self.shadow is None:
             return None
-        away = facing_away(normals, self.lights)
-        if away is None or np.count_nonzero(away) < MIN_SKIPPED * len(away):
+        sample = facing_away(normals[:, ::FACING_SAMPLE], self.lights)
+        if sample is None or np.count_nonzero(sample) < MIN_SKIPPED * len(sample):
             return self.pixel_visibility
+        away = facing_away(normals, self.lights)
         look = np.flatnonzero(~away)
         out = np.ones((len(away), len(self.lights)))
         if len(look):
@@ -450,6 +453,11 @@ MIN_SKIPPED = 0.05
 """The share of pixels facing away from every light from which ``lit_pixel_visibility``
 leaves them out of the lookups: at 2% the gather and scatter about cancel what the fewer
 lookups save, at 93% a map 2048 frame takes 0.69x the CPU (``benchmarks/shadows.py --skip``)."""
+
+FACING_SAMPLE = 16
+"""``lit_pixel_visibility`` estimates the share of pixels facing away on every this-th one:
+the whole test took 0.85 ms of a map 2048 frame that then looked every pixel up (2 % face
+away), the estimate 0.06 ms."""
 
 FACING_MARGIN = 1e-3
 """n . l below -FACING_MARGIN (unit vectors) is facing away from a light for sure: far past
