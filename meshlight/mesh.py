@@ -29,7 +29,30 @@ import numpy as np
 from .errors import MeshlightError
 from .shapes import Ellipsoid, Sphere, Torus
 
-__all__ = ["Ellipsoid", "Mesh", "Sphere", "Torus", "as_array", "as_mesh", "is_mesh"]
+__all__ = ["Ellipsoid", "Mesh", "Sphere", "Torus", "as_array", "as_mesh", "frozen", "is_mesh"]
+
+
+def frozen(a: np.ndarray) -> bool:
+    """Whether ``a`` is read-only and so is every array it views, down to the one owning
+    the memory: its values then change only if someone makes that owner writeable again
+    (NumPy lets no view of a read-only base become writeable). Memory of another kind of
+    object (a buffer, a memory map) does not count as frozen."""
+    while a is not None:
+        if not isinstance(a, np.ndarray) or a.flags.writeable:
+            return False
+        a = a.base
+    return True
+
+
+def _frozen_array(a: np.ndarray | None) -> np.ndarray | None:
+    """``a`` made read-only (``frozen``): in place if it owns its memory, else a copy (a
+    view of memory others may write)."""
+    if a is None or frozen(a):
+        return a
+    if a.base is not None:
+        a = a.copy()
+    a.flags.writeable = False
+    return a
 
 
 def as_array(value, integer: bool, what: str) -> np.ndarray:
@@ -110,6 +133,48 @@ class Mesh:
                 object.__setattr__(self, "normal_faces", NF)
         if self.colors is not None:
             object.__setattr__(self, "colors", _vertex_colors(self.colors, len(V), self.name))
+        self._remember_checked()
+
+    def _remember_checked(self) -> None:
+        """Note that the arrays ``check`` reads passed (just now), if they are ``frozen``:
+        kept on the instance (beside the fields: its ``__dict__`` written directly, as
+        ``functools.cached_property`` does on a frozen dataclass), with the arrays
+        themselves, so another array put in their place is checked again."""
+        arrays = (self.vertices, self.faces, self.normals)
+        if all(a is None or frozen(a) for a in arrays):
+            self.__dict__["_checked"] = arrays
+
+    def check(self) -> None:
+        """Raise a MeshlightError naming the mesh unless its positions and normals are
+        finite and its faces index its vertices: what construction checks, again, for a
+        renderer (a caller may have changed the arrays since, every frame may be the first
+        after that). Free for ``frozen`` arrays that passed before (a prepared mesh's,
+        ``Mesh.frozen``): at a million faces the three passes took 3.3 ms a frame."""
+        known = self.__dict__.get("_checked")
+        arrays = (self.vertices, self.faces, self.normals)
+        if known is not None and all(a is b for a, b in zip(arrays, known, strict=True)):
+            if all(a is None or frozen(a) for a in arrays):
+                return
+        for what, a in (("vertex positions", self.vertices), ("normals", self.normals)):
+            if a is not None and not np.isfinite(a).all():
+                raise MeshlightError(f"{self.name}: {what} contain NaN or infinite values")
+        # (one pass: negative indices are huge as unsigned)
+        F = np.asarray(self.faces, dtype=np.int64)
+        if F.size and F.view(np.uint64).max() >= len(self.vertices):
+            raise MeshlightError(
+                f"{self.name}: face indices must lie in [0, {len(self.vertices) - 1}]"
+            )
+        self._remember_checked()
+
+    def frozen(self) -> Mesh:
+        """This mesh with read-only arrays (``frozen``: its own made read-only in place,
+        views of other memory copied first), so that renders ``check`` it once, not every
+        frame. To change one, make a new Mesh of a copy."""
+        names = ("vertices", "faces", "normals", "normal_faces", "colors")
+        arrays = {k: _frozen_array(getattr(self, k)) for k in names}
+        if all(a is getattr(self, k) for k, a in arrays.items()) and "_checked" in self.__dict__:
+            return self
+        return replace(self, **arrays)
 
     @property
     def n_vertices(self) -> int:

@@ -5,6 +5,7 @@ import pytest
 
 from meshlight.errors import MeshlightError
 from meshlight.mesh import Mesh, Sphere
+from meshlight.mesh import frozen as is_frozen
 
 V = np.eye(3)
 
@@ -88,3 +89,56 @@ def test_vertex_colours_are_checked_and_get_alpha_one():
                        ([[np.nan, 0, 0]] * 3, r"\[0, 1\]")):  # fmt: skip
         with pytest.raises(MeshlightError, match=words):
             Mesh(V, F, colors=bad)
+
+
+def _square(**fields) -> Mesh:
+    V = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    F = np.array([[0, 1, 2], [2, 1, 3]])
+    return Mesh(V, F, normals=np.tile([0.0, 0.0, 1.0], (4, 1)), **fields)
+
+
+def test_a_frozen_mesh_is_read_only_and_checked_once():
+    mesh = _square()
+    views = Mesh(mesh.vertices, np.concatenate([mesh.faces] * 2)[:2], mesh.normals)
+    frozen = views.frozen()
+    assert (
+        all(is_frozen(a) for a in (frozen.vertices, frozen.faces, frozen.normals))
+        and frozen.frozen() is frozen
+    )
+    assert np.array_equal(frozen.faces, mesh.faces) and frozen.faces.base is None  # a copy
+    with pytest.raises(ValueError, match="read-only"):
+        frozen.vertices[0, 0] = np.nan
+    # remembered: the check reads nothing (an array changed behind its flag is not seen)
+    frozen.vertices.flags.writeable = True
+    frozen.vertices[0, 0] = np.nan
+    frozen.vertices.flags.writeable = False
+    frozen.check()
+    # but an array made writeable (and changed), or another one put in its place, is
+    frozen.vertices.flags.writeable = True
+    with pytest.raises(MeshlightError, match="mesh: vertex positions contain NaN"):
+        frozen.check()
+    other = _square().frozen()
+    object.__setattr__(other, "faces", np.array([[0, 1, 2], [2, 1, 4]]))
+    with pytest.raises(MeshlightError, match=r"face indices must lie in \[0, 3\]"):
+        other.check()
+
+
+def test_a_writeable_mesh_is_checked_every_time():
+    mesh = _square()
+    mesh.check()
+    mesh.normals[1, 2] = np.inf
+    with pytest.raises(MeshlightError, match="normals contain NaN or infinite"):
+        mesh.check()
+    mesh.normals[1, 2] = 1.0
+    mesh.faces[0, 0] = -1
+    with pytest.raises(MeshlightError, match="face indices"):
+        mesh.check()
+
+
+def test_frozen_needs_every_base_read_only():
+    a = np.zeros((4, 3))
+    view = a[1:]
+    view.flags.writeable = False
+    assert not is_frozen(view)  # a is writeable: view's values can change
+    a.flags.writeable = False
+    assert is_frozen(view) and is_frozen(a)

@@ -48,9 +48,7 @@ def _check_mesh(mesh: Mesh) -> None:
         raise MeshlightError(
             f"{mesh.name}: the mesh has no normals; compute them first (prepare_mesh does)"
         )
-    for what, a in (("vertex positions", mesh.vertices), ("normals", mesh.normals)):
-        if not np.isfinite(a).all():
-            raise MeshlightError(f"{mesh.name}: {what} contain NaN or infinite values")
+    mesh.check()  # (free for a prepared mesh's frozen arrays, once checked)
 
 
 def render_mesh(
@@ -107,6 +105,7 @@ def render_mesh(
         H * s,
         cull_backfaces=scene.render.cull_backfaces and not two_side,
         renderer=rd,
+        faces_checked=True,  # (mesh.check)
     )
     rd.trim(W * s * H * s)  # (a big frame: the scan's freed temporaries go back to the OS)
     t1 = time.perf_counter()

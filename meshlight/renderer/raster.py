@@ -191,7 +191,9 @@ def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = No
 
     With a ``guard`` band half width G (NDC units, ``clip.guard_band``): None (nothing
     computed past it) as soon as a vertex lies outside the near and far planes or the guard
-    band (|z| <= w, |x|, |y| <= G w all hold where nothing needs clipping).
+    band (|z| <= w, |x|, |y| <= G w all hold where nothing needs clipping), or is not
+    finite (G w < inf and those comparisons, false for NaN, hold only for finite x, y, z, w:
+    the caller's test of every coordinate then only on that path).
 
     A block of ``_WINDOW_BLOCK`` vertices at a time: its rows stay in the cache through
     every step (0.75x the time of whole rows at 655 k vertices; the test of the planes on
@@ -209,7 +211,8 @@ def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = No
         if guard is not None:  # (tested before 1 / w, which may not exist outside)
             gw = np.multiply(w, guard, out=scratch[1, : b.stop - s0])
             if not (
-                (np.abs(zc, out=t) <= w).all()
+                gw.max() < np.inf
+                and (np.abs(zc, out=t) <= w).all()
                 and (np.abs(x, out=t) <= gw).all()
                 and (np.abs(y, out=t) <= gw).all()
             ):
@@ -239,8 +242,9 @@ def _corners(
     clip: np.ndarray, faces: np.ndarray, width: int, height: int, empty=np.empty
 ) -> _Corners:
     """Reject triangles outside the view volume, clip those crossing the near plane or the
-    guard band, and snap all corners to fixed point. clip: (n, 4); empty: where the window
-    coordinates of an unclipped frame come from (e.g. ``Renderer.empty``)."""
+    guard band, and snap all corners to fixed point; a MeshlightError if a clip coordinate
+    is not finite. clip: (n, 4); empty: where the window coordinates of an unclipped frame
+    come from (e.g. ``Renderer.empty``)."""
     g = guard_band(width, height)
     n = len(clip)
     rows = np.ascontiguousarray(clip.T)  # (4, n): x, y, z, w rows
@@ -252,6 +256,8 @@ def _corners(
         # nothing to cut; triangles off the sides are dropped by their empty pixel boxes
         XY, Z, IW = window
         return _Corners(XY, Z, IW, FT, None, no_rows, np.zeros((0, 3, 3)), np.zeros((0, 3)))
+    if not np.isfinite(clip).all():
+        raise MeshlightError("vertex positions contain NaN or infinite values")
     oc = outcodes(clip, g)
     ok = (oc & NEEDS_CLIP) == 0
     # vertices that need clipping get harmless window coordinates; only cut triangles use them
@@ -294,17 +300,20 @@ def rasterize(
     height: int,
     cull_backfaces: bool = True,
     renderer: Renderer | None = None,
+    *,
+    faces_checked: bool = False,
 ) -> Fragments:
     """Rasterize triangles given by clip coordinates (n, 4) float64 and faces (m, 3) int64.
 
     width, height: the image size in pixels (rasterize at the supersampled size to
     supersample). Back faces (clockwise in GL's window) are skipped when cull_backfaces.
     renderer: whose memory and tuning to use (None: ``default_renderer()``); the
-    fragments keep it. Returns the ``Fragments`` of the nearest (GL_LESS) triangle at every
-    pixel centre.
+    fragments keep it. faces_checked: the caller vouches that the faces index the rows of
+    clip (a mesh's, ``Mesh.check``): not checked again. Returns the ``Fragments`` of the
+    nearest (GL_LESS) triangle at every pixel centre.
     """
     rd = default_renderer() if renderer is None else renderer
-    faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd)
+    faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd, faces_checked)
     # kept triangles of all ranges, ascending in face order (their index is the GL_LESS rank)
     tri, A, back = (_joined_ranges([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
     # the candidates of all ranges, written once into their final arrays: first the small
@@ -358,9 +367,12 @@ def _drained(items: list):
         yield items.pop()
 
 
-def _scanned(clip, faces, width: int, height: int, cull_backfaces: bool, rd: Renderer):
+def _scanned(
+    clip, faces, width: int, height: int, cull_backfaces: bool, rd: Renderer, faces_checked=False
+):
     """Check the arguments of ``rasterize`` and scan them: (faces (m, 3) int64, W, H, the
-    ``_Corners``, one ``_RangeScan`` per range of triangles)."""
+    ``_Corners``, one ``_RangeScan`` per range of triangles). faces_checked: as
+    ``rasterize``'s. (That the clip coordinates are finite ``_corners`` finds out.)"""
     clip = np.asarray(clip, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     W, H = int(width), int(height)
@@ -371,10 +383,8 @@ def _scanned(clip, faces, width: int, height: int, cull_backfaces: bool, rd: Ren
         )
     if clip.ndim != 2 or clip.shape[1] != 4:
         raise MeshlightError(f"clip coordinates must have shape (n, 4), got {clip.shape}")
-    if not np.isfinite(clip).all():
-        raise MeshlightError("vertex positions contain NaN or infinite values")
     # (one pass: negative indices are huge as unsigned)
-    if faces.size and faces.view(np.uint64).max() >= len(clip):
+    if not faces_checked and faces.size and faces.view(np.uint64).max() >= len(clip):
         raise MeshlightError(f"face indices must lie in [0, {len(clip) - 1}]")
 
     cs = _corners(clip, faces, W, H, rd.empty)

@@ -211,7 +211,7 @@ class World:
         C = None  # vertex colours when every object has them
         if all(m.colors is not None for m in meshes):
             C = np.concatenate([m.colors for m in meshes])
-        mesh = Mesh(V, F, N, NF, name="world", colors=C)
+        mesh = Mesh(V, F, N, NF, name="world", colors=C).frozen()  # (its own arrays)
         objects = np.arange(len(meshes))
         return MergedWorld(
             mesh,

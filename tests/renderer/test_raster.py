@@ -337,9 +337,12 @@ def test_degenerate_triangles_draw_nothing_and_make_no_nan():
     assert np.isfinite(frags.bary).all() and np.isfinite(frags.depth).all()
 
 
-def test_nan_positions_are_an_error():
+@pytest.mark.parametrize(
+    "at, value", [((1, 0), np.nan), ((1, 3), np.inf), ((2, 1), -np.inf), ((0, 3), np.nan)]
+)
+def test_nan_positions_are_an_error(at, value):
     clip = window_clip([(1, 1), (5, 1), (1, 5)], 8, 8)
-    clip[1, 0] = np.nan
+    clip[at] = value  # (w = inf passes the guard band's tests: w itself is tested)
     with pytest.raises(MeshlightError, match="NaN"):
         rasterize(clip, np.array([[0, 1, 2]]), 8, 8)
 
