@@ -73,10 +73,15 @@ def perspective(fovy_deg: float, aspect: float, near: float, far: float) -> np.n
     return m
 
 
-def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = False, out=None):
+def transform_rows(
+    m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool = False, out=None, finite=False
+):
     """The first ``rows`` rows of m (4, 4) applied to points given as rows xyz (3, n):
     (rows, n) float64, into ``out`` (rows, n) if given. rotate_only: directions (the upper
-    3 x 3 only). Written out per row rather than as a matrix product, so it never waits on
+    3 x 3 only). finite: the caller vouches the points are finite, so the products by the
+    zero entries of m are left out (``_terms``: the same bits; an axis-aligned view, as the
+    default scene's, has 6 terms instead of 12: 655 k points 3.3-4.0 ms instead of
+    6.9-7.2). Written out per row rather than as a matrix product, so it never waits on
     BLAS threads (which stall badly when the machine is busy); strided rows (``points.T``)
     are read as they are, without a copy, a block of ``_BLOCK`` points at a time (all rows
     of a block while it is in the cache: 2.5x faster than row by row over a million
@@ -88,11 +93,14 @@ def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool 
     n = xyz.shape[1]
     out = np.empty((rows, n)) if out is None else out
     wide = n <= _BROADCAST
+    used = _terms(m, rows, rotate_only, finite)
     tmp = np.empty((rows, n) if wide else min(n, _BLOCK))
     # strided rows feeding several output rows: the block's coordinates copied into
-    # contiguous rows first (each is read 3 times or more: 0.8x the time at 164 k-655 k points)
+    # contiguous rows first when one is read 3 times or more (0.8x the time at 164 k-655 k
+    # points; read at most twice, 0.9x the time uncopied: the 6 terms of the default view)
     packed = None
-    if not wide and rows > 1 and xyz.dtype == np.float64 and xyz.strides[1] != xyz.itemsize:
+    reads = max(sum(j in terms for terms in used) for j in range(3))
+    if not wide and reads >= 3 and xyz.dtype == np.float64 and xyz.strides[1] != xyz.itemsize:
         packed = np.empty((3, min(n, _BLOCK)))
     for s0 in range(0, n, _BLOCK):
         block = slice(s0, min(s0 + _BLOCK, n))
@@ -108,15 +116,32 @@ def transform_rows(m: np.ndarray, xyz: np.ndarray, rows: int, rotate_only: bool 
             if not rotate_only:
                 out += m[:rows, 3:4]
             break
-        for i in range(rows):
+        for i, terms in enumerate(used):
             o = out[i, block]
-            np.multiply(x[0], m[i, 0], out=o)
-            for j in (1, 2):
+            if terms:
+                np.multiply(x[terms[0]], m[i, terms[0]], out=o)
+            else:
+                o.fill(0.0)  # (the translation's sum below: a zero sum is +0 there too)
+            for j in terms[1:]:
                 np.multiply(x[j], m[i, j], out=t)
                 o += t
             if not rotate_only:
                 o += m[i, 3]
     return out
+
+
+def _terms(m: np.ndarray, rows: int, rotate_only: bool, finite: bool) -> list[tuple[int, ...]]:
+    """For each of the first ``rows`` rows of m, the columns 0 .. 2 whose products
+    ``transform_rows`` takes: all, unless the points are ``finite`` and the row adds a
+    translation that is not -0; then those of nonzero entries. The same bits: x 0 is a
+    zero for finite x, and adding a zero to a sum changes nothing but the sign of a zero
+    sum, which the last term decides (-0 + +0 = +0; a nonzero one is the sum)."""
+    keep = [(0, 1, 2)] * rows
+    if finite and not rotate_only:
+        for i in range(rows):
+            if not (m[i, 3] == 0.0 and np.signbit(m[i, 3])):
+                keep[i] = tuple(j for j in range(3) if m[i, j] != 0.0)
+    return keep
 
 
 _BLOCK = 1 << 14  # points per block of transform_rows (its 7 rows of them fit in L2)

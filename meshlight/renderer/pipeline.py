@@ -99,7 +99,9 @@ def render_mesh(
     xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
     frags = rasterize(  # (the clip coordinates are the rasterizer's only: freed with it;
         # pooled: fresh pages of a frame's vertices are faulted in again in many frames)
-        transform_rows(cam.projection @ cam.view, xyz, 4, out=rd.empty((4, xyz.shape[1]))).T,
+        transform_rows(  # (finite: mesh.check)
+            cam.projection @ cam.view, xyz, 4, out=rd.empty((4, xyz.shape[1])), finite=True
+        ).T,
         mesh.faces,
         W * s,
         H * s,

@@ -1,0 +1,54 @@
+"""transform_rows: the per-row products give a matrix product's values, and leaving out the
+zero entries' products (finite points) gives the same bits, signs of zero included."""
+
+import numpy as np
+import pytest
+
+from meshlight.camera import CameraMatrices, transform_rows
+from meshlight.scene import Scene
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a).view(np.uint64)
+
+
+def _points(n: int) -> np.ndarray:
+    rng = np.random.default_rng(7)
+    p = rng.normal(size=(3, n))
+    p[:, ::5] = 0.0  # zeros of both signs, whose sums' signs the terms decide
+    p[:, 1::5] = -0.0
+    p[0, 2::7] = -0.0
+    return p
+
+
+@pytest.mark.parametrize("n", [40, 5000, 40000])  # broadcast, one block, several blocks
+def test_leaving_out_zero_terms_gives_the_same_bits(n):
+    rng = np.random.default_rng(n)
+    p = _points(n)
+    cam = CameraMatrices.from_camera(Scene.from_dict({}).camera, 64, 48)
+    sparse = rng.normal(size=(4, 4))
+    sparse[rng.random((4, 4)) < 0.5] = 0.0
+    sparse[1, :3] = -0.0  # a row of zeros: its translation alone
+    sparse[2, 3] = -0.0  # a -0 translation: every term kept
+    sparse[3, 1] = -0.0
+    for m in (cam.projection @ cam.view, sparse, rng.normal(size=(4, 4))):
+        for rows in (3, 4):
+            full = transform_rows(m, p, rows)
+            assert np.allclose(full, (m[:rows, :3] @ p) + m[:rows, 3:4], rtol=1e-12, atol=1e-12)
+            for points in (p, np.ascontiguousarray(p.T).T):  # contiguous and strided rows
+                fast = transform_rows(m, points, rows, finite=True)
+                assert np.array_equal(_bits(fast), _bits(full))
+
+
+def test_a_negative_zero_translation_keeps_every_term():
+    # x = -0 times 1, plus y times +0 (+0), plus the translation -0: +0; without the
+    # y term the sum would be -0 + -0 = -0
+    m = np.zeros((4, 4))
+    m[0, 0] = 1.0
+    m[0, 3] = -0.0
+    p = np.zeros((3, 1000))
+    p[0] = -0.0
+    p[1] = 1.0
+    full = transform_rows(m, p, 1)
+    assert not np.signbit(full).any()
+    assert np.array_equal(_bits(transform_rows(m, p, 1, finite=True)), _bits(full))
