@@ -764,27 +764,35 @@ def _small_boxes(order, bounds, XY, bmin, W, rd: Renderer) -> list[_BoxHits]:
     exactly. Returns one ``_BoxHits`` per group."""
     s = len(order)
     b0 = bmin.take(order, axis=0)  # (s, 2)
-    rel = XY.take(order, axis=1, out=rd.empty((3, s, 2)), mode="clip")
-    rel -= b0 * ONE + HALF
-    # x and y rows (2, 3, s), then the edges: edge k runs from corner k + 1 (S) to k + 2
-    planar = rd.empty((3, 2, 3, s), np.float32)
-    np.copyto(planar[0], rel.transpose(2, 0, 1))
-    S, D = planar[1], planar[2]
-    planar[0].take([1, 2, 0], axis=1, out=S, mode="clip")
-    planar[0].take([2, 0, 1], axis=1, out=D, mode="clip")
-    D -= S
-    (Xa, Ya), (dx, dy) = S, D
-    # the edge functions at the first centre and the top-left bias; E_k at centre (i, j) of
-    # the box (row i, column j) is base + i step_i + j step_j, compared with 0 as
-    # base + i step_i >= -j step_j (exact: small integers), so a group's tests are one
-    # comparison of a (rows, 1, t) by a (1, columns, t) array per edge
-    base = dx * Ya
-    base -= dy * Xa
-    base -= ~((dy > 0) | ((dy == 0) & (dx < 0)))
-    D *= -ONE  # step_i, -step_j
     start = b0[:, 1] * W
     start += b0[:, 0]
     start = start.astype(np.int64)
+    b0 *= ONE
+    b0 += HALF
+    rel = XY.take(order, axis=1, out=rd.empty((3, s, 2)), mode="clip")
+    rel -= b0
+    # x and y rows P (2, 3, s), then edge k, from corner a = k + 1 to b = k + 2: its vector
+    # D = P_b - P_a and its function at the first centre, the cross product
+    # base = x_b y_a - y_b x_a (= dx y_a - dy x_a: each product below 2^24, exact)
+    P, D, tmp = rd.empty((3, 2, 3, s), np.float32)
+    np.copyto(P, rel.transpose(2, 0, 1))
+    base = rd.empty((3, s), np.float32)
+    for k in range(3):
+        a, b = (k + 1) % 3, (k + 2) % 3
+        np.subtract(P[:, b], P[:, a], out=D[:, k])
+        np.multiply(P[0, b], P[1, a], out=base[k])
+        base[k] -= np.multiply(P[1, b], P[0, a], out=tmp[0, k])
+    dx, dy = D
+    # the top-left bias: a top or left edge has dy > 0, or dy = 0 and dx < 0, that is
+    # 2^12 dy - dx > 0 (|dx|, |dy| < 2^11: the triangle is less than _SMALL pixels across;
+    # exact); any other edge's centres on it are outside (3 calls instead of 7)
+    key = np.multiply(dy, 4096.0, out=tmp[1])
+    key -= dx
+    base -= key <= 0.0
+    # E_k at centre (i, j) of the box (row i, column j) is base + i step_i + j step_j,
+    # compared with 0 as base + i step_i >= -j step_j (exact: small integers), so a group's
+    # tests are one comparison of a (rows, 1, t) by a (1, columns, t) array per edge
+    D *= -ONE  # step_i, -step_j
     out = []
     for g, (s0, s1) in enumerate(zip([0, *bounds[:-1]], bounds, strict=True)):
         if s0 == s1:
