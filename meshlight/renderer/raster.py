@@ -683,8 +683,11 @@ def _raster_range(
     tri = (A > 0 if cull_backfaces else A != 0).nonzero()[0]
     XY = XY.take(tri, axis=1, out=rd.empty((3, len(tri), 2)), mode="clip")
     A = A.take(tri)
-    back = A < 0
-    if back.any():  # make every kept triangle counter-clockwise: swap corners 1 and 2
+    if cull_backfaces:  # (every kept one has A > 0)
+        back = np.zeros(len(tri), dtype=bool)
+    else:
+        back = A < 0
+    if not cull_backfaces and back.any():  # every kept triangle counter-clockwise: swap 1, 2
         Z = XY.view(np.complex128)[..., 0]  # (x, y pairs as one: 1-D masks are fast)
         _swap_where(Z[1], Z[2], back)
         A = np.abs(A)
@@ -693,8 +696,7 @@ def _raster_range(
     bmin, bmax = rd.empty((2, len(tri), 2))
     np.minimum(np.minimum(XY[0], XY[1], out=bmin), XY[2], out=bmin)
     np.maximum(np.maximum(XY[0], XY[1], out=bmax), XY[2], out=bmax)
-    small = np.subtract(bmax, bmin) < _SMALL * ONE
-    small = small[:, 0] & small[:, 1]
+    small = _both(np.subtract(bmax, bmin) < _SMALL * ONE)
     inv = 1.0 / ONE
     bmin -= HALF
     bmin *= inv
@@ -705,10 +707,15 @@ def _raster_range(
     np.floor(bmax, out=bmax)
     for i, end in enumerate((W - 1, H - 1)):  # (a last axis of 2 broadcasts slowly)
         np.minimum(bmax[:, i], end, out=bmax[:, i])
-    ok = bmin <= bmax  # else no pixel centre in the box: nothing to scan
-    ok = ok[:, 0] & ok[:, 1]
+    ok = _both(bmin <= bmax)  # else no pixel centre in the box: nothing to scan
     boxes, spans = _scan(XY, bmin, bmax, small, ok, W, H, rd)
     return _RangeScan(tri + lo, A, back, boxes, spans)
+
+
+def _both(pairs: np.ndarray) -> np.ndarray:
+    """(k,) bool: both of each row of pairs (k, 2) bool (C-contiguous), the pair read as one
+    16-bit word (one contiguous pass, not an and of two strided columns)."""
+    return pairs.view(np.uint16)[:, 0] == 0x0101
 
 
 def _edges(X: np.ndarray, Y: np.ndarray, out=None):
