@@ -9,7 +9,9 @@ Frames: Phong shading, the sphere (radius 0.5, 20 k faces) resting 0.2 above a 4
 ``render_mesh`` call (the map is rendered in each shadowed frame, as a moving light or
 object needs). Rows: unshadowed, the map at 2048 (the target), 1024 and 512, and shadow rays
 ("ray": Embree from every visible sample). Calls are interleaved (none, map, ..., none,
-map, ...) after a warm-up; medians and minima of --repeats calls, and the ratios to the
+map, ...) after --warmup rounds (the first rounds of a process page-fault 1-2 k pages a
+frame, 5-7 ms of each frame of either kind, until glibc's mmap threshold has risen to the
+frames' arrays: about 7 rounds); medians and minima of --repeats calls, and the ratios to the
 unshadowed frame: the median of the per-round ratios and the ratio of the minima. The
 "shadow" column is the shadow set-up stage alone (the light matrices, or the ray scene): the
 map itself is rendered on demand at the texels the camera's samples look up, so its cost and
@@ -34,7 +36,7 @@ tuning, min(4, cores)); --threads 1 shows the frames without the shadows' helper
 (``Tuning.threaded_map_texels``, ``threaded_lookups``). --one-thread-row: one more row in
 the same rounds, the map 2048 frame by a one-thread renderer (what the threads gain).
 
-Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--strict] [--stages]
+Run: .venv/bin/python benchmarks/shadows.py [--repeats 7] [--warmup 8] [--strict] [--stages]
 [--target-only] [--skip] [--threads N] [--one-thread-row] (--strict: exit status 1 if the
 target is missed; --target-only: the unshadowed and map 2048 rows only).
 """
@@ -110,7 +112,7 @@ def stage_table():
     ]
 
 
-def stages(mesh: Mesh, frames: int, rd: Renderer) -> None:
+def stages(mesh: Mesh, frames: int, rd: Renderer, warmup: int = 1) -> None:
     """Print the time per frame of each of ``stage_table``'s stages and of the whole frame
     (median and minimum of ``frames`` map 2048 frames by ``rd``), by timers around the
     functions (a stage run in a helper thread is timed there, alongside the others)."""
@@ -143,7 +145,8 @@ def stages(mesh: Mesh, frames: int, rd: Renderer) -> None:
     frame = []
     try:
         sc = scene("map", 2048)
-        render_mesh(sc, mesh, renderer=rd)  # warm-up
+        for _ in range(warmup):
+            render_mesh(sc, mesh, renderer=rd)
         for _ in range(frames):
             for v in spent.values():
                 v.append(0.0)
@@ -199,6 +202,7 @@ def skip_study(mesh: Mesh, frames: int, rd: Renderer) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--warmup", type=int, default=8, help="rounds before the timed ones")
     ap.add_argument("--strict", action="store_true", help="exit 1 if the target is missed")
     ap.add_argument("--stages", action="store_true", help="time the map frame's stages")
     ap.add_argument("--target-only", action="store_true", help="only none and map 2048")
@@ -210,7 +214,7 @@ def main(argv=None) -> int:
     rd = Renderer() if args.threads is None else Renderer(Tuning(threads=args.threads))
     print(f"Tuning.threads = {rd.tuning.threads}")
     if args.stages:
-        stages(mesh, args.repeats, rd)
+        stages(mesh, args.repeats, rd, args.warmup)
         return 0
     if args.skip:
         skip_study(mesh, args.repeats, rd)
@@ -233,8 +237,11 @@ def main(argv=None) -> int:
         img = render_mesh(sc, mesh, renderer=renderer)
         stage[i].append(img.timings.get("shadow", 0.0))
 
-    for i in range(len(rows)):
-        frame(i)  # warm-up
+    for _ in range(args.warmup):
+        for i in range(len(rows)):
+            frame(i)
+    for st in stage:
+        st.clear()
     times = [[] for _ in rows]
     cpu = [[] for _ in rows]
     for _ in range(args.repeats):
