@@ -805,6 +805,14 @@ def _small_boxes(order, bounds, XY, bmin, W, rd: Renderer) -> list[_BoxHits]:
         if s0 == s1:
             continue
         nc, nr, m = g // _SMALL + 1, g % _SMALL + 1, s1 - s0
+        if g == 0:  # boxes of one centre (most of a very fine mesh's): base >= 0 is the test
+            tests = np.greater_equal(base[:, s0:s1], 0.0)
+            inside = np.logical_and(tests[0], tests[1], out=tests[0])
+            inside &= tests[2]
+            at = inside.nonzero()[0].astype(np.int32)
+            at += s0
+            out.append(_BoxHits(at, np.zeros(len(at), np.int32), start, _box_offsets(g, W), order))
+            continue
         # the three edges' tests at once, (3, rows, columns, m), then and-ed: 6 calls a
         # group instead of 13
         row = np.multiply(_STEPS[:nr], dx[:, None, s0:s1])
