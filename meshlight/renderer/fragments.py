@@ -16,9 +16,21 @@ from functools import cached_property
 import numpy as np
 
 from .context import Renderer
-from .planes import depth_plane, pixel_rows_columns, plane_at
+from .planes import (
+    column_table,
+    depth_plane,
+    pixel_rows_columns,
+    plane_at,
+    plane_from_table,
+)
 
 _AT_ONCE = 1024  # covered pixels up to which ``Fragments.evaluate`` does all planes at once
+# ``Fragments.evaluate`` tabulates q0 + c q1 when the tables have at most 1 / _TABLE_SHARE
+# as many entries as there are covered pixels (each costs a few passes over its entries)
+# and at most _TABLE_ENTRIES (256 kB: gathers from them stay in the cache; 275 k entries at
+# 2048 x 2048 made the evaluation 1.08x as long as without them)
+_TABLE_SHARE = 4
+_TABLE_ENTRIES = 1 << 15
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,7 +125,8 @@ class Fragments:
         ``dtype``, divided by the plane ``denominator`` (3, T) unless it is None.
 
         The coefficients are gathered per pixel one row at a time (1-D gathers are much
-        faster than gathers of short rows) and the sums are taken in float64, in chunks of
+        faster than gathers of short rows), or q0 + c q1 from tables where the triangles
+        are few and big (``_columns``), and the sums are taken in float64, in chunks of
         ``Tuning.pixel_chunk`` pixels (so the temporaries stay small; in a few threads when
         ``big``, by default when the pixels are at least ``Tuning.threaded_pixels``: NumPy
         releases the GIL; each pixel's value is the same bits either way). Up to
@@ -129,23 +142,39 @@ class Fragments:
         if P <= _AT_ONCE:
             return self._evaluate_at_once(flat, denominator, dtype).reshape(*lead, P)
         out = rd.empty((len(flat), P), dtype)
+        columns = self._columns  # (None: q0 + c q1 per pixel)
+        tables, den_table = [None] * len(flat), None
+        if columns is not None:
+            at, tri, col = columns
+            tables = [column_table(q, tri, col) for q in flat]
+            if denominator is not None:
+                den_table = column_table(denominator, tri, col)
 
         def run(sl: slice) -> None:
             t = self.pixel_tri[sl]
             p = self.pixels[sl]
             r, c = pixel_rows_columns(p, W, rd.empty)
-            v, g = rd.empty(len(t)), rd.empty(len(t))
+            n = len(t)
+            v, g = rd.empty(n), rd.empty(n)
+            if columns is None:
 
-            def plane(q, o):
-                plane_at(q, t, c, r, o, g)
+                def plane(q, table, o):
+                    return plane_at(q, t, c, r, o, g)
+
+            else:  # each pixel's entry: its triangle's entry for column 0, plus its column
+                entry = rd.empty(n, np.intp)
+                at.take(t, out=g, mode="clip")
+                np.add(g, c, out=entry, casting="unsafe")  # (exact: an integer)
+
+                def plane(q, table, o):
+                    return plane_from_table(table, entry, q[2], t, r, o, g)
 
             inv = None
             if denominator is not None:
-                inv = rd.empty(len(t))
-                plane(denominator, inv)
+                inv = plane(denominator, den_table, rd.empty(n))
                 np.reciprocal(inv, out=inv)
             for i, q in enumerate(flat):
-                plane(q, v)
+                plane(q, tables[i], v)
                 if inv is None:
                     out[i, sl] = v
                 else:  # the product in float64, rounded to dtype as it is stored
@@ -154,6 +183,55 @@ class Fragments:
         big = P >= rd.tuning.threaded_pixels if big is None else big
         rd.map(run, rd.chunks(P, big), big)
         return out.reshape(*lead, P)
+
+    @cached_property
+    def _columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Where ``evaluate`` reads q0 + c q1 from tables (``planes.column_table``) instead
+        of computing it per pixel: a triangle's covered pixels lie in a few columns
+        (``_column_ranges``), so its entries there serve all its pixels. (at (T,) float64
+        each triangle's entry for column 0, which may lie outside the table: only its own
+        columns are read; tri (E,) int64 and col (E,) float64 each entry's triangle and
+        column), or None where the tables would hold more than 1 / ``_TABLE_SHARE`` as
+        many entries as there are covered pixels or more than ``_TABLE_ENTRIES``.
+
+        A pixel then costs one gather and an addition (its entry, shared by all planes)
+        and per plane two gathers and two operations instead of three gathers and four:
+        the Gouraud evaluation of a 512 x 512 frame of 20 faces took 2.33-2.40 ms instead
+        of 2.76-2.91, of 1280 faces 3.40 instead of 3.89 (CPU minima)."""
+        if len(self.tri_face) > _TABLE_ENTRIES // 8:
+            return None  # (their ranges alone took 0.2 ms at 7 k triangles: seldom worth it)
+        lo, hi = self._column_ranges()
+        widths = hi - lo + 1
+        E = int(widths.sum())
+        if E * _TABLE_SHARE > len(self.pixels) or E > _TABLE_ENTRIES:
+            return None
+        first = np.cumsum(widths) - widths  # each triangle's first entry
+        at = first - lo
+        tri = np.repeat(np.arange(len(widths)), widths)
+        col = np.arange(E) - at.take(tri)  # lo, lo + 1, ... hi of each triangle
+        return at.astype(np.float64), tri, col.astype(np.float64)
+
+    def _column_ranges(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) (T,) int64: columns 0 <= lo <= hi < width between which each triangle's
+        covered pixels lie. Its corners' columns, each where the other two corners' lines
+        tri_persp[k] = 0 cross (as b_k = 0: the weights 1 / w are positive), with a column
+        to spare for their rounding; every column for the triangles out of clipping (their
+        planes are the original face's, whose corners may lie behind the eye) and where
+        the crossing is not finite."""
+        q = self.tri_persp  # (corner, coefficient, T)
+        a, b = q.take([1, 2, 0], axis=0), q.take([2, 0, 1], axis=0)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            det = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+            col = (a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]) / det  # (3, T) the corners' c
+            lo = np.floor(col.min(axis=0)) - 1.0
+            hi = np.ceil(col.max(axis=0)) + 1.0
+        W = self.width
+        bad = ~(np.isfinite(lo) & np.isfinite(hi))
+        bad[self.clip_rows] = True
+        lo[bad], hi[bad] = 0.0, W - 1.0
+        lo = np.clip(lo, 0.0, W - 1.0).astype(np.int64)
+        hi = np.clip(hi, 0.0, W - 1.0).astype(np.int64)
+        return lo, np.maximum(lo, hi)
 
     def _evaluate_at_once(self, flat, denominator, dtype) -> np.ndarray:
         """``evaluate`` of planes (k, 3, T) at a few pixels: (k, P) in ``dtype``. The same

@@ -104,6 +104,25 @@ def plane_at(q, rows, c, r, out, scratch) -> np.ndarray:
     return out
 
 
+def column_table(q, tri, col) -> np.ndarray:
+    """The part q0 + c q1 of planes q (3, T) tabulated: (E,) float64, entry e for triangle
+    ``tri[e]`` (E,) at column ``col[e]`` (E,) float64; the same operations as ``plane_at``'s
+    first two steps, so ``plane_from_table`` gives its bits."""
+    out = np.multiply(q[1].take(tri, mode="clip"), col)
+    return np.add(q[0].take(tri, mode="clip"), out, out=out)
+
+
+def plane_from_table(table, at, q2, rows, r, out, scratch) -> np.ndarray:
+    """``plane_at`` with q0 + c q1 read from its ``column_table`` at the entries ``at`` (P,)
+    intp (each pixel's triangle and column), then + r q2 (q2 (T,) the planes' third row;
+    rows, r, out, scratch as for ``plane_at``): the same bits."""
+    table.take(at, out=out, mode="clip")
+    q2.take(rows, out=scratch, mode="clip")
+    np.multiply(scratch, r, out=scratch)
+    np.add(out, scratch, out=out)
+    return out
+
+
 def depth_plane(Z, screen, out=None) -> np.ndarray:
     """(3, t) window-z plane: z_0 + (z_1 - z_0) b_1 + (z_2 - z_0) b_2 (exactly z_0 where the
     corners' depths are equal, so equal-depth triangles tie exactly). Z: three (t,) rows of

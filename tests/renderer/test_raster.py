@@ -454,3 +454,42 @@ def test_key_runs_are_the_runs_of_each_pixels_key_in_any_pixel_order(level):
     empty = rasterize(window_clip([[60, 2], [70, 2], [65, 14]], W, H), np.array([[0, 1, 2]]), W, H)
     counts, keys = empty.key_runs(np.zeros(0, np.uint16))
     assert counts.shape == keys.shape == (0,)
+
+
+@pytest.mark.parametrize("case", ["level0", "level2", "back faces", "near plane"])
+def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
+    # Fragments.evaluate reads q0 + c q1 of frames of few big triangles from per-triangle
+    # tables over the columns its pixels lie in (_column_ranges, from the corners; every
+    # column for triangles out of clipping): each pixel's value is plane_at's, bit for bit
+    from meshlight.renderer.planes import pixel_rows_columns, plane_at
+
+    W, H = (256, 192) if case == "level2" else (96, 80)
+    cull = case != "back faces"
+    if case == "near plane":
+        cam = camera(W, H, eye=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), fovy=60.0)
+        V = np.array([[0.0, -1.0, -6.0], [-3.0, -1.0, 2.0], [3.0, -1.0, 3.0], [0, 2.0, -5.0]])
+        clip, F = clip_of(cam, V), np.array([[0, 1, 2], [0, 2, 3]])
+    else:
+        mesh = sphere("icosahedron", level=2 if case == "level2" else 0)
+        clip, F = clip_of(camera(W, H, fovy=40.0), mesh.vertices), mesh.faces
+    for chunk in (1 << 16, 700):
+        rd = Renderer(Tuning(pixel_chunk=chunk), poison=True)
+        frags = rasterize(clip, F, W, H, cull_backfaces=cull, renderer=rd)
+        assert frags._columns is not None and len(frags.pixels) > 1024
+        assert (frags.clip_rows.size > 0) == (case == "near plane")
+        r, c = pixel_rows_columns(frags.pixels, W, np.empty)
+        lo, hi = frags._column_ranges()
+        t = frags.pixel_tri
+        assert (lo[t] <= c).all() and (c <= hi[t]).all()
+        P = len(t)
+
+        def at_pixels(q, t=t, c=c, r=r, P=P):
+            return plane_at(q, t, c, r, np.empty(P), np.empty(P))
+
+        inv = 1.0 / at_pixels(frags.persp_denominator)
+        want = np.array([(at_pixels(q) * inv).astype(np.float32) for q in frags.tri_persp])
+        got = frags.evaluate(frags.tri_persp, frags.persp_denominator, np.float32)
+        assert np.array_equal(got.view(np.uint32), want.view(np.uint32))
+        screen = frags.evaluate(frags.tri_screen)
+        want = np.array([at_pixels(q) for q in frags.tri_screen])
+        assert np.array_equal(screen.view(np.uint64), want.view(np.uint64))
