@@ -166,12 +166,19 @@ class Mesh:
             )
         self._remember_checked()
 
-    def frozen(self) -> Mesh:
+    def frozen(self, keep: Mesh | None = None) -> Mesh:
         """This mesh with read-only arrays (``frozen``: its own made read-only in place,
         views of other memory copied first), so that renders ``check`` it once, not every
-        frame. To change one, make a new Mesh of a copy."""
+        frame. To change one, make a new Mesh of a copy. ``keep``: a mesh whose arrays
+        stay as they are (a caller's, which this one may share): shared ones are copied."""
         names = ("vertices", "faces", "normals", "normal_faces", "colors")
-        arrays = {k: _frozen_array(getattr(self, k)) for k in names}
+        theirs = [] if keep is None else [getattr(keep, k) for k in names]
+        arrays = {}
+        for k in names:
+            a = getattr(self, k)
+            if a is not None and not frozen(a) and any(a is b for b in theirs):
+                a = a.copy()
+            arrays[k] = _frozen_array(a)
         if all(a is getattr(self, k) for k, a in arrays.items()) and "_checked" in self.__dict__:
             return self
         return replace(self, **arrays)

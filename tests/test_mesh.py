@@ -142,3 +142,19 @@ def test_frozen_needs_every_base_read_only():
     assert not is_frozen(view)  # a is writeable: view's values can change
     a.flags.writeable = False
     assert is_frozen(view) and is_frozen(a)
+
+
+def test_preparing_a_callers_mesh_leaves_its_arrays_writeable():
+    import meshlight
+    from meshlight.geometry.sphere import sphere
+
+    built = sphere("icosahedron", 1)
+    V, F = built.vertices.copy(), built.faces.copy()
+    theirs = Mesh(V, F)
+    assert theirs.vertices is V  # (a contiguous float64 array is kept, not copied)
+    prepared = meshlight.prepare_mesh(meshlight.default_scene(), built=(theirs, None))
+    assert V.flags.writeable and F.flags.writeable  # the caller's arrays as they were
+    assert all(is_frozen(a) for a in (prepared.vertices, prepared.faces, prepared.normals))
+    assert np.array_equal(prepared.vertices, V) and np.array_equal(prepared.faces, F)
+    V[0] = 0.0  # the caller may change theirs; the prepared mesh keeps its values
+    assert not np.array_equal(prepared.vertices, V)
