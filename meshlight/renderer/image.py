@@ -84,17 +84,6 @@ def _quantised(values, top: float, dtype) -> np.ndarray:
             t += 0.5
             np.clip(t, 0.5, top + 0.5, out=dst[:, s0 : s0 + step], casting="unsafe")
     return out
-    rows = v.reshape(1, *v.shape) if v.ndim == 0 else v
-    flat_out = out.reshape(rows.shape)
-    step = max(1, _QUANTISE_BLOCK // rows[0].size)
-    tmp = np.empty((min(step, len(rows)), *rows.shape[1:]), v.dtype)
-    for s0 in range(0, len(rows), step):
-        block = rows[s0 : s0 + step]
-        t = tmp[: len(block)]
-        np.multiply(block, top, out=t)
-        t += 0.5
-        np.clip(t, 0.5, top + 0.5, out=flat_out[s0 : s0 + step], casting="unsafe")
-    return out
 
 
 @dataclass(eq=False)
