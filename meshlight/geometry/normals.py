@@ -44,7 +44,6 @@ import warnings
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from ..errors import MeshlightError, MeshlightWarning
 from ..mesh import Mesh, as_mesh
@@ -442,6 +441,8 @@ def crease_normals(
     graph = sp.csr_matrix(
         (np.ones(len(links), dtype=np.int8), (links[:, 0], links[:, 1])), shape=(3 * m, 3 * m)
     )
+    from scipy.sparse.csgraph import connected_components
+
     k, label = connected_components(graph, directed=False)
     weight = np.ones((m, 3)) if s is None else s
     face = np.repeat(np.arange(m), 3)

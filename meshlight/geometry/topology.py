@@ -14,8 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from ..errors import MeshlightError
 
@@ -168,6 +166,8 @@ def _boundary_loops(F: np.ndarray, FE: np.ndarray) -> list[np.ndarray]:
     nxt = np.empty(k, dtype=np.int64)
     nxt[s] = e
     graph = sp.csr_matrix((np.ones(k), (s, e)), shape=(k, k))
+    from scipy.sparse.csgraph import connected_components
+
     n_loops, label = connected_components(graph, directed=False)
     # root of each loop = its smallest vertex (verts is sorted, so the smallest local id)
     _, root = np.unique(label, return_index=True)
@@ -232,6 +232,8 @@ def _closed_manifold(F: np.ndarray, FE: np.ndarray, first: np.ndarray) -> bool:
     links[twice, 1] = twice
     indptr = np.arange(0, 2 * m3 + 1, 2, dtype=np.int64)
     graph = sp.csr_matrix((np.ones(2 * m3), links.ravel(), indptr), (m3, m3))
+    from scipy.sparse.csgraph import connected_components
+
     n_comp, _ = connected_components(graph, directed=True, connection="strong")
     return n_comp == int(np.count_nonzero(np.bincount(F.ravel())))
 
@@ -315,6 +317,8 @@ def weld(V, F, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not len(pairs):  # nothing to weld: the identity (what the clusters below would give)
         return V, F.copy(), np.arange(n, dtype=np.int64)
     graph = sp.csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    from scipy.sparse.csgraph import connected_components
+
     _, label = connected_components(graph, directed=False)
     # renumber clusters by their lowest vertex
     _, first = np.unique(label, return_index=True)
@@ -349,6 +353,8 @@ def _close_pairs(V: np.ndarray, tol: float) -> np.ndarray:
     candidate[1:] |= near
     candidate[:-1] |= near
     idx = order[candidate]
+    from scipy.spatial import cKDTree
+
     local = cKDTree(V[idx]).query_pairs(tol, output_type="ndarray")
     return idx[local]
 
