@@ -82,3 +82,17 @@ def test_a_world_needs_objects_and_world_objects_need_meshes():
         WorldObject(np.zeros((3, 3)))
     with pytest.raises(MeshlightError, match="Material"):
         WorldObject(Mesh(np.eye(3), [[0, 1, 2]]), material={"diffuse": 1})
+
+
+def test_palettes_are_the_same_tuples_for_the_same_materials():
+    # World.palettes hands a world's frames the same tuples (the shaders' caches find them
+    # by identity), and made afresh for other materials, with their values
+    red, blue = Material(diffuse=(1, 0, 0, 1)), Material(diffuse=(0, 0, 1, 1))
+    w = World((WorldObject(_ball(), material=red), WorldObject(_ball())))
+    scene_material = Material()
+    first = w.palettes(scene_material)
+    assert w.palettes(scene_material) is first
+    assert first == ((red, scene_material), (red, scene_material))
+    other = w.palettes(blue, back_material=red)
+    assert other == ((red, blue), (red, red)) and other is not first
+    assert w.palettes(Material()) == first  # equal, not the same: made again

@@ -31,6 +31,11 @@ _AT_ONCE = 1024  # covered pixels up to which ``Fragments.evaluate`` does all pl
 # 2048 x 2048 made the evaluation 1.08x as long as without them)
 _TABLE_SHARE = 4
 _TABLE_ENTRIES = 1 << 15
+GATHERED_HEAD = 4096
+"""Pixels before the span passes up to which ``Fragments.key_runs`` gathers their keys
+instead of finding their stretches and searching each (a 512^2 frame of 16 spheres: 36
+pixels in 13 stretches, 208 searches in 13 calls; the gather and comparison of 4 k pixels
+cost about what a few of those calls do, cold in a frame)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -283,26 +288,24 @@ class Fragments:
         tri_start = np.flatnonzero(np.concatenate(([True], tri_key[1:] != tri_key[:-1])))
         # the span passes' stretches as the rasterizer says (``span_bounds``): the stretches
         # found only among the small boxes' pixels before them (a 512^2 frame of 16
-        # spheres: 60 k of 185 k pixels; every comparison is a pass over them)
+        # spheres: 36 of 185 k pixels; every comparison is a pass over them)
         spans = np.array([P]) if self.span_bounds is None else self.span_bounds
-        n = max(int(spans[0]) - 1, 0)  # comparisons of neighbours before the spans
-        # (in pooled memory: a fresh array of them faulted its pages)
-        down = np.less(pixel_tri[1 : n + 1], pixel_tri[:n], out=self.renderer.empty(n, bool))
-        bounds = np.concatenate(([0], np.flatnonzero(down) + 1, spans))
-        S, R = len(bounds) - 1, len(tri_start)
-        if S * R <= P // 8:
-            # (the method, not np.searchsorted: its dispatch cost 1.6 of a search's 2.4 us;
-            # 21 stretches 90 -> 20 us)
-            b = bounds.tolist()
-            start = np.concatenate(
-                [pixel_tri[x:y].searchsorted(tri_start) for x, y in zip(b[:-1], b[1:], strict=True)]
-            )
-            start += np.repeat(bounds[:-1], R)
-            keys = np.tile(tri_key.take(tri_start), S)
+        h = int(spans[0])  # the pixels before the span passes (all, without span_bounds)
+        R = len(tri_start)
+        if self.span_bounds is not None and 0 < h <= GATHERED_HEAD:
+            head = _gathered_runs(pixel_tri[:h], tri_key)
+            searched = _searched_runs(pixel_tri, tri_key, tri_start, spans)
+            start = np.concatenate((head[0], searched[0]))
+            keys = np.concatenate((head[1], searched[1]))
         else:
-            pixel_key = np.take(tri_key, pixel_tri)
-            start = np.flatnonzero(np.concatenate(([True], pixel_key[1:] != pixel_key[:-1])))
-            keys = np.take(pixel_key, start)
+            n = max(h - 1, 0)  # comparisons of neighbours before the spans
+            # (in pooled memory: a fresh array of them faulted its pages)
+            down = np.less(pixel_tri[1 : n + 1], pixel_tri[:n], out=self.renderer.empty(n, bool))
+            bounds = np.concatenate(([0], np.flatnonzero(down) + 1, spans))
+            if (len(bounds) - 1) * R <= P // 8:
+                start, keys = _searched_runs(pixel_tri, tri_key, tri_start, bounds)
+            else:
+                start, keys = _gathered_runs(pixel_tri, tri_key)
         counts = np.empty_like(start)
         counts[-1] = P - start[-1]
         np.subtract(start[1:], start[:-1], out=counts[:-1])
@@ -364,3 +367,27 @@ class Fragments:
     @property
     def mask(self) -> np.ndarray:
         return self._image(np.ones(len(self.pixels), dtype=bool), False, bool)
+
+
+def _searched_runs(pixel_tri, tri_key, tri_start, bounds):
+    """(start, keys) of the runs of one key (``Fragments.key_runs``) of the pixels
+    ``bounds[0]`` .. ``bounds[-1]``, in whose stretches ``bounds`` (s + 1,) ``pixel_tri``
+    rises, by a binary search in each for where the triangles' runs start (``tri_start``
+    (R,)): start (s R,) the first pixel of each run (some runs empty) and keys (s R,)."""
+    b = bounds.tolist()
+    # (the method, not np.searchsorted: its dispatch cost 1.6 of a search's 2.4 us;
+    # 21 stretches 90 -> 20 us)
+    start = np.concatenate(
+        [pixel_tri[x:y].searchsorted(tri_start) for x, y in zip(b[:-1], b[1:], strict=True)]
+    )
+    start += np.repeat(bounds[:-1], len(tri_start))
+    keys = np.broadcast_to(tri_key.take(tri_start), (len(b) - 1, len(tri_start)))
+    return start, keys.reshape(-1)  # (a copy; np.tile's own code took 10 us)
+
+
+def _gathered_runs(pixel_tri, tri_key):
+    """(start, keys) of the runs of one key of pixels of triangles ``pixel_tri`` (k,) in any
+    order, by a gather of each pixel's key."""
+    pixel_key = np.take(tri_key, pixel_tri)
+    start = np.flatnonzero(np.concatenate(([True], pixel_key[1:] != pixel_key[:-1])))
+    return start, np.take(pixel_key, start)

@@ -21,6 +21,7 @@ before calling (one-sided lighting lights back faces with +n, as OpenGL does).
 
 from __future__ import annotations
 
+import bisect
 import functools
 import math
 from collections.abc import Callable
@@ -222,7 +223,8 @@ class _RunTerms:
     light i's specular term at all, ``shininess`` (D,) float64; ``rows`` (r,) each run's
     material; ``scalars`` (C,) a column's value where every material with points has the
     same (a scalar of the float type; the shininess a float), else None; ``varying``
-    (v, r) the distinct other columns run by run, ``row`` (C,) each column's row of it;
+    (v, r) the distinct other columns run by run, ``varying_at`` [(column, its row of
+    ``varying``), ...] for the columns that are None in ``scalars``;
     ``has_specular`` (L,) which materials with points have light i's specular term:
     "all", "some" or "none"; ``ends`` (r,) int64 where each run ends and ``counts`` (r,)
     its points; ``merged``: whether a block of several runs is lit as one piece (float32
@@ -234,7 +236,7 @@ class _RunTerms:
     rows: np.ndarray
     scalars: list
     varying: np.ndarray
-    row: list[int]
+    varying_at: tuple[tuple[int, int], ...]
     has_specular: list[str]
     ends: np.ndarray
     counts: np.ndarray
@@ -252,7 +254,9 @@ class _RunTerms:
         ambient = tuple(float(x) for x in light_model.ambient[:3])
         table, specular, shininess = _material_terms(surfaces, colours, ambient, t)
         used = np.bincount(rows, weights=counts, minlength=len(surfaces)) > 0
-        scalars, row, firsts, has_specular = _layout(surfaces, colours, ambient, t, used.tobytes())
+        scalars, varying_at, firsts, has_specular = _layout(
+            surfaces, colours, ambient, t, used.tobytes()
+        )
         varying = np.ascontiguousarray(np.take(table[:, firsts], rows, axis=0).T)
         one = scalars[-1] is not None
         return cls(
@@ -262,7 +266,7 @@ class _RunTerms:
             rows,
             scalars,
             varying,
-            row,
+            varying_at,
             has_specular,
             np.cumsum(counts),
             counts,
@@ -280,21 +284,24 @@ class _RunTerms:
         differ, a piece per run instead: NumPy's float64 power by a scalar exponent has
         code of its own for some exponents (2, 0.5, ...), so an exponent per point might
         round otherwise."""
-        starts = self.ends - self.counts
-        edges = np.arange(0, k + step, step).clip(max=k)
-        first = np.searchsorted(self.ends, edges[:-1], side="right").tolist()
-        last = np.searchsorted(starts, edges[1:], side="left").tolist()
-        for a, b, i0, i1 in zip(edges[:-1].tolist(), edges[1:].tolist(), first, last, strict=True):
-            lo = np.maximum(starts[i0:i1], a)
-            lengths = np.minimum(self.ends[i0:i1], b) - lo
+        # (Python ints and bisect: a few runs a block, so NumPy's calls on their short
+        # slices cost more than the arithmetic)
+        ends = self.ends.tolist()
+        starts = (self.ends - self.counts).tolist()
+        for a in range(0, k, step):
+            b = min(a + step, k)
+            i0, i1 = bisect.bisect_right(ends, a), bisect.bisect_left(starts, b)
+            # where the block's runs meet, from its start (their own starts and ends cut to
+            # the block): piece j of run i0 + j is cuts[j] .. cuts[j + 1]
+            cuts = [0, *(e - a for e in ends[i0 : i1 - 1]), b - a]
             if i1 - i0 == 1 or not self.merged:
                 pieces = [
-                    (slice(s - a, s - a + n), self._run(i))
-                    for i, s, n in zip(range(i0, i1), lo.tolist(), lengths.tolist(), strict=True)
-                    if n
+                    (slice(x, y), self._run(i))
+                    for i, x, y in zip(range(i0, i1), cuts[:-1], cuts[1:], strict=True)
+                    if x < y
                 ]
             else:
-                pieces = [(slice(0, b - a), self._block(i0, i1, lengths, empty))]
+                pieces = [(slice(0, b - a), self._block(i0, i1, cuts, empty))]
             yield slice(a, b), pieces
 
     def _run(self, i: int) -> _Terms:
@@ -307,28 +314,32 @@ class _RunTerms:
             lights.append((list(v[j : j + 3]), list(v[j + 3 : j + 6]), spe, None))
         return _Terms(list(v[:3]), lights, float(self.shininess[m]))
 
-    def _block(self, i0: int, i1: int, lengths: np.ndarray, empty) -> _Terms:
-        """The terms of a block of the runs i0 .. i1 - 1, of ``lengths`` points there: the
-        terms the runs differ in as ``_ByRun`` scalars up to ``BY_RUN`` runs, else as
-        columns over the points (``_over_runs``)."""
-        columns = self.varying
-        if len(columns) and i1 - i0 <= BY_RUN:
-            n = lengths.tolist()
-            ends = np.cumsum(lengths).tolist()
-            slices = [slice(e - m, e) for e, m in zip(ends, n, strict=True) if m]
-            columns = [
-                _ByRun([v for v, m in zip(list(row), n, strict=True) if m], slices)
-                for row in columns[:, i0:i1]
-            ]
-        elif len(columns):
-            columns = _over_runs(columns[:, i0:i1], lengths, empty)
-        cols = [columns[j] if x is None else x for x, j in zip(self.scalars, self.row, strict=True)]
+    def _block(self, i0: int, i1: int, cuts: list[int], empty) -> _Terms:
+        """The terms of a block of the runs i0 .. i1 - 1, run i0 + j over its points
+        ``cuts[j]`` .. ``cuts[j + 1]``: the terms the runs differ in as ``_ByRun`` scalars
+        up to ``BY_RUN`` runs, else as columns over the points (``_over_runs``)."""
+        cols = list(self.scalars)
+        lengths = None
+        if self.varying_at:
+            if i1 - i0 <= BY_RUN:
+                keep = [j for j in range(i1 - i0) if cuts[j] < cuts[j + 1]]
+                slices = [slice(cuts[j], cuts[j + 1]) for j in keep]
+                rows = [list(row) for row in self.varying[:, i0:i1]]
+                if len(keep) < i1 - i0:  # (runs without points: none of the rasterizer's)
+                    rows = [[row[j] for j in keep] for row in rows]
+                for c, j in self.varying_at:
+                    cols[c] = _ByRun(rows[j], slices)
+            else:
+                lengths = np.diff(cuts)
+                columns = _over_runs(self.varying[:, i0:i1], lengths, empty)
+                for c, j in self.varying_at:
+                    cols[c] = columns[j]
         lights = []
         for i, j in enumerate(range(3, len(cols) - 1, 9)):
             where = spe = None
             if self.has_specular[i] == "some":
                 has = np.take(self.specular[:, i], self.rows[i0:i1])
-                where = np.repeat(has, lengths)
+                where = np.repeat(has, np.diff(cuts) if lengths is None else lengths)
             if self.has_specular[i] != "none":
                 spe = cols[j + 6 : j + 9]
             lights.append((cols[j : j + 3], cols[j + 3 : j + 6], spe, where))
@@ -362,11 +373,11 @@ def _material_terms(
 @functools.lru_cache(maxsize=64)
 def _layout(
     surfaces: tuple[SurfaceMaterial, ...], colours: tuple, ambient: tuple, t, used: bytes
-) -> tuple[list, list[int], list[int], list[str]]:
+) -> tuple[list, tuple[tuple[int, int], ...], list[int], list[str]]:
     """How ``_RunTerms`` holds the columns of ``_material_terms`` when the materials
-    ``used`` ((D,) bool as bytes) have points: (scalars, row, the column of each row of
-    ``varying``, has_specular), see ``_RunTerms``; made once per palette, lights and
-    materials in view."""
+    ``used`` ((D,) bool as bytes) have points: (scalars, varying_at, the column of each
+    row of ``varying``, has_specular), see ``_RunTerms``; made once per palette, lights
+    and materials in view (shared: read, never changed)."""
     table, specular, shininess = _material_terms(surfaces, colours, ambient, t)
     used = np.frombuffer(used, dtype=bool)
     first = int(np.argmax(used))  # the first material with points
@@ -385,8 +396,9 @@ def _layout(
         for c, same in enumerate(shared)
     ]
     firsts = [row.index(j) for j in range(len(distinct))]
+    varying_at = tuple((c, j) for c, j in enumerate(row) if j >= 0)
     has_specular = ["all" if x.all() else "some" if x.any() else "none" for x in specular[used].T]
-    return scalars, row, firsts, has_specular
+    return scalars, varying_at, firsts, has_specular
 
 
 def _over_runs(values: np.ndarray, lengths: np.ndarray, empty) -> np.ndarray:
@@ -446,8 +458,10 @@ def _times(x: np.ndarray, y, out: np.ndarray | None = None) -> np.ndarray:
     if not isinstance(y, _ByRun):
         return np.multiply(x, y, out=out)
     out = np.empty_like(x) if out is None else out
+    # (here and below, run by run: ``out`` given by position, the in-place operators'
+    # assignment back skipped: 0.9 instead of 1.1 us a run)
     for s, v in zip(y.slices, y.values, strict=True):
-        np.multiply(x[s], v, out=out[s])
+        np.multiply(x[s], v, out[s])
     return out
 
 
@@ -464,7 +478,7 @@ def _plus(x, y):
         return _ByRun([a + y for a in x.values], x.slices)
     out = np.empty_like(y)
     for s, v in zip(x.slices, x.values, strict=True):
-        np.add(y[s], v, out=out[s])
+        np.add(y[s], v, out[s])
     return out
 
 
@@ -474,7 +488,8 @@ def _add_to(o: np.ndarray, y) -> None:
         o += y
         return
     for s, v in zip(y.slices, y.values, strict=True):
-        o[s] += v
+        part = o[s]
+        np.add(part, v, part)
 
 
 def _fill(o: np.ndarray, y) -> None:

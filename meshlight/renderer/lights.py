@@ -532,7 +532,8 @@ def _power_by_stretch(x: np.ndarray, exponents: list) -> None:
         with np.errstate(divide="ignore", invalid="ignore"):  # (log 0 * 0: mended below)
             np.log(x, out=x)
             for s, e in exponents:
-                x[s] *= np.float32(e)
+                part = x[s]  # (multiplied in place without ``*=``'s assignment back)
+                np.multiply(part, np.float32(e), part)
         np.exp(x, out=x)
     else:
         for s, e in exponents:

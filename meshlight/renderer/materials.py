@@ -155,17 +155,56 @@ class MaterialRuns:
         counts = np.asarray(self.counts, dtype=np.int64)
         d = len(self.materials)
         rows = np.arange(d) if self.rows is None else np.asarray(self.rows, dtype=np.intp)
-        if len(counts) != len(rows) or int(counts.sum()) != k or (counts < 0).any():
+        if len(counts) != len(rows) or int(counts.sum()) != k or (len(counts) and counts.min() < 0):
             raise MeshlightError(
                 f"MaterialRuns: {len(counts)} runs of {int(counts.sum())} points in "
                 f"{len(rows)} rows of materials do not cover the {k} points"
             )
-        if len(rows) and (rows.min() < 0 or rows.max() >= d):
+        # (one pass: negative rows are huge as unsigned)
+        if len(rows) and rows.view(np.uintp).max() >= d:
             raise MeshlightError(f"MaterialRuns: run rows must lie in [0, {d - 1}]")
-        # a caller's material whose arrays may change between calls is copied read-only,
-        # so the per-palette caches never keep values it has since overwritten
-        materials = (m.frozen() if isinstance(m, SurfaceMaterial) else m for m in self.materials)
-        return _surfaces(tuple(materials)), rows, counts
+        surfaces = _SURFACES.get(self.materials)
+        if surfaces is None:
+            # a caller's material whose arrays may change between calls is copied
+            # read-only, so the per-palette caches never keep values it has since
+            # overwritten; only palettes of scene Materials (immutable) are kept by identity
+            surfaces = _surfaces(
+                tuple(m.frozen() if isinstance(m, SurfaceMaterial) else m for m in self.materials)
+            )
+            if type(self.materials) is tuple and all(
+                isinstance(m, Material) for m in self.materials
+            ):
+                _SURFACES.put(self.materials, surfaces)
+        return surfaces, rows, counts
+
+
+class IdentityMemo:
+    """Results kept for arguments found again by their identity: for immutable tuples
+    that callers hand over as the same object every frame (a world's palettes), which a
+    ``functools.lru_cache`` would hash element by element on every call (a scene
+    ``Material`` about 1 us: 50 us a 16-object Phong frame). Holds the arguments, so their
+    ids are not reused while kept; forgets all once it holds ``size`` of them."""
+
+    def __init__(self, size: int = 16) -> None:
+        self._size = size
+        self._kept: dict[tuple[int, ...], tuple[tuple, object]] = {}
+
+    def get(self, *args):
+        """The result kept for these very objects, or None."""
+        hit = self._kept.get(tuple(map(id, args)))
+        if hit is None or any(a is not b for a, b in zip(hit[0], args, strict=True)):
+            return None
+        return hit[1]
+
+    def put(self, *args_and_result) -> None:
+        """Keep the result (last) of the arguments (the others)."""
+        *args, result = args_and_result
+        if len(self._kept) >= self._size:
+            self._kept.clear()
+        self._kept[tuple(map(id, args))] = (tuple(args), result)
+
+
+_SURFACES = IdentityMemo()  # a MaterialRuns' scene Materials -> their ``_surfaces``
 
 
 # Made once per material (palette) and kept: a frame of many materials would otherwise build

@@ -699,3 +699,15 @@ def test_one_material_gathers_to_the_uniform_form():
     with pytest.raises(MeshlightError, match=r"material.ambient must have shape \(3,\) or \(4, 3"):
         bad = SurfaceMaterial.gather(PALETTE, np.array([0, 1, 2]))
         light(p, n, lights, bad, LightModel())
+
+
+def test_identity_memo_finds_the_very_objects_only():
+    from meshlight.renderer.materials import IdentityMemo
+
+    memo = IdentityMemo(size=2)
+    a, b = (Material(),), (Material(),)  # equal tuples, two objects
+    memo.put(a, b, "ab")
+    assert memo.get(a, b) == "ab" and memo.get(b, a) is None and memo.get(a, a) is None
+    memo.put(b, "b")
+    memo.put(a, "a")  # full: forgets everything before keeping this one
+    assert memo.get(a) == "a" and memo.get(a, b) is None and memo.get(b) is None

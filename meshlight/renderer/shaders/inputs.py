@@ -38,7 +38,7 @@ from ..fragments import Fragments
 from ..interpolate import at_pixels
 from ..lighting import light
 from ..lights import EyeLights
-from ..materials import MaterialIndex, MaterialRuns, SurfaceMaterial
+from ..materials import IdentityMemo, MaterialIndex, MaterialRuns, SurfaceMaterial
 
 Visibility = Callable[[np.ndarray], np.ndarray]
 """visibility(points_eye (k, 3) float64) -> (k, L) in [0, 1]: how much of each light of
@@ -300,7 +300,13 @@ class ShadingInputs:
         """Each row of the palette ``materials + back_materials`` as a row of its distinct
         materials (uint16, numbered in order of first use, read-only) and those materials
         (``_palette``)."""
-        return _palette(self.materials + self.back_materials)
+        # (by the palettes' identity when they are a recent call's: a world hands over the
+        # same tuples every frame, ``World.palettes``, so their materials are not hashed)
+        key = _PALETTES.get(self.materials, self.back_materials)
+        if key is None:
+            key = _palette(self.materials + self.back_materials)
+            _PALETTES.put(self.materials, self.back_materials, key)
+        return key
 
     @cached_property
     def pixel_runs(self) -> MaterialRuns | None:
@@ -447,6 +453,9 @@ def _palette(palette: tuple[Material, ...]) -> tuple[np.ndarray, tuple[Material,
     key = np.array([distinct.setdefault(m, len(distinct)) for m in palette], np.uint16)
     key.flags.writeable = False
     return key, tuple(distinct)
+
+
+_PALETTES = IdentityMemo()  # (front, back) palettes -> their ``_palette``
 
 
 MIN_SKIPPED = 0.05
