@@ -375,6 +375,8 @@ def _searched_runs(pixel_tri, tri_key, tri_start, bounds):
     rises, by a binary search in each for where the triangles' runs start (``tri_start``
     (R,)): start (s R,) the first pixel of each run (some runs empty) and keys (s R,)."""
     b = bounds.tolist()
+    if len(b) < 2:  # (no stretch: every pixel before the span passes)
+        return np.zeros(0, np.int64), np.zeros(0, tri_key.dtype)
     # (the method, not np.searchsorted: its dispatch cost 1.6 of a search's 2.4 us;
     # 21 stretches 90 -> 20 us)
     start = np.concatenate(

@@ -33,7 +33,7 @@ from ..errors import MeshlightError
 from ..scene import LightModel, Material
 from ..vocabulary import REFLECTIONS
 from .lights import EyeLights, Incidence, Surface, dot, power_inplace, rowdot
-from .materials import TERMS, MaterialIndex, MaterialRuns, SurfaceMaterial
+from .materials import TERMS, IdentityMemo, MaterialIndex, MaterialRuns, SurfaceMaterial
 
 
 def light(
@@ -113,13 +113,14 @@ def light(
     # light's geometry once per block, its material terms once per block. Blocks keep the
     # temporaries small: a whole frame's come as fresh pages each call
     # (Tuning.light_chunk). Each EyeLight is made once, not once a block.
-    lights = list(lights)
+    source, lights = lights, list(lights)
     step = max(1, k if chunk is None else chunk)
     if isinstance(material, MaterialRuns):
         runs = material.resolved(k)  # (checked even when there are no points)
-        blocks = (
-            _RunTerms.of(runs, lights, light_model, dt.type).blocks(k, step, empty) if k else []
-        )
+        blocks = []
+        if k:
+            colours = _colours(source, lights, light_model)
+            blocks = _RunTerms.of(runs, colours, dt.type).blocks(k, step, empty)
     else:
         terms = _terms_of(_material(material, k), lights, light_model, dt.type)
         blocks = _pieces(terms, k, step)
@@ -243,21 +244,17 @@ class _RunTerms:
     merged: bool
 
     @classmethod
-    def of(cls, runs, lights, light_model: LightModel, t) -> _RunTerms:
+    def of(cls, runs, colours: tuple, t) -> _RunTerms:
         """Of ``MaterialRuns.resolved`` runs (surfaces, rows, counts) of k > 0 points, lit
-        by ``lights`` in ``light_model``, in the float type t."""
+        by lights of ``colours`` (``_colours``: theirs and the scene ambient), in the float
+        type t."""
         surfaces, rows, counts = runs
-        colours = tuple(
-            (tuple(li.ambient.tolist()), tuple(li.diffuse.tolist()), tuple(li.specular.tolist()))
-            for li in lights
-        )
-        ambient = tuple(float(x) for x in light_model.ambient[:3])
-        table, specular, shininess = _material_terms(surfaces, colours, ambient, t)
+        table, specular, shininess = _material_terms(surfaces, *colours, t)
         used = np.bincount(rows, weights=counts, minlength=len(surfaces)) > 0
-        scalars, varying_at, firsts, has_specular = _layout(
-            surfaces, colours, ambient, t, used.tobytes()
+        scalars, varying_at, by_material, has_specular = _layout(
+            surfaces, *colours, t, used.tobytes()
         )
-        varying = np.ascontiguousarray(np.take(table[:, firsts], rows, axis=0).T)
+        varying = np.take(by_material, rows, axis=1)
         one = scalars[-1] is not None
         return cls(
             table,
@@ -346,6 +343,31 @@ class _RunTerms:
         return _Terms(cols[:3], lights, cols[-1])
 
 
+def _colours(source, lights, light_model: LightModel) -> tuple[tuple, tuple]:
+    """(colours, ambient) as ``_material_terms`` takes them: each light's (ambient,
+    diffuse, specular) RGB and the scene ambient RGB, tuples of floats. Of a frame's shared
+    read-only lights (``eye_space_lights``) and the scene's light model found again by
+    their identity (``source``: the lights as ``light`` was given them)."""
+    shared = isinstance(source, EyeLights) and not any(
+        a.flags.writeable for a in (source.ambient, source.diffuse, source.specular)
+    )
+    if shared:
+        hit = _COLOURS.get(source, light_model)
+        if hit is not None:
+            return hit
+    colours = tuple(
+        (tuple(li.ambient.tolist()), tuple(li.diffuse.tolist()), tuple(li.specular.tolist()))
+        for li in lights
+    )
+    out = (colours, tuple(float(x) for x in light_model.ambient[:3]))
+    if shared:
+        _COLOURS.put(source, light_model, out)
+    return out
+
+
+_COLOURS = IdentityMemo()  # (EyeLights, LightModel) -> their ``_colours``
+
+
 @functools.lru_cache(maxsize=64)
 def _material_terms(
     surfaces: tuple[SurfaceMaterial, ...], colours: tuple, ambient: tuple, t
@@ -373,11 +395,11 @@ def _material_terms(
 @functools.lru_cache(maxsize=64)
 def _layout(
     surfaces: tuple[SurfaceMaterial, ...], colours: tuple, ambient: tuple, t, used: bytes
-) -> tuple[list, tuple[tuple[int, int], ...], list[int], list[str]]:
+) -> tuple[list, tuple[tuple[int, int], ...], np.ndarray, list[str]]:
     """How ``_RunTerms`` holds the columns of ``_material_terms`` when the materials
-    ``used`` ((D,) bool as bytes) have points: (scalars, varying_at, the column of each
-    row of ``varying``, has_specular), see ``_RunTerms``; made once per palette, lights
-    and materials in view (shared: read, never changed)."""
+    ``used`` ((D,) bool as bytes) have points: (scalars, varying_at, the rows of
+    ``varying`` material by material (v, D), has_specular), see ``_RunTerms``; made once
+    per palette, lights and materials in view (shared: read, never changed)."""
     table, specular, shininess = _material_terms(surfaces, colours, ambient, t)
     used = np.frombuffer(used, dtype=bool)
     first = int(np.argmax(used))  # the first material with points
@@ -396,9 +418,11 @@ def _layout(
         for c, same in enumerate(shared)
     ]
     firsts = [row.index(j) for j in range(len(distinct))]
+    by_material = np.ascontiguousarray(table[:, firsts].T)
+    by_material.flags.writeable = False
     varying_at = tuple((c, j) for c, j in enumerate(row) if j >= 0)
     has_specular = ["all" if x.all() else "some" if x.any() else "none" for x in specular[used].T]
-    return scalars, varying_at, firsts, has_specular
+    return scalars, varying_at, by_material, has_specular
 
 
 def _over_runs(values: np.ndarray, lengths: np.ndarray, empty) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -441,12 +442,14 @@ def test_key_runs_are_the_runs_of_each_pixels_key_in_any_pixel_order(level):
     T = len(frags.tri_face)
     rng = np.random.default_rng(level)
     shuffled = frags.reordered(rng.permutation(len(frags.pixels)))
+    # every pixel before the span passes (no pass: a frame of small triangles only)
+    headed = dataclasses.replace(frags, span_bounds=np.array([len(frags.pixels)]))
     for tri_key in (
         np.repeat(np.arange(4, dtype=np.uint16), -(-T // 4))[:T],  # objects' runs
         rng.integers(0, 3, size=T).astype(np.uint16),  # alternating (back faces)
         np.zeros(T, dtype=np.uint16),
     ):
-        for f in (frags, shuffled):
+        for f in (frags, shuffled, headed):
             key = tri_key[f.pixel_tri]
             counts, keys = f.key_runs(tri_key)
             assert counts.min() > 0 and counts.sum() == len(key)
