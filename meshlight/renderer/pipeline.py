@@ -227,11 +227,12 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer, 
     (H s, W s) sample grid over the background and box-filter s x s samples per pixel:
     rgb (H, W, 3) float64 and mask (H, W), the covered fraction of each pixel's samples.
 
-    Without supersampling, rgb and mask are views of one (H, W, 4) array (rgb, coverage),
-    not contiguous, written with 4-wide rows (``_gathered``, or ``_scattered`` for images
-    of more than ``Tuning.gathered_compose`` pixels). Supersampled, the covered
-    samples are summed straight into their pixels (bincount), so no full-size sample buffer
-    is made. The images come from the renderer's memory (``Renderer.empty``). rows: the
+    rgb and mask are views of one (H, W, 4) array (rgb, coverage), not contiguous: without
+    supersampling written with 4-wide rows (``_gathered``, or ``_scattered`` for images
+    of more than ``Tuning.gathered_compose`` pixels); supersampled, the covered samples
+    are summed straight into their pixels (bincount, ``_filtered``), so no full-size
+    sample buffer is made. The images come from the renderer's memory (``Renderer.empty``;
+    a black scattered one from zeroed memory). rows: the
     rasterizer's map of each pixel's row of ``pixels`` (``Fragments.pixel_rows``), or None."""
     bg = np.asarray(background, dtype=np.float64)
     n = H * W
@@ -242,14 +243,37 @@ def _compose(pixels, colours, background, W: int, H: int, s: int, rd: Renderer, 
             rgba = _gathered(pixels, colours, bg, n, rd, rows)
         rgba = rgba.reshape(H, W, 4)
         return rgba[..., :3], rgba[..., 3]
-    row, col = np.divmod(pixels, W * s)
-    pixel = (row // s) * W + col // s
-    mask = np.bincount(pixel, minlength=n) / float(s * s)
-    rgb = np.empty((n, 3))
-    for c in range(3):
-        rgb[:, c] = np.bincount(pixel, weights=colours[:, c], minlength=n) / float(s * s)
-    rgb += (1.0 - mask)[:, None] * bg
-    return np.clip(rgb, 0.0, 1.0).reshape(H, W, 3), mask.reshape(H, W)
+    return _filtered(pixels, colours, bg, W, H, s, rd)
+
+
+def _filtered(pixels, colours, bg, W: int, H: int, s: int, rd: Renderer):
+    """``_compose`` of s x s samples a pixel: rgb and mask as views of one (H, W, 4) array
+    (rgb, coverage) from the renderer's memory, with the same operations as ever (the
+    samples' sums by bincount divided by s^2, plus (1 - mask) background, clamped). Every
+    temporary is pooled too, and each channel's weights are widened into one pooled row
+    (bincount copies a float32 column afresh): fresh arrays of the samples' size faulted
+    their pages in every frame. Compose (CPU min, median) at 512 x 512 x 2 x 2: 23-28 ->
+    17-18 ms, 27-32 -> 20 ms; 256 x 256 x 3 x 3: 15.5-16.8 -> 6.3-7.4 ms; 512 x 512 x 4 x 4
+    (3 M samples, beyond the pool's requests) unchanged, 50-58 ms."""
+    P, n, ss = len(pixels), H * W, float(s * s)
+    row, col = rd.empty(P, np.int64), rd.empty(P, np.int64)
+    np.divmod(pixels, W * s, out=(row, col))
+    pixel = np.floor_divide(row, s, out=row)
+    pixel *= W
+    pixel += np.floor_divide(col, s, out=col)
+    rgba = rd.empty((n, 4))
+    mask = rgba[:, 3]
+    np.divide(np.bincount(pixel, minlength=n), ss, out=mask)
+    weights, uncovered, scratch = rd.empty(P), rd.empty(n), rd.empty(n)
+    np.subtract(1.0, mask, out=uncovered)
+    for c in range(3):  # (channel by channel: a loop over rows of 3 is 7x slower)
+        np.copyto(weights, colours[:, c])
+        channel = rgba[:, c]
+        np.divide(np.bincount(pixel, weights=weights, minlength=n), ss, out=channel)
+        channel += np.multiply(uncovered, bg[c], out=scratch)  # (rgb + (1 - mask) bg)
+        np.clip(channel, 0.0, 1.0, out=channel)
+    rgba = rgba.reshape(H, W, 4)
+    return rgba[..., :3], rgba[..., 3]
 
 
 def _gathered(pixels, colours, bg, n: int, rd: Renderer, row=None) -> np.ndarray:
