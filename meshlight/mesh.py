@@ -149,7 +149,9 @@ class Mesh:
         finite and its faces index its vertices: what construction checks, again, for a
         renderer (a caller may have changed the arrays since, every frame may be the first
         after that). Free for ``frozen`` arrays that passed before (a prepared mesh's,
-        ``Mesh.frozen``): at a million faces the three passes took 3.3 ms a frame."""
+        ``Mesh.frozen``): at a million faces the three passes took 3.3 ms a frame. So an
+        array made writeable again, changed and frozen again is not checked again: change
+        a copy and make a new Mesh of it."""
         known = self.__dict__.get("_checked")
         arrays = (self.vertices, self.faces, self.normals)
         if known is not None and all(a is b for a, b in zip(arrays, known, strict=True)):
