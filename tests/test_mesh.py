@@ -158,3 +158,52 @@ def test_preparing_a_callers_mesh_leaves_its_arrays_writeable():
     assert np.array_equal(prepared.vertices, V) and np.array_equal(prepared.faces, F)
     V[0] = 0.0  # the caller may change theirs; the prepared mesh keeps its values
     assert not np.array_equal(prepared.vertices, V)
+
+
+def test_arrays_over_a_memory_map_are_never_taken_as_frozen(tmp_path):
+    # a read-only memory map's values change when the file does (here through a second,
+    # writeable map of it): a mesh over it is checked every time, and frozen() copies it
+    path = tmp_path / "v.f64"
+    _square().vertices.tofile(path)
+    mine = np.memmap(path, dtype=np.float64, mode="r", shape=(4, 3))
+    theirs = np.memmap(path, dtype=np.float64, mode="r+", shape=(4, 3))
+    mesh = Mesh(mine, _square().faces, _square().normals)
+    assert not mine.flags.writeable and not is_frozen(mesh.vertices)
+    prepared = mesh.frozen()
+    mesh.check()
+    theirs[0, 0] = np.nan
+    theirs.flush()
+    with pytest.raises(MeshlightError, match="vertex positions contain NaN"):
+        mesh.check()
+    prepared.check()  # (its own copy, made before)
+    assert np.isfinite(prepared.vertices).all()
+
+
+def test_subclass_and_buffer_views_are_frozen_only_down_to_a_read_only_owner():
+    class Tracked(np.ndarray):
+        pass
+
+    a = np.zeros((4, 3))
+    t = a.view(Tracked)
+    t.flags.writeable = False
+    mesh = Mesh(t, [[0, 1, 2]])
+    assert not is_frozen(mesh.vertices)  # (a, its owner, is writeable)
+    a.flags.writeable = False
+    assert is_frozen(Mesh(t, [[0, 1, 2]]).vertices)
+    raw = np.frombuffer(bytes(96), dtype=np.float64).reshape(4, 3)
+    assert not raw.flags.writeable and not is_frozen(raw)  # memory of a bytes object
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="Mesh.frozen makes an array that owns its memory read-only in place, so a view "
+    "of it made before stays writeable and changes it behind the remembered check",
+)
+def test_a_view_made_before_freezing_cannot_change_a_checked_mesh():
+    V = _square().vertices.copy()
+    early = V[:]  # writeable, and stays so when V is made read-only
+    mesh = Mesh(V, _square().faces, _square().normals).frozen()
+    mesh.check()
+    early[0, 0] = np.nan
+    with pytest.raises(MeshlightError, match="vertex positions contain NaN"):
+        mesh.check()

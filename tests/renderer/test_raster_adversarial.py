@@ -104,3 +104,26 @@ def test_a_depth_tie_at_a_shared_corner_keeps_the_first_triangle():
     ref = rasterize_readable(clip, F, W, H, cull_backfaces=False)
     assert ref[0, 2] == 0
     assert np.array_equal(rasterize(clip, F, W, H, cull_backfaces=False).face_id, ref)
+
+
+def test_slivers_pixels_lie_in_their_triangles_column_ranges():
+    """``Fragments._column_ranges`` (where ``evaluate`` reads its column tables, whose
+    gathers clip rather than fail) holds every covered pixel's column also for slivers: an
+    edge through a row of pixel centres (along x, y or a diagonal, up to 40 000 pixels
+    long) and the third corner a few 1/256 pixel off its far end (an ill-conditioned
+    crossing at the apex), under perspective (1 / w of the corners)."""
+    rng = np.random.default_rng(5)
+    W, H, n = 64, 48, 80
+    steps = np.array([(1, 0), (0, 1), (1, 1), (-1, 1), (2, 1), (-1, -3)])
+    for _ in range(3):
+        apex = np.floor(rng.uniform(0, 48, (n, 2))) + 0.5
+        step = steps[rng.integers(0, len(steps), n)] * rng.choice([1, -1], (n, 1))
+        far = apex + step * np.floor(10 ** rng.uniform(1, 4.6, n))[:, None]
+        off = far + rng.choice([-3, -1, 1, 2], (n, 2)) / ONE
+        xy = np.stack([apex, far, off], 1).reshape(-1, 2)
+        z, w = rng.uniform(0.1, 0.9, 3 * n), rng.uniform(0.5, 3, 3 * n)
+        frags = rasterize(window_clip(xy, W, H, z, w), np.arange(3 * n).reshape(n, 3), W, H, False)
+        lo, hi = frags._column_ranges()
+        c = frags.pixels % W
+        t = frags.pixel_tri
+        assert len(t) > 100 and (lo[t] <= c).all() and (c <= hi[t]).all()
