@@ -164,6 +164,9 @@ def _fast(V, F, target, preserve_border):
 
     if target == len(F):
         return V, F
+    # (its bindings refuse read-only arrays with a TypeError: a prepared mesh's are,
+    # Mesh.frozen, and clean passes them on as they are when it has nothing to drop)
+    V, F = (np.require(a, requirements="W") for a in (V, F))
     return fast_simplification.simplify(V, F, target_count=target, preserve_border=preserve_border)
 
 

@@ -79,6 +79,17 @@ def test_each_backend_hits_its_face_target(ball, method, target):
 
 
 @pytest.mark.parametrize("method", METHODS)
+def test_a_frozen_mesh_is_simplified_as_its_writeable_copy(ball, method):
+    # a prepared mesh's arrays are read-only (Mesh.frozen); the 'fast' backend's bindings
+    # refused them with a TypeError
+    frozen = Mesh(ball.vertices.copy(), ball.faces.copy()).frozen()  # (ball's stay as they are)
+    assert not frozen.vertices.flags.writeable and not frozen.faces.flags.writeable
+    r, want = simplify(frozen, faces=1000, method=method), simplify(ball, faces=1000, method=method)
+    assert np.array_equal(r.mesh.vertices, want.mesh.vertices)
+    assert np.array_equal(r.mesh.faces, want.mesh.faces)
+
+
+@pytest.mark.parametrize("method", METHODS)
 def test_ratio_targets_the_cleaned_face_count(ball, method):
     r = simplify(ball, ratio=0.1, method=method)
     assert r.requested_faces == 512
