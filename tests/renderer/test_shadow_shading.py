@@ -120,3 +120,24 @@ def test_a_separate_specular_colour_is_split_and_combined_like_the_primary_one()
     dark, _ = _colours(scene, lambda p: np.zeros((len(p), 2)))
     ambient, _ = _colours(_scene("gouraud", _ambient_only()), None)
     np.testing.assert_allclose(dark, ambient, atol=2e-6)
+
+
+@pytest.mark.parametrize("shading", SHADINGS)
+@pytest.mark.parametrize("color_control", ["single_color", "separate_specular_color"])
+def test_a_shadowed_frame_with_nothing_in_view_is_the_background(shading, color_control):
+    # (Gouraud's split colours of no pixel were reshaped with an ambiguous -1: ValueError)
+    from meshlight import render
+
+    for shadows in ("map", "ray"):
+        scene = Scene.from_dict(
+            {
+                "mesh": {"sphere": {"level": 1}},
+                "camera": {"eye": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 8.0]},  # looks away
+                "image": {"width": 8, "height": 8, "background": [0.1, 0.2, 0.3, 1.0]},
+                "render": {"shading": shading, "shadows": shadows},
+                "light_model": {"color_control": color_control},
+                "lights": [{"position": [0.0, 1.0, 1.0, 0.0]}, {"position": [0, 2, 0, 1]}],
+            }
+        )
+        image = render(scene)
+        assert not image.mask.any() and (image.rgb == [0.1, 0.2, 0.3]).all()

@@ -61,7 +61,9 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
     out = frags.evaluate(colours, denominator, np.float32).T
     if inputs.shadow is not None:
         group = 6 if inputs.separate_specular else 3
-        return inputs.combine(out.reshape(len(out), -1, group).transpose(1, 0, 2))
+        # (the groups counted: -1 is ambiguous when no pixel is covered)
+        split = out.reshape(len(out), out.shape[1] // group, group)
+        return inputs.combine(split.transpose(1, 0, 2))
     np.clip(out, 0.0, 1.0, out=out)  # weights sum to 1 up to rounding
     if inputs.separate_specular:  # the secondary colour added per fragment, then clamped
         out = np.add(out[:, :3], out[:, 3:])
