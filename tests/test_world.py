@@ -96,3 +96,12 @@ def test_palettes_are_the_same_tuples_for_the_same_materials():
     other = w.palettes(blue, back_material=red)
     assert other == ((red, blue), (red, red)) and other is not first
     assert w.palettes(Material()) == first  # equal, not the same: made again
+
+
+def test_merged_rows_are_read_only():
+    # a world's face and vertex objects are frozen, so the shaders check them once
+    from meshlight.mesh import frozen
+
+    merged = World((WorldObject(_ball()), WorldObject(_ball(1)))).merged
+    for rows in (merged.face_object, merged.face_offset, merged.vertex_object):
+        assert frozen(rows)

@@ -222,9 +222,7 @@ class World:
             C = np.concatenate([m.colors for m in meshes])
         mesh = Mesh(V, F, N, NF, name="world", colors=C).frozen()  # (its own arrays)
         objects = np.arange(len(meshes))
-        return MergedWorld(
-            mesh,
-            np.repeat(objects, counts),
-            face_offset,
-            np.repeat(objects, vertex_counts),
-        )
+        rows = (np.repeat(objects, counts), face_offset, np.repeat(objects, vertex_counts))
+        for a in rows:  # (read-only: frozen rows are checked once, not every frame)
+            a.flags.writeable = False
+        return MergedWorld(mesh, *rows)

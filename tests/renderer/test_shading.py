@@ -203,6 +203,32 @@ def test_each_face_is_drawn_in_its_palette_material_bit_for_bit(shading, two_sid
         np.testing.assert_array_equal(img.rgb[on], ref.rgb[on])
 
 
+def test_frozen_face_rows_are_checked_and_lit_as_writeable_ones():
+    # ShadingInputs keeps what it found of frozen face rows (their largest, the faces'
+    # material keys: a world's, the same every frame): the same images as writeable rows,
+    # frame after frame, and a bad row is refused every time
+    from meshlight.errors import MeshlightError
+    from meshlight.renderer.pipeline import render_mesh
+    from meshlight.scene import Material
+
+    s = scene(image={"width": 48, "height": 40}, render={"shading": "phong"})
+    mesh = with_vertex_normals(sphere("icosahedron", level=2))
+    front = (Material(diffuse=(0.9, 0.2, 0.1)), Material(diffuse=(0.1, 0.8, 0.3)))
+    rows = np.arange(len(mesh.faces)) % 2
+    fixed = rows.copy()
+    fixed.flags.writeable = False
+    want = render_mesh(s, mesh, materials=front, face_material=rows).rgb
+    for _ in range(2):
+        got = render_mesh(s, mesh, materials=front, face_material=fixed).rgb
+        np.testing.assert_array_equal(got, want)
+    bad = rows.copy()
+    bad[7] = 2
+    bad.flags.writeable = False
+    for _ in range(2):
+        with pytest.raises(MeshlightError, match="face_material rows must lie"):
+            render_mesh(s, mesh, materials=front, face_material=bad)
+
+
 def _fragments(s, mesh):
     from meshlight.camera import transform_rows
     from meshlight.renderer.raster import rasterize

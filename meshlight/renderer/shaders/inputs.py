@@ -33,6 +33,7 @@ import numpy as np
 
 from ...camera import transform_rows
 from ...errors import MeshlightError
+from ...mesh import frozen
 from ...scene import ColorMaterial, LightModel, Material, RenderSpec
 from ..fragments import Fragments
 from ..interpolate import at_pixels
@@ -142,8 +143,7 @@ class ShadingInputs:
                     f"{index.dtype}"
                 )
             index = index.astype(np.int64, copy=False)
-            # (one pass: negative rows are huge as unsigned)
-            if m and index.view(np.uint64).max() >= len(front):
+            if m and _top_row(index) >= len(front):
                 raise MeshlightError(
                     f"ShadingInputs: face_material rows must lie in [0, {len(front) - 1}]"
                 )
@@ -320,7 +320,10 @@ class ShadingInputs:
             return None
         frags = self.frags
         key, table = self._palette_key
-        tri_key = np.take(key, self.palette_rows(frags.tri_face, frags.tri_back))
+        if self.light_model.two_side or self.face_material is None:
+            tri_key = np.take(key, self.palette_rows(frags.tri_face, frags.tri_back))
+        else:  # (one gather of the faces' keys, not of their rows and then the rows' keys)
+            tri_key = _face_keys(self.face_material, key).take(frags.tri_face)
         counts, rows = frags.key_runs(tri_key)
         # the scene materials (hashable: the kernel's per-palette caches hash 16 in 8 us),
         # not SurfaceMaterials (each checked for writeable arrays first: 50 us)
@@ -456,6 +459,33 @@ def _palette(palette: tuple[Material, ...]) -> tuple[np.ndarray, tuple[Material,
 
 
 _PALETTES = IdentityMemo()  # (front, back) palettes -> their ``_palette``
+
+
+def _top_row(rows: np.ndarray) -> int:
+    """The largest of ``rows`` (k,) int64 as unsigned (negative rows are huge: one pass),
+    kept for ``frozen`` rows (a world's face objects: the same array every frame)."""
+    top = _TOP_ROWS.get(rows)
+    if top is None or not frozen(rows):
+        top = int(rows.view(np.uint64).max())
+        if frozen(rows):
+            _TOP_ROWS.put(rows, top)
+    return top
+
+
+def _face_keys(face_material: np.ndarray, key: np.ndarray) -> np.ndarray:
+    """(m,) each face's row of the distinct materials, ``key`` (``_palette``) of its
+    ``face_material`` row (its front material), kept for ``frozen`` rows."""
+    faces = _FACE_KEYS.get(face_material, key)
+    if faces is None or not frozen(face_material):
+        faces = key.take(face_material)
+        if frozen(face_material):
+            faces.flags.writeable = False
+            _FACE_KEYS.put(face_material, key, faces)
+    return faces
+
+
+_TOP_ROWS = IdentityMemo()  # frozen face rows -> their largest
+_FACE_KEYS = IdentityMemo()  # (frozen face rows, a palette's key) -> ``_face_keys``
 
 
 MIN_SKIPPED = 0.05
