@@ -293,22 +293,23 @@ class Fragments:
         h = int(spans[0])  # the pixels before the span passes (all, without span_bounds)
         R = len(tri_start)
         if self.span_bounds is not None and 0 < h <= GATHERED_HEAD:
-            head = _gathered_runs(pixel_tri[:h], tri_key)
-            searched = _searched_runs(pixel_tri, tri_key, tri_start, spans)
-            start = np.concatenate((head[0], searched[0]))
-            keys = np.concatenate((head[1], searched[1]))
+            parts = [
+                _gathered_runs(pixel_tri[:h], tri_key),
+                _searched_runs(pixel_tri, tri_key, tri_start, spans),
+            ]
         else:
             n = max(h - 1, 0)  # comparisons of neighbours before the spans
             # (in pooled memory: a fresh array of them faulted its pages)
             down = np.less(pixel_tri[1 : n + 1], pixel_tri[:n], out=self.renderer.empty(n, bool))
             bounds = np.concatenate(([0], np.flatnonzero(down) + 1, spans))
             if (len(bounds) - 1) * R <= P // 8:
-                start, keys = _searched_runs(pixel_tri, tri_key, tri_start, bounds)
+                parts = [_searched_runs(pixel_tri, tri_key, tri_start, bounds)]
             else:
-                start, keys = _gathered_runs(pixel_tri, tri_key)
-        counts = np.empty_like(start)
-        counts[-1] = P - start[-1]
-        np.subtract(start[1:], start[:-1], out=counts[:-1])
+                parts = [_gathered_runs(pixel_tri, tri_key)]
+        # where the runs start, then P: the counts by one subtraction
+        edges = np.concatenate([*(start for start, _ in parts), [P]])
+        keys = np.concatenate([keys for _, keys in parts])
+        counts = edges[1:] - edges[:-1]
         some = counts > 0
         return counts[some], keys[some]
 
@@ -383,8 +384,8 @@ def _searched_runs(pixel_tri, tri_key, tri_start, bounds):
         [pixel_tri[x:y].searchsorted(tri_start) for x, y in zip(b[:-1], b[1:], strict=True)]
     )
     start += np.repeat(bounds[:-1], len(tri_start))
-    keys = np.broadcast_to(tri_key.take(tri_start), (len(b) - 1, len(tri_start)))
-    return start, keys.reshape(-1)  # (a copy; np.tile's own code took 10 us)
+    # (one concatenation: np.tile's own code took 10 us)
+    return start, np.concatenate([tri_key.take(tri_start)] * (len(b) - 1))
 
 
 def _gathered_runs(pixel_tri, tri_key):
