@@ -271,8 +271,8 @@ class _RunTerms:
         )
 
     def blocks(self, k: int, step: int, empty):
-        """The k points in blocks of ``step`` as ``_pieces`` gives them (made as the kernel
-        takes them, so one block's columns are released before the next's are made): a
+        """The k points in blocks of ``step`` as ``_pieces`` gives them (those with columns
+        over their points made as the kernel takes them, the others at once): a
         block inside one run one piece of its scalars; a block of several runs one piece,
         its terms scalars where the runs share them and, where they differ, each run's
         values applied run by run (``_ByRun``, up to ``BY_RUN`` runs) or written out as
@@ -285,19 +285,31 @@ class _RunTerms:
         # slices cost more than the arithmetic)
         ends = self.ends.tolist()
         starts = (self.ends - self.counts).tolist()
+        points = "some" in self.has_specular  # (a mask of the points with the term)
+        planned = []
         for a in range(0, k, step):
             b = min(a + step, k)
             i0, i1 = bisect.bisect_right(ends, a), bisect.bisect_left(starts, b)
             # where the block's runs meet, from its start (their own starts and ends cut to
             # the block): piece j of run i0 + j is cuts[j] .. cuts[j + 1]
             cuts = [0, *(e - a for e in ends[i0 : i1 - 1]), b - a]
+            pieces = None  # (a block with arrays over its points: made when it is taken)
             if i1 - i0 == 1 or not self.merged:
                 pieces = [
                     (slice(x, y), self._run(i))
                     for i, x, y in zip(range(i0, i1), cuts[:-1], cuts[1:], strict=True)
                     if x < y
                 ]
-            else:
+            elif not (points or (self.varying_at and i1 - i0 > BY_RUN)):
+                pieces = [(slice(0, b - a), self._block(i0, i1, cuts, empty))]
+            planned.append((a, b, i0, i1, cuts, pieces))
+        # the blocks' terms made at once, before the kernel's passes over the points evict
+        # this code and its data from the caches (made between two blocks' passes, a block
+        # of a few runs took 33 us in a 512^2 16-sphere frame; at once, the frame's light()
+        # took 49 us less); only those with arrays over the points (columns, a mask) as the
+        # kernel takes them, so one block's are released before the next's are made
+        for a, b, i0, i1, cuts, pieces in planned:
+            if pieces is None:
                 pieces = [(slice(0, b - a), self._block(i0, i1, cuts, empty))]
             yield slice(a, b), pieces
 
