@@ -204,6 +204,7 @@ def _compared(image, reference, arrays, scene, ppd: float, images: bool):
 
     if sbc.FILTER_THREADS <= 1:
         return _begin_compare(image, reference, arrays, scene, ppd, images, False)
+    _import_for_behind()
     begun = later(lambda: _begin_compare(image, reference, arrays, scene, ppd, images, True))
     return lambda: begun()()
 
@@ -241,7 +242,32 @@ def _measured(scene, mesh):
     def both():
         return _quality(mesh), _normal_error(scene, mesh)
 
-    return later(both) if sbc.FILTER_THREADS > 1 else both
+    if sbc.FILTER_THREADS <= 1:
+        return both
+    _import_for_behind()
+    return later(both)
+
+
+def _import_for_behind() -> None:
+    """Import here (the row's thread) every module the work queued behind it imports where
+    it runs, before it is queued: two threads importing at once can deadlock on the
+    modules' import locks (importlib's _DeadlockError failed a row of a loaded machine's
+    study once). Free once done."""
+    if _IMPORTED_FOR_BEHIND:
+        return
+    import scipy.fft  # noqa: F401  (sbc.dog_filter)
+    import scipy.ndimage  # noqa: F401  (metrics: highlight, labels)
+    import scipy.sparse.csgraph  # noqa: F401  (geometry.topology, for the quality)
+    import scipy.spatial  # noqa: F401  (renderer.outline, the silhouette error)
+
+    from ..geometry import quality  # noqa: F401
+    from ..renderer import outline  # noqa: F401
+    from . import metrics, sbc  # noqa: F401
+
+    _IMPORTED_FOR_BEHIND.append(True)
+
+
+_IMPORTED_FOR_BEHIND: list[bool] = []
 
 
 #: the latest prepared mesh: (its key, (mesh, the timings of each of its preparations)).

@@ -250,6 +250,11 @@ def warm_up(kind: StudyType) -> threading.Thread | None:
     about a second) were otherwise part of the wait from the last row to the report."""
     if kind.warm is None:
         return None
+    # the rows' PNGs (``png_bytes``) import Pillow in this thread meanwhile, as matplotlib
+    # does in that one: imported here first, so no two threads import it at once (the
+    # import locks of two threads importing at once can deadlock)
+    from PIL import Image  # noqa: F401
+
     thread = threading.Thread(
         target=_quietly, args=(kind.warm,), name="meshlight-warm", daemon=True
     )
