@@ -11,7 +11,10 @@ tests hold this on random triangles and on spheres):
 - a centre exactly on an edge belongs to the triangle only for a top or left edge (the
   top-left fill rule), so triangles sharing an edge cover each centre once;
 - GL_LESS on the window depth quantised to 30 bits, ties to the first face drawn;
-  fragments beyond the far plane (depth > 1) are dropped.
+  fragments beyond the far plane (depth > 1) are dropped. (One known difference: where
+  overlapping triangles tie exactly in depth at a pixel centre but their depth planes
+  differ, as at a shared corner, the fast one's plane may round below the exact depth
+  there, so a later face can win the tie.)
 
 What it leaves out, because the fast rasterizer's answer to it is not the lecture's subject:
 clipping (every corner must lie in front of the near plane and within the guard band,
