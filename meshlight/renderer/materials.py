@@ -12,6 +12,7 @@ points all share one material, so that case costs what a single material costs.
 from __future__ import annotations
 
 import functools
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -183,16 +184,24 @@ class IdentityMemo:
     that callers hand over as the same object every frame (a world's palettes), which a
     ``functools.lru_cache`` would hash element by element on every call (a scene
     ``Material`` about 1 us: 50 us a 16-object Phong frame). Holds the arguments, so their
-    ids are not reused while kept; forgets all once it holds ``size`` of them."""
+    ids are not reused while kept; forgets all once it holds ``size`` of them.
 
-    def __init__(self, size: int = 16) -> None:
+    ``weak``: for arguments that take weak references (NumPy arrays: a world's face rows),
+    held weakly instead, and a result forgotten as soon as one of its arguments goes, so
+    that the memo keeps no world's arrays (nor what was made of them) alive."""
+
+    def __init__(self, size: int = 16, weak: bool = False) -> None:
         self._size = size
+        self._weak = weak
         self._kept: dict[tuple[int, ...], tuple[tuple, object]] = {}
 
     def get(self, *args):
         """The result kept for these very objects, or None."""
         hit = self._kept.get(tuple(map(id, args)))
-        if hit is None or any(a is not b for a, b in zip(hit[0], args, strict=True)):
+        if hit is None:
+            return None
+        kept = (r() for r in hit[0]) if self._weak else hit[0]
+        if any(a is not b for a, b in zip(kept, args, strict=True)):
             return None
         return hit[1]
 
@@ -201,7 +210,14 @@ class IdentityMemo:
         *args, result = args_and_result
         if len(self._kept) >= self._size:
             self._kept.clear()
-        self._kept[tuple(map(id, args))] = (tuple(args), result)
+        key = tuple(map(id, args))
+        if self._weak:
+            # (called as an argument is freed, before its id can be another object's)
+            def forget(_, key=key, kept=self._kept):
+                kept.pop(key, None)
+
+            args = [weakref.ref(a, forget) for a in args]
+        self._kept[key] = (tuple(args), result)
 
 
 _SURFACES = IdentityMemo()  # a MaterialRuns' scene Materials -> their ``_surfaces``

@@ -711,3 +711,22 @@ def test_identity_memo_finds_the_very_objects_only():
     memo.put(b, "b")
     memo.put(a, "a")  # full: forgets everything before keeping this one
     assert memo.get(a) == "a" and memo.get(a, b) is None and memo.get(b) is None
+
+
+def test_a_weak_identity_memo_keeps_nothing_alive():
+    import gc
+    import weakref
+
+    from meshlight.renderer.materials import IdentityMemo
+
+    memo = IdentityMemo(weak=True)
+    rows, key = np.arange(5), np.arange(3)
+    made = np.zeros(5)
+    memo.put(rows, key, made)
+    assert memo.get(rows, key) is made and memo.get(key, rows) is None
+    assert memo.get(rows.copy(), key) is None  # equal, but another array
+    gone, result = weakref.ref(rows), weakref.ref(made)
+    del rows, made
+    gc.collect()
+    assert gone() is None and result() is None  # the argument, then its result, freed
+    assert memo._kept == {}

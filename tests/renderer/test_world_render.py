@@ -206,12 +206,6 @@ def test_pixels_lit_in_runs_of_one_material_light_bit_for_bit_as_one_by_one(
     assert np.array_equal(small.rgb, one_by_one.rgb)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="shaders.inputs keeps a frozen face_material (a world's face rows) and its "
-    "faces' keys in module-wide IdentityMemos (_TOP_ROWS, _FACE_KEYS), up to 16 of them, "
-    "after the world is gone: a study of big worlds holds 16 worlds' face rows",
-)
 def test_a_rendered_worlds_face_rows_go_with_it():
     import gc
     import weakref

@@ -484,8 +484,8 @@ def _face_keys(face_material: np.ndarray, key: np.ndarray) -> np.ndarray:
     return faces
 
 
-_TOP_ROWS = IdentityMemo()  # frozen face rows -> their largest
-_FACE_KEYS = IdentityMemo()  # (frozen face rows, a palette's key) -> ``_face_keys``
+_TOP_ROWS = IdentityMemo(weak=True)  # frozen face rows -> their largest
+_FACE_KEYS = IdentityMemo(weak=True)  # (frozen face rows, a palette's key) -> ``_face_keys``
 
 
 MIN_SKIPPED = 0.05
