@@ -131,9 +131,8 @@ def prepare_mesh(
             )
         spec = scene.mesh
     mesh, original = build_mesh(scene, timings, spec, key) if built is None else built
-    caller = None if built is None else mesh  # (its arrays are the caller's: not frozen)
     if spec.flat_source is not None and spec.normals == "exact":
-        return mesh.frozen(caller)  # a plane's or a box's own flat normals
+        return mesh.frozen()  # a plane's or a box's own flat normals
     creased = spec.crease_angle < 180.0 and spec.normals not in ("exact", "file")
     t0 = time.perf_counter()
     smooth_angle = 180.0 if spec.refine_silhouette is not None else spec.crease_angle
@@ -142,7 +141,7 @@ def prepare_mesh(
         original = compute_normals(original, spec.normals, crease_angle_deg=spec.crease_angle)
     _add(timings, "normals", time.perf_counter() - t0)
     if spec.refine_silhouette is None:
-        return mesh.frozen(caller)
+        return mesh.frozen()
     t0 = time.perf_counter()
     camera = CameraMatrices.from_camera(scene.camera, scene.image.width, scene.image.height)
     if model is not None:
@@ -160,7 +159,7 @@ def prepare_mesh(
         t0 = time.perf_counter()
         mesh = compute_normals(mesh, spec.normals, crease_angle_deg=spec.crease_angle)
         _add(timings, "normals", time.perf_counter() - t0)
-    return mesh.frozen(caller)
+    return mesh.frozen()
 
 
 def build_world(scene: Scene, timings: dict[str, float] | None = None) -> World:

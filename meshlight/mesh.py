@@ -45,12 +45,11 @@ def frozen(a: np.ndarray) -> bool:
 
 
 def _frozen_array(a: np.ndarray | None) -> np.ndarray | None:
-    """``a`` made read-only (``frozen``): in place if it owns its memory, else a copy (a
-    view of memory others may write)."""
+    """``a`` if it is ``frozen``, else a read-only copy: never ``a`` made read-only in place,
+    as a view of it made before (a caller's) would stay writeable and could change it."""
     if a is None or frozen(a):
         return a
-    if a.base is not None:
-        a = a.copy()
+    a = a.copy()
     a.flags.writeable = False
     return a
 
@@ -168,19 +167,13 @@ class Mesh:
             )
         self._remember_checked()
 
-    def frozen(self, keep: Mesh | None = None) -> Mesh:
-        """This mesh with read-only arrays (``frozen``: its own made read-only in place,
-        views of other memory copied first), so that renders ``check`` it once, not every
-        frame. To change one, make a new Mesh of a copy. ``keep``: a mesh whose arrays
-        stay as they are (a caller's, which this one may share): shared ones are copied."""
+    def frozen(self) -> Mesh:
+        """This mesh with read-only arrays (``frozen``: read-only copies of those that are
+        not), so that renders ``check`` it once, not every frame. To change one, make a new
+        Mesh of a copy. The copies cost a memcpy (a level-8 sphere's 63 MB: ~15 ms); making
+        the arrays read-only in place would leave earlier views of them writeable."""
         names = ("vertices", "faces", "normals", "normal_faces", "colors")
-        theirs = [] if keep is None else [getattr(keep, k) for k in names]
-        arrays = {}
-        for k in names:
-            a = getattr(self, k)
-            if a is not None and not frozen(a) and any(a is b for b in theirs):
-                a = a.copy()
-            arrays[k] = _frozen_array(a)
+        arrays = {k: _frozen_array(getattr(self, k)) for k in names}
         if all(a is getattr(self, k) for k, a in arrays.items()) and "_checked" in self.__dict__:
             return self
         return replace(self, **arrays)

@@ -194,16 +194,11 @@ def test_subclass_and_buffer_views_are_frozen_only_down_to_a_read_only_owner():
     assert not raw.flags.writeable and not is_frozen(raw)  # memory of a bytes object
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Mesh.frozen makes an array that owns its memory read-only in place, so a view "
-    "of it made before stays writeable and changes it behind the remembered check",
-)
 def test_a_view_made_before_freezing_cannot_change_a_checked_mesh():
     V = _square().vertices.copy()
     early = V[:]  # writeable, and stays so when V is made read-only
     mesh = Mesh(V, _square().faces, _square().normals).frozen()
     mesh.check()
-    early[0, 0] = np.nan
-    with pytest.raises(MeshlightError, match="vertex positions contain NaN"):
-        mesh.check()
+    early[0, 0] = np.nan  # changes V, not the frozen mesh's copy
+    assert np.isnan(V[0, 0]) and V.flags.writeable and np.isfinite(mesh.vertices).all()
+    mesh.check()
