@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import MeshlightError
+from ..mesh import frozen
 from ..scene import LightModel, Material
 from ..vocabulary import REFLECTIONS
 from .lights import EyeLights, Incidence, Surface, dot, power_inplace, rowdot
@@ -359,9 +360,10 @@ def _colours(source, lights, light_model: LightModel) -> tuple[tuple, tuple]:
     """(colours, ambient) as ``_material_terms`` takes them: each light's (ambient,
     diffuse, specular) RGB and the scene ambient RGB, tuples of floats. Of a frame's shared
     read-only lights (``eye_space_lights``) and the scene's light model found again by
-    their identity (``source``: the lights as ``light`` was given them)."""
-    shared = isinstance(source, EyeLights) and not any(
-        a.flags.writeable for a in (source.ambient, source.diffuse, source.specular)
+    their identity (``source``: the lights as ``light`` was given them; ``frozen``: a
+    read-only view of writeable memory could change under the kept colours)."""
+    shared = isinstance(source, EyeLights) and all(
+        frozen(a) for a in (source.ambient, source.diffuse, source.specular)
     )
     if shared:
         hit = _COLOURS.get(source, light_model)

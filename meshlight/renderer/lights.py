@@ -297,12 +297,14 @@ def eye_space_lights(lights: Sequence[Light], view: np.ndarray) -> EyeLights:
 @lru_cache(maxsize=16)
 def _shared_eye_lights(lights: tuple[Light, ...], view: bytes) -> EyeLights:
     """``_eye_space_lights`` of hashable lights and a view's bytes, kept for the next
-    frames, every array read-only (so no caller can change what the others see)."""
+    frames, every array read-only down to the memory's owner (``mesh.frozen``: they are
+    views of arrays made here, so no caller can change what the others see)."""
     out = _eye_space_lights(lights, np.frombuffer(view).reshape(4, 4))
     for f in fields(out):
         a = getattr(out, f.name)
-        if isinstance(a, np.ndarray):
+        while isinstance(a, np.ndarray):
             a.flags.writeable = False
+            a = a.base
     return out
 
 
