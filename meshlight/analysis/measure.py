@@ -27,6 +27,7 @@ import json
 import math
 import statistics
 import time
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -248,13 +249,12 @@ def _measured(scene, mesh):
     return later(both)
 
 
+@cache
 def _import_for_behind() -> None:
     """Import here (the row's thread) every module the work queued behind it imports where
     it runs, before it is queued: two threads importing at once can deadlock on the
     modules' import locks (importlib's _DeadlockError failed a row of a loaded machine's
-    study once). Free once done."""
-    if _IMPORTED_FOR_BEHIND:
-        return
+    study once). Done once."""
     import scipy.fft  # noqa: F401  (sbc.dog_filter)
     import scipy.ndimage  # noqa: F401  (metrics: highlight, labels)
     import scipy.sparse.csgraph  # noqa: F401  (geometry.topology, for the quality)
@@ -263,11 +263,6 @@ def _import_for_behind() -> None:
     from ..geometry import quality  # noqa: F401
     from ..renderer import outline  # noqa: F401
     from . import metrics, sbc  # noqa: F401
-
-    _IMPORTED_FOR_BEHIND.append(True)
-
-
-_IMPORTED_FOR_BEHIND: list[bool] = []
 
 
 #: the latest prepared mesh: (its key, (mesh, the timings of each of its preparations)).
