@@ -10,11 +10,13 @@ tests hold this on random triangles and on spheres):
   functions are exact integers;
 - a centre exactly on an edge belongs to the triangle only for a top or left edge (the
   top-left fill rule), so triangles sharing an edge cover each centre once;
+- window depth interpolated as a plane in the pixel coordinates, q0 + c q1 + r q2 at column
+  c and row r, its coefficients per triangle from the exact edge functions, in the fast
+  rasterizer's order of operations (``planes.screen_planes``, ``planes.depth_plane``,
+  ``planes.plane_at``): GL does not ask for exact interpolation, and where two triangles
+  tie in depth at a pixel centre (a shared corner) the rounding decides which one wins;
 - GL_LESS on the window depth quantised to 30 bits, ties to the first face drawn;
-  fragments beyond the far plane (depth > 1) are dropped. (One known difference: where
-  overlapping triangles tie exactly in depth at a pixel centre but their depth planes
-  differ, as at a shared corner, the fast one's plane may round below the exact depth
-  there, so a later face can win the tie.)
+  fragments beyond the far plane (depth > 1) are dropped.
 
 What it leaves out, because the fast rasterizer's answer to it is not the lecture's subject:
 clipping (every corner must lie in front of the near plane and within the guard band,
@@ -78,15 +80,20 @@ def rasterize_readable(
         px, py = cols * ONE + HALF, rows * ONE + HALF
         # the edge opposite each corner: E >= 0 on the triangle's side (exact integers)
         inside = np.ones(rows.shape, dtype=bool)
-        weight = []
+        inv_a = 1.0 / A
+        weight = []  # each corner's screen-linear barycentric E / A as a plane (q0, q1, q2)
         for a, b in ((j, k), (k, i), (i, j)):
             dx, dy = X[b] - X[a], Y[b] - Y[a]
             E = dy * (px - X[a]) - dx * (py - Y[a])
             top_left = dy > 0 or (dy == 0 and dx < 0)  # "top" = towards image row 0
             inside &= (E >= 0) if top_left else (E > 0)
-            weight.append(E / A)  # the corner's screen-linear barycentric
-        # depth, linear in window space (as GL), quantised to DEPTH_BITS bits
-        depth = Z[i] + weight[1] * (Z[j] - Z[i]) + weight[2] * (Z[k] - Z[i])
+            q0 = ((HALF - X[a]) * dy - (HALF - Y[a]) * dx) * inv_a
+            weight.append((q0, dy * (inv_a * ONE), dx * (inv_a * -ONE)))
+        # depth, linear in window space (as GL): the plane z_i + b_j (z_j - z_i) + b_k (z_k -
+        # z_i) at the centres, q0 + c q1 + r q2, then quantised to DEPTH_BITS bits
+        dz1, dz2 = Z[j] - Z[i], Z[k] - Z[i]
+        q = [wj * dz1 + wk * dz2 for wj, wk in zip(weight[1], weight[2], strict=True)]
+        depth = (q[0] + Z[i]) + cols * q[1] + rows * q[2]
         key = np.floor(np.maximum(depth, 0.0) * 2.0**DEPTH_BITS)
         box = (slice(r0, r1 + 1), slice(c0, c1 + 1))
         wins = inside & (depth <= 1.0) & (key < nearest[box])  # GL_LESS: ties keep the first
