@@ -31,6 +31,9 @@ _AT_ONCE = 1024  # covered pixels up to which ``Fragments.evaluate`` does all pl
 # 2048 x 2048 made the evaluation 1.08x as long as without them)
 _TABLE_SHARE = 4
 _TABLE_ENTRIES = 1 << 15
+# ``Fragments.evaluate`` works run by run (``_span_runs``) where the runs are at most 1 /
+# RUN_SHARE of the covered pixels
+RUN_SHARE = 8
 GATHERED_HEAD = 4096
 """Pixels before the span passes up to which ``Fragments.key_runs`` gathers their keys
 instead of finding their stretches and searching each (a 512^2 frame of 16 spheres: 36
@@ -85,6 +88,11 @@ class Fragments:
     b_{i+1}; the pixels before b_0 (the small boxes' centres, centre by centre) are in no
     order it states. None where it did not say (a reordered record, a depth test that
     dropped candidates): ``key_runs`` then finds where ``pixel_tri`` rises itself.
+
+    ``span_counts`` (s,) int32 > 0 or None: the pixels of each span of the span passes, in
+    order from b_0 (with ``span_bounds``): a span is a run of consecutive pixels of one row
+    and one triangle, which ``evaluate`` uses (``_span_runs``); None where the rasterizer
+    did not record them (where ``span_bounds`` is None, or spans too many to pay).
     """
 
     width: int
@@ -103,6 +111,7 @@ class Fragments:
     renderer: Renderer
     pixel_rows: np.ndarray | None = None
     span_bounds: np.ndarray | None = None
+    span_counts: np.ndarray | None = None
 
     @cached_property
     def tri_depth(self) -> np.ndarray:
@@ -146,8 +155,12 @@ class Fragments:
         W = self.width
         if P <= _AT_ONCE:
             return self._evaluate_at_once(flat, denominator, dtype).reshape(*lead, P)
-        out = rd.empty((len(flat), P), dtype)
         columns = self._columns  # (None: q0 + c q1 per pixel)
+        big = P >= rd.tuning.threaded_pixels if big is None else big
+        if columns is not None and self._span_runs is not None:
+            out = self._evaluate_by_spans(flat, denominator, dtype, big, columns)
+            return out.reshape(*lead, P)
+        out = rd.empty((len(flat), P), dtype)
         tables, den_table = [None] * len(flat), None
         if columns is not None:
             at, tri, col = columns
@@ -185,9 +198,85 @@ class Fragments:
                 else:  # the product in float64, rounded to dtype as it is stored
                     np.multiply(v, inv, out=out[i, sl])
 
-        big = P >= rd.tuning.threaded_pixels if big is None else big
         rd.map(run, rd.chunks(P, big), big)
         return out.reshape(*lead, P)
+
+    @cached_property
+    def _span_runs(self) -> tuple[np.ndarray, ...] | None:
+        """The covered pixels as runs of consecutive pixels of one row and one triangle: the
+        small boxes' pixels one by one, then the spans (``span_counts``): (offsets (S + 1,)
+        int64 where each run starts in the pixel order, then P; counts (S,) intp their
+        pixels; tri (S,) int64 their triangle; row (S,) float64 and column (S,) int64 their
+        first pixel's), or None without ``span_counts`` or where the runs are more than 1 /
+        ``RUN_SHARE`` of the pixels (then a run's work costs more than it saves)."""
+        if self.span_counts is None or self.span_bounds is None:
+            return None
+        h, P = int(self.span_bounds[0]), len(self.pixels)
+        S = h + len(self.span_counts)
+        if S * RUN_SHARE > P:
+            return None
+        offsets = np.empty(S + 1, np.int64)
+        offsets[:h] = np.arange(h)
+        offsets[h] = h
+        np.cumsum(self.span_counts, out=offsets[h + 1 :])
+        offsets[h + 1 :] += h
+        counts = np.diff(offsets).astype(np.intp)
+        first = self.pixels.take(offsets[:-1])
+        row, column = np.divmod(first, self.width)
+        return offsets, counts, self.pixel_tri.take(offsets[:-1]), row.astype(np.float64), column
+
+    def _evaluate_by_spans(self, flat, denominator, dtype, big: bool, columns) -> np.ndarray:
+        """``evaluate`` of planes (k, 3, T) from column tables (``_columns``) where the pixels
+        are few runs (``_span_runs``): (k, P) in ``dtype``, the same bits.
+
+        A run's pixels read consecutive entries of its triangle's tables and share their row,
+        so each pixel's entry is its run's first plus its place in the run (a repeat and an
+        addition, not its row and column from its index: 5 passes), and the term r q2 of
+        every plane is taken once per run and repeated to its pixels (not a gather and a
+        product per pixel). The planes' tables (and the denominator's) are the columns of
+        one (E, k + 1) table, so one gather of (k + 1)-wide rows reads them all and one
+        addition adds the repeated row terms of all planes: about 9 passes per pixel in
+        all for three colours over a denominator instead of 27 (L0 Gouraud 512^2, 146 k
+        pixels, evaluation CPU min/median 2.08-2.30 / 2.24-2.68 ms -> 1.17-1.27 / 1.27-1.34,
+        alternated in one process, load ~2)."""
+        offsets, counts, tri_of, row_of, column_of = self._span_runs
+        at, tri, col = columns
+        rd, P, k = self.renderer, len(self.pixels), len(flat)
+        m = k + (denominator is not None)
+        table = rd.empty((len(tri), m))
+        row_terms = np.empty((len(tri_of), m))
+        for i, q in enumerate(flat if denominator is None else (*flat, denominator)):
+            table[:, i] = column_table(q, tri, col)
+            np.multiply(q[2].take(tri_of), row_of, out=row_terms[:, i])
+        # each run's first entry, less its first pixel's place (exact integers)
+        base = at.take(tri_of).astype(np.int64)
+        base += column_of
+        base -= offsets[:-1]
+        item = np.dtype((np.void, 8 * m))
+        entries = table.view(item).reshape(len(tri))
+        out = rd.empty((k, P), dtype)
+        iota = rd.iota(P)
+
+        def run(runs: tuple[int, int]) -> None:
+            a, b = runs
+            p0, p1 = int(offsets[a]), int(offsets[b])
+            n = p1 - p0
+            entry = np.repeat(base[a:b], counts[a:b])
+            entry += iota[p0:p1]
+            v = rd.empty((n, m))
+            entries.take(entry, out=v.view(item).reshape(n), mode="clip")
+            v += np.repeat(row_terms[a:b], counts[a:b], axis=0)
+            if denominator is None:
+                np.copyto(out[:, p0:p1], v.T)
+            else:  # the product in float64, rounded to dtype as it is stored
+                inv = np.reciprocal(v[:, k], out=rd.empty(n))
+                np.multiply(v[:, :k].T, inv, out=out[:, p0:p1])
+
+        # the chunks' bounds moved to the runs' starts (a run is evaluated whole)
+        cuts = offsets.searchsorted([sl.start for sl in rd.chunks(P, big)]).tolist()
+        cuts = sorted({*cuts, len(tri_of)})
+        rd.map(run, list(zip(cuts[:-1], cuts[1:], strict=True)), big)
+        return out
 
     @cached_property
     def _columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -267,6 +356,7 @@ class Fragments:
             pixel_tri=self.pixel_tri.take(order),
             pixel_rows=None,
             span_bounds=None,
+            span_counts=None,
         )
 
     def key_runs(self, tri_key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

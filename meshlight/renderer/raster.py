@@ -50,7 +50,7 @@ import numpy as np
 from ..errors import MeshlightError
 from .clip import FRUSTUM, NEEDS_CLIP, clip_triangles, cutting_planes, guard_band, outcodes
 from .context import Renderer, default_renderer
-from .fragments import Fragments
+from .fragments import RUN_SHARE, Fragments
 from .pixelsets import PixelSet
 from .planes import (
     DEPTH_BITS,
@@ -340,6 +340,9 @@ def rasterize(
     local = seen.cumsum() - 1
     local.take(own[:at], out=own[:at], mode="clip")
     span_bounds = [at]  # (the span passes, cut at their breaks: Fragments.span_bounds)
+    # and their spans' pixel counts, where they are few enough for evaluate's runs
+    runs = at + sum(len(sp.counts) for sp, _ in spans)
+    span_counts = [sp.counts for sp, _ in spans] if runs * RUN_SHARE <= n else None
     for (sp, _), rows_own in _drained(list(zip(spans, span_own, strict=True))):
         end = at + sp.total
         _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
@@ -350,7 +353,11 @@ def rasterize(
     pix, own, vis, rows = _visibility(pix, own, seen.nonzero()[0], cs, tri, A, back, W, H, rd)
     # (the depth test keeps the candidates' order; the bounds hold while it drops none)
     bounds = np.array(span_bounds, np.int64) if len(pix) == n else None
-    return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd, rows, bounds)
+    if bounds is None or span_counts is None:
+        span_counts = None
+    else:
+        span_counts = _joined_ranges(span_counts) if span_counts else np.zeros(0, np.int32)
+    return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd, rows, bounds, span_counts)
 
 
 def _joined_ranges(parts: list[np.ndarray]) -> np.ndarray:
@@ -1165,11 +1172,12 @@ def _fragments(
     rd: Renderer,
     rows=None,
     span_bounds=None,
+    span_counts=None,
 ) -> Fragments:
     """The Fragments of the winning candidates (pix, pixel_tri: rows of vis, the visible
     triangles as rows of tri, A, back, see ``_raster_range``; faces (m, 3) the mesh's): the
-    visible triangles' planes and corners (see ``Fragments``); rows, span_bounds: its
-    ``pixel_rows`` and ``span_bounds``."""
+    visible triangles' planes and corners (see ``Fragments``); rows, span_bounds,
+    span_counts: its ``pixel_rows``, ``span_bounds`` and ``span_counts``."""
     # (every array the frame's triangles' size in pooled memory: fresh ones come as fresh
     # pages, a page fault per 4 kB, in many frames; "clip": the rows are valid, unbuffered)
     n = len(vis)
@@ -1236,4 +1244,5 @@ def _fragments(
         renderer=rd,
         pixel_rows=rows,
         span_bounds=span_bounds,
+        span_counts=span_counts,
     )

@@ -459,11 +459,13 @@ def test_key_runs_are_the_runs_of_each_pixels_key_in_any_pixel_order(level):
     assert counts.shape == keys.shape == (0,)
 
 
-@pytest.mark.parametrize("case", ["level0", "level2", "back faces", "near plane"])
+@pytest.mark.parametrize("case", ["level0", "level2", "back faces", "near plane", "small boxes"])
 def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
     # Fragments.evaluate reads q0 + c q1 of frames of few big triangles from per-triangle
     # tables over the columns its pixels lie in (_column_ranges, from the corners; every
-    # column for triangles out of clipping): each pixel's value is plane_at's, bit for bit
+    # column for triangles out of clipping), pixel by pixel or run by run (_span_runs: the
+    # small boxes' pixels one by one, then the spans; chunks moved to the runs' starts):
+    # each pixel's value is plane_at's, bit for bit
     from meshlight.renderer.planes import pixel_rows_columns, plane_at
 
     W, H = (256, 192) if case == "level2" else (96, 80)
@@ -472,6 +474,11 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
         cam = camera(W, H, eye=(0.0, 0.0, 0.0), target=(0.0, 0.0, -1.0), fovy=60.0)
         V = np.array([[0.0, -1.0, -6.0], [-3.0, -1.0, 2.0], [3.0, -1.0, 3.0], [0, 2.0, -5.0]])
         clip, F = clip_of(cam, V), np.array([[0, 1, 2], [0, 2, 3]])
+    elif case == "small boxes":  # a big icosahedron and a tiny sphere of small boxes
+        big, tiny = sphere("icosahedron", level=0), sphere("icosahedron", level=1)
+        V = np.concatenate([big.vertices * 1.2, tiny.vertices * 0.08 + [1.5, 0.9, 0.0]])
+        F = np.concatenate([big.faces, tiny.faces + len(big.vertices)])
+        clip = clip_of(camera(W, H, fovy=50.0), V)
     else:
         mesh = sphere("icosahedron", level=2 if case == "level2" else 0)
         clip, F = clip_of(camera(W, H, fovy=40.0), mesh.vertices), mesh.faces
@@ -480,6 +487,12 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
         frags = rasterize(clip, F, W, H, cull_backfaces=cull, renderer=rd)
         assert frags._columns is not None and len(frags.pixels) > 1024
         assert (frags.clip_rows.size > 0) == (case == "near plane")
+        # run by run where the runs are few (not at level 2's 256 x 192, nor once a depth
+        # test resolved back faces)
+        runs = frags._span_runs
+        assert (runs is not None) == (case not in ("level2", "back faces"))
+        if case == "small boxes":
+            assert frags.span_bounds[0] > 0
         r, c = pixel_rows_columns(frags.pixels, W, np.empty)
         lo, hi = frags._column_ranges()
         t = frags.pixel_tri
