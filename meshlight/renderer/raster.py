@@ -48,9 +48,11 @@ from itertools import accumulate
 import numpy as np
 
 from ..errors import MeshlightError
+from ..mesh import frozen
 from .clip import FRUSTUM, NEEDS_CLIP, clip_triangles, cutting_planes, guard_band, outcodes
 from .context import Renderer, default_renderer
 from .fragments import RUN_SHARE, Fragments
+from .materials import IdentityMemo
 from .pixelsets import PixelSet
 from .planes import (
     DEPTH_BITS,
@@ -98,7 +100,8 @@ def _size_classes() -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class _Corners:
-    """Window-space corners: per "vertex" arrays and (3, t) vertex indices per triangle.
+    """Window-space corners: per "vertex" arrays and (3, t) vertex indices per triangle
+    (``tris``, C-contiguous).
 
     Triangles that came out of clipping get vertices of their own, appended after the
     mesh's. ``face`` (t,) is each triangle's original face (ascending; None: the identity);
@@ -238,6 +241,24 @@ def _window(clip4: np.ndarray, width: int, height: int, guard: float | None = No
 _WINDOW_BLOCK = 1 << 15  # vertices per block of _window
 
 
+def corner_rows(faces: np.ndarray) -> np.ndarray:
+    """The corners of faces (m, 3) int64 as rows: (3, m) int64 C-contiguous, read-only, made
+    once for ``frozen`` faces (a prepared mesh's; kept while they live). A range's corners
+    come by 1-D gathers along them: 0.5x the time of gathering whole face rows and
+    transposing them (110 k triangles: 0.27 against 0.53 ms), and no take copies a strided
+    index first (faces.T: 70 us for each 65 k triangles)."""
+    rows = _CORNER_ROWS.get(faces)
+    if rows is None or not frozen(faces):
+        rows = np.ascontiguousarray(faces.T)
+        if frozen(faces):
+            rows.flags.writeable = False
+            _CORNER_ROWS.put(faces, rows)
+    return rows
+
+
+_CORNER_ROWS = IdentityMemo(weak=True)  # frozen faces -> their ``corner_rows``
+
+
 def _corners(
     clip: np.ndarray, faces: np.ndarray, width: int, height: int, empty=np.empty
 ) -> _Corners:
@@ -249,7 +270,7 @@ def _corners(
     n = len(clip)
     rows = np.ascontiguousarray(clip.T)  # (4, n): x, y, z, w rows
     w = rows[3]
-    FT = faces.T  # a view: gathers through it visit the faces in memory order
+    FT = corner_rows(faces)  # (3, m) contiguous: 1-D gathers of a triangle range's corners
     no_rows = np.zeros(0, dtype=np.int64)
     window = _window(rows, width, height, g, empty)
     if window is not None:
@@ -262,12 +283,12 @@ def _corners(
     ok = (oc & NEEDS_CLIP) == 0
     # vertices that need clipping get harmless window coordinates; only cut triangles use them
     XY, Z, IW = _window(np.where(ok, rows, np.array([[0.0], [0.0], [0.0], [1.0]])), width, height)
-    o0, o1, o2 = oc[FT]
+    o0, o1, o2 = oc.take(FT)
     live = ((o0 & o1 & o2) & FRUSTUM) == 0
     cut = ((o0 | o1 | o2) & NEEDS_CLIP) != 0
     simple = np.flatnonzero(live & ~cut)
     to_clip = np.flatnonzero(live & cut)
-    tris = FT[:, simple]
+    tris = FT.take(simple, axis=1)
     if to_clip.size == 0:
         return _Corners(XY, Z, IW, tris, simple, no_rows, np.zeros((0, 3, 3)), np.zeros((0, 3)))
 
@@ -285,7 +306,7 @@ def _corners(
         XY,
         Z,
         IW,
-        np.concatenate([tris, new_tris], axis=1)[:, order],
+        np.concatenate([tris, new_tris], axis=1).take(order, axis=1),
         face[order],
         np.sort(new_rank),
         bary[by_rank],
@@ -381,7 +402,9 @@ def _scanned(
     ``_Corners``, one ``_RangeScan`` per range of triangles). faces_checked: as
     ``rasterize``'s. (That the clip coordinates are finite ``_corners`` finds out.)"""
     clip = np.asarray(clip, dtype=np.float64)
-    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int64)
+    if faces.ndim != 2 or faces.shape[1] != 3:  # (else the caller's array: corner_rows' key)
+        faces = faces.reshape(-1, 3)
     W, H = int(width), int(height)
     if not (1 <= W <= MAX_SIZE and 1 <= H <= MAX_SIZE):
         raise MeshlightError(
@@ -395,20 +418,63 @@ def _scanned(
         raise MeshlightError(f"face indices must lie in [0, {len(clip) - 1}]")
 
     cs = _corners(clip, faces, W, H, rd.empty)
-    # contiguous ranges of triangles (in face order; how many depends on the job only, so
-    # the result does not depend on the threads; small enough for their temporaries to stay
-    # in cache) run in a few threads when there are many (NumPy releases the GIL)
     t = cs.tris.shape[1]
-    n_ranges = max(1, -(-t // rd.tuning.triangle_range))
-    ranges = [(0, t)]
+    big = t >= rd.tuning.threaded_triangles
+    kept, A = _kept(cs, cull_backfaces, rd, big)
+    # contiguous ranges of the kept triangles (in face order; how many depends on the job
+    # only, so the result does not depend on the threads; small enough for their
+    # temporaries to stay in cache) run in a few threads when there are many (NumPy releases
+    # the GIL). Ranged after the culling, not before: a range's set-up and scan cost about
+    # 300 NumPy calls whatever its size, and most of a closed mesh's triangles face away or
+    # hold no centre (icosphere level 7 at 512 x 512: 123 k of 328 k kept, 2 ranges instead
+    # of 5; level 8: 491 k of 1.31 M, 8 instead of 20)
+    k = len(kept)
+    n_ranges = max(1, -(-k // rd.tuning.triangle_range))
+    ranges = [(0, k)]
     if n_ranges > 1:
-        cuts = np.linspace(0, t, n_ranges + 1).astype(np.int64).tolist()
+        cuts = np.linspace(0, k, n_ranges + 1).astype(np.int64).tolist()
         ranges = list(zip(cuts[:-1], cuts[1:], strict=True))
 
     def work(r):
-        return _raster_range(cs, r[0], r[1], cull_backfaces, W, H, rd)
+        return _raster_range(cs, kept[r[0] : r[1]], A[r[0] : r[1]], cull_backfaces, W, H, rd)
 
-    return faces, W, H, cs, rd.map(work, ranges, big=t >= rd.tuning.threaded_triangles)
+    return faces, W, H, cs, rd.map(work, ranges, big=big)
+
+
+_AREA_BLOCK = 1 << 14  # triangles per block of _kept's areas: (3, b) complex in the L2 cache
+
+
+def _kept(cs: _Corners, cull_backfaces: bool, rd: Renderer, big: bool):
+    """The triangles of ``cs`` to scan: (kept (k,) intp ascending, A (k,) twice their signed
+    fixed-point area), the front faces (A > 0) when culling back faces, else every triangle
+    of non-zero area.
+
+    A = (Y1 - Y0)(X2 - X0) - (X1 - X0)(Y2 - Y0) = -Im(conj(u) v), u = Z1 - Z0, v = Z2 - Z0
+    with Z = X + iY: A > 0 <=> counter-clockwise in GL's window (y up) <=> front facing
+    (exact: integer products below 2^53). Blocks of ``_AREA_BLOCK`` triangles (in threads
+    when ``big``), the corners as complex numbers gathered from the contiguous corner rows.
+    """
+    t = cs.tris.shape[1]
+    areas = rd.empty(t)
+    Z = cs.XY.view(np.complex128)[:, 0]
+
+    def block(s0: int) -> None:
+        sl = slice(s0, min(s0 + _AREA_BLOCK, t))
+        n = sl.stop - s0
+        z = rd.empty((3, n), np.complex128)
+        for k in range(3):  # (a 1-D slice of each row: a (3, b) slice is copied by take)
+            Z.take(cs.tris[k, sl], out=z[k], mode="clip")
+        u, v = z[1], z[2]
+        u -= z[0]
+        v -= z[0]
+        np.conjugate(u, out=u)
+        u *= v
+        np.negative(u.imag, out=areas[sl])
+
+    rd.map(block, range(0, t, _AREA_BLOCK), big)
+    keep = areas > 0 if cull_backfaces else areas != 0
+    kept = keep.nonzero()[0]
+    return kept, areas.take(kept, out=rd.empty(len(kept)), mode="clip")
 
 
 def rasterize_at(
@@ -668,28 +734,16 @@ def _nearest_at(slot, own, wanted, cs: _Corners, tri, A, back, W: int, rd: Rende
 
 
 def _raster_range(
-    cs: _Corners, lo: int, hi: int, cull_backfaces: bool, W: int, H: int, rd: Renderer
+    cs: _Corners, tri: np.ndarray, A: np.ndarray, cull_backfaces: bool, W: int, H: int, rd
 ) -> _RangeScan:
-    """Cull, set up and scan the triangles lo .. hi of ``cs`` (see ``_RangeScan``).
+    """Set up and scan the kept triangles ``tri`` (k,) of ``cs`` (twice their signed areas
+    ``A`` (k,), ``_kept``; see ``_RangeScan``).
 
-    The corners stay as (3, k, 2) arrays of x, y pairs (whole pairs gather fastest).
+    The corners stay as (3, k, 2) arrays of x, y pairs (whole pairs gather fastest); pooled
+    temporaries (no page faults).
     """
-    T = cs.tris[:, lo:hi]
-    XY = cs.XY.take(T, axis=0, out=rd.empty((*T.shape, 2)), mode="clip")  # (3, t, 2)
-    # orientation: A > 0 <=> counter-clockwise in GL's window (y up) <=> front facing, for
-    # A = (Y1 - Y0)(X2 - X0) - (X1 - X0)(Y2 - Y0) = -Im(conj(u) v), u = Z1 - Z0, v = Z2 - Z0
-    # with Z = X + iY (exact: integer products below 2^53); pooled temporaries (the big
-    # per-range arrays below too): no page faults
-    Z = XY.view(np.complex128)[..., 0]
-    u, v = rd.empty((2, T.shape[1]), np.complex128)
-    np.subtract(Z[1], Z[0], out=u)
-    np.subtract(Z[2], Z[0], out=v)
-    np.conjugate(u, out=u)
-    u *= v
-    A = np.negative(u.imag, out=rd.empty(T.shape[1]))
-    tri = (A > 0 if cull_backfaces else A != 0).nonzero()[0]
-    XY = XY.take(tri, axis=1, out=rd.empty((3, len(tri), 2)), mode="clip")
-    A = A.take(tri)
+    T = cs.tris.take(tri, axis=1, out=rd.empty((3, len(tri)), cs.tris.dtype), mode="clip")
+    XY = cs.XY.take(T, axis=0, out=rd.empty((*T.shape, 2)), mode="clip")  # (3, k, 2)
     if cull_backfaces:  # (every kept one has A > 0)
         back = np.zeros(len(tri), dtype=bool)
     else:
@@ -716,7 +770,7 @@ def _raster_range(
         np.minimum(bmax[:, i], end, out=bmax[:, i])
     ok = _both(bmin <= bmax)  # else no pixel centre in the box: nothing to scan
     boxes, spans = _scan(XY, bmin, bmax, small, ok, W, H, rd)
-    return _RangeScan(tri + lo, A, back, boxes, spans)
+    return _RangeScan(tri, A, back, boxes, spans)
 
 
 def _both(pairs: np.ndarray) -> np.ndarray:
@@ -1059,15 +1113,8 @@ def _span_pass(g: slice, r0, ph, tri: _SpanSetup, W, rd: Renderer, changes) -> _
 
 def _ccw(cs: _Corners, tri, back, empty=np.empty) -> np.ndarray:
     """(3, k) the vertex rows of triangles tri, counter-clockwise: back faces with corners 1
-    and 2 swapped (in memory from ``empty``, e.g. ``Renderer.empty``, where the mesh's faces
-    are the triangles)."""
-    rows = cs.tris.T  # usually the faces (m, 3) themselves: whole rows gather fastest
-    if rows.flags.c_contiguous:
-        picked = rows.take(tri, axis=0, out=empty((len(tri), 3), rows.dtype), mode="clip")
-        T = empty((3, len(tri)), rows.dtype)
-        np.copyto(T, picked.T)
-    else:
-        T = cs.tris[:, tri]
+    and 2 swapped (in memory from ``empty``, e.g. ``Renderer.empty``)."""
+    T = cs.tris.take(tri, axis=1, out=empty((3, len(tri)), cs.tris.dtype), mode="clip")
     if back.any():
         _swap_where(T[1], T[2], back)
     return T
