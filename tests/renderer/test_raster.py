@@ -459,6 +459,21 @@ def test_key_runs_are_the_runs_of_each_pixels_key_in_any_pixel_order(level):
     assert counts.shape == keys.shape == (0,)
 
 
+@pytest.mark.parametrize("width", [1, 96, 256, 512, 1000, 1 << 16])
+def test_pixel_rows_columns_are_the_exact_row_and_column(width):
+    # planes.pixel_rows_columns: by floats, or a shift and a mask for a power of two, each
+    # the integer divmod's row and column exactly, as float64
+    from meshlight.renderer.planes import pixel_rows_columns
+
+    rng = np.random.default_rng(width)
+    p = np.concatenate([[0, width - 1, width, 2 * width - 1], rng.integers(0, width * 4096, 999)])
+    r, c = pixel_rows_columns(p, width, np.empty)
+    row, col = np.divmod(p, width)
+    assert r.dtype == c.dtype == np.float64
+    assert np.array_equal(r, row) and np.array_equal(c, col)
+    assert not np.signbit(r).any() and not np.signbit(c).any()
+
+
 @pytest.mark.parametrize("case", ["level0", "level2", "back faces", "near plane", "small boxes"])
 def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
     # Fragments.evaluate reads q0 + c q1 of frames of few big triangles from per-triangle
