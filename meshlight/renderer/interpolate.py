@@ -29,6 +29,15 @@ def weight_planes(frags: Fragments, mode: str):
     raise MeshlightError(f"render.interpolation must be one of {INTERPOLATIONS}, got {mode!r}")
 
 
+def triangle_run(frags: Fragments):
+    """For ``planes.corner_planes``'s run: the renderer's threads (``Renderer.map``) when the
+    visible triangles are a big job (at least ``Tuning.threaded_triangles``), else None."""
+    rd = frags.renderer
+    if len(frags.tri_face) < rd.tuning.threaded_triangles:
+        return None
+    return lambda work, items: rd.map(work, items, big=True)
+
+
 def at_pixels(
     frags: Fragments, table: np.ndarray, rows: np.ndarray, mode: str, dtype, big=None
 ) -> np.ndarray:
@@ -37,7 +46,7 @@ def at_pixels(
     ``corner_planes``); mode "perspective" or "screen"; big: in threads (as
     ``Fragments.evaluate``)."""
     planes, denominator = weight_planes(frags, mode)
-    values = corner_planes(planes, table, rows, frags.renderer.empty)
+    values = corner_planes(planes, table, rows, frags.renderer.empty, run=triangle_run(frags))
     return frags.evaluate(values, denominator, dtype, big).T
 
 

@@ -143,7 +143,7 @@ def depth_plane(Z, screen, out=None) -> np.ndarray:
 
 
 def corner_planes(
-    planes: np.ndarray, table: np.ndarray, rows: np.ndarray, empty, rotation=None
+    planes: np.ndarray, table: np.ndarray, rows: np.ndarray, empty, rotation=None, run=None
 ) -> np.ndarray:
     """sum_k table[:, rows[k]] planes[k]: (c, 3, T) planes of a per-corner quantity.
 
@@ -152,50 +152,65 @@ def corner_planes(
     copy of the table is made); rows (3, T) int64 each triangle's corners as columns of the
     table (valid columns); empty: where the arrays come from (``Renderer.empty``).
     rotation: None, or R (3, 3) for a vector quantity (c = 3): the planes of R @ the vector
-    instead (the sum's planes rotated: T of them, not the vectors at P pixels).
+    instead (the sum's planes rotated: T of them, not the vectors at P pixels). run: None,
+    or a function (work, items) -> [work(item), ...] (``Renderer.map`` of a big job: its
+    threads), which then runs the blocks in ``_CORNER_PARTS`` parts.
 
     ``_CORNER_BLOCK`` triangles at a time: a block's temporaries stay in the cache through
     every step (a million-face frame's (3, T) arrays do not). Up to ``_CORNER_BROADCAST``
-    triangles, all channels at once (``_corner_planes_at_once``)."""
+    triangles, all channels at once (``_corner_planes_at_once``). Each triangle's planes are
+    the same operations whatever the blocks and parts."""
     T = planes.shape[-1]
     if T <= _CORNER_BROADCAST:
         return _corner_planes_at_once(planes, table, rows, empty, rotation)
     out = empty((len(table), 3, T))
     b = max(1, min(T, _CORNER_BLOCK))
-    tmp = empty((3, b))
-    vec = None if rotation is None else empty((3, 3, b))
     by_row = not table.flags.c_contiguous and table.T.flags.c_contiguous
-    # a block's corner values: whole rows (3 corners, b, c), or one column at a time (b,)
-    picked = empty((3, b, len(table)) if by_row else b, table.dtype)
-    # float32 values widened (exactly) before the products: a float64 by float32 multiply
-    # casts as it goes, 1.5x the time of widening the (b,) column first
-    wide = None if by_row or table.dtype == np.float64 else empty(b)
-    for s0 in range(0, T, b):
-        sl = slice(s0, min(s0 + b, T))
-        n = sl.stop - s0
-        tb = tmp[:, :n]
-        sums = out[:, :, sl] if vec is None else vec[:, :, :n]
-        if by_row:  # ("clip": the rows are valid; unbuffered)
-            for k in range(3):
-                table.T.take(rows[k, sl], axis=0, out=picked[k, :n], mode="clip")
-        for ch, col in enumerate(table):
-            o = sums[ch]
-            for k in range(3):
-                if by_row:
-                    value = picked[k, :n, ch]
-                else:
-                    value = col.take(rows[k, sl], out=picked[:n], mode="clip")
-                    if wide is not None:
-                        value = wide[:n]
-                        np.copyto(value, picked[:n])
-                np.multiply(planes[k, :, sl], value, out=o if k == 0 else tb)
-                if k:
-                    o += tb
-        if vec is not None:
-            _rotate(rotation, sums, out[:, :, sl], tb)
+
+    def part(starts: list[int]) -> None:
+        tmp = empty((3, b))
+        vec = None if rotation is None else empty((3, 3, b))
+        # a block's corner values: whole rows (3 corners, b, c), or one column at a time (b,)
+        picked = empty((3, b, len(table)) if by_row else b, table.dtype)
+        # float32 values widened (exactly) before the products: a float64 by float32
+        # multiply casts as it goes, 1.5x the time of widening the (b,) column first
+        wide = None if by_row or table.dtype == np.float64 else empty(b)
+        for s0 in starts:
+            sl = slice(s0, min(s0 + b, T))
+            n = sl.stop - s0
+            tb = tmp[:, :n]
+            sums = out[:, :, sl] if vec is None else vec[:, :, :n]
+            if by_row:  # ("clip": the rows are valid; unbuffered)
+                for k in range(3):
+                    table.T.take(rows[k, sl], axis=0, out=picked[k, :n], mode="clip")
+            for ch, col in enumerate(table):
+                o = sums[ch]
+                for k in range(3):
+                    if by_row:
+                        value = picked[k, :n, ch]
+                    else:
+                        value = col.take(rows[k, sl], out=picked[:n], mode="clip")
+                        if wide is not None:
+                            value = wide[:n]
+                            np.copyto(value, picked[:n])
+                    np.multiply(planes[k, :, sl], value, out=o if k == 0 else tb)
+                    if k:
+                        o += tb
+            if vec is not None:
+                _rotate(rotation, sums, out[:, :, sl], tb)
+
+    starts = list(range(0, T, b))
+    if run is None or len(starts) == 1:
+        part(starts)
+    else:  # (parts rather than blocks: each part's scratch is made once)
+        n = min(len(starts), _CORNER_PARTS)
+        run(part, [starts[i::n] for i in range(n)])
     return out
 
 
+# parts of a threaded corner_planes: more than the threads, so that a thread the machine
+# holds back leaves its share to the others (Renderer.map hands the parts out in turn)
+_CORNER_PARTS = 4
 _CORNER_BLOCK = 1 << 14  # triangles per block of corner_planes
 # triangles up to which corner_planes does all channels at once: past that the broadcast
 # products ran several times slower than channel by channel (4-16 k triangles, load ~7)

@@ -1233,18 +1233,22 @@ def _fragments(
     back = back.take(vis, out=rd.empty(n, bool), mode="clip")
     T = _ccw(cs, orig, back, rd.empty)
     # planes of the counter-clockwise corners, from 1-D gathers, a range of triangles at a
-    # time (little temporary memory)
+    # time (little temporary memory; in threads for a big job)
     persp = rd.empty((3, 3, n))
     iw = cs.IW.take(T, out=rd.empty(T.shape), mode="clip")
     step = rd.tuning.triangle_range
-    for s0 in range(0, n, step):
-        sl = slice(s0, s0 + step)
-        Tc = T[:, sl]
+
+    def planes_of(s0: int) -> None:
+        sl = slice(s0, min(s0 + step, n))
         # the screen planes, written where the perspective ones go, then weighted there
         screen = persp[:, :, sl]
-        XY = cs.XY.take(Tc, axis=0, out=rd.empty((*Tc.shape, 2)), mode="clip")  # (3, t, 2)
+        XY = rd.empty((3, sl.stop - s0, 2))
+        for k in range(3):  # (1-D slices of T's rows: take copies a (3, t) slice first)
+            cs.XY.take(T[k, sl], axis=0, out=XY[k], mode="clip")
         screen_planes(XY[..., 0], XY[..., 1], A[sl], out=screen, empty=rd.empty)
         screen *= iw[:, None, sl]
+
+    rd.map(planes_of, range(0, n, step), big=n >= rd.tuning.threaded_triangles)
     clip_rows = np.zeros(0, dtype=np.int64)
     clip_screen = np.zeros((3, 3, 0))
     clip_depth = np.zeros((3, 0))

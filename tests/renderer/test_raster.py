@@ -406,6 +406,28 @@ def test_threads_change_nothing():
     assert np.array_equal(np.sort(one.pixels), np.flatnonzero(one.mask))  # each pixel once
 
 
+def test_corner_planes_in_threads_are_the_same_bits():
+    # the shaders' per-corner planes of a big job run in parts in the renderer's threads
+    from meshlight.renderer.planes import corner_planes
+
+    rng = np.random.default_rng(5)
+    T, n = 40_000, 9_000  # several blocks of corner_planes
+    planes = rng.normal(size=(3, 3, T))
+    rows = rng.integers(0, n, size=(3, T))
+    rd = Renderer(Tuning(threads=2))
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    for table, rotation in (
+        (rng.normal(size=(n, 3)).T, None),  # whole rows of an (n, c) array
+        (rng.normal(size=(4, n)).astype(np.float32), None),  # float32 channels, widened
+        (rng.normal(size=(n, 3)).T, R),
+    ):
+        one = corner_planes(planes, table, rows, np.empty, rotation)
+        both = corner_planes(
+            planes, table, rows, rd.empty, rotation, run=lambda w, i: rd.map(w, i, big=True)
+        )
+        assert np.array_equal(one, both)
+
+
 @pytest.mark.parametrize("cells", [7, 1 << 16])
 def test_span_bounds_are_stretches_in_which_the_triangles_rise(cells):
     # Fragments.span_bounds: the span passes, cut where merged size classes meet, each in

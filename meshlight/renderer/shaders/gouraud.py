@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..interpolate import weight_planes
+from ..interpolate import triangle_run, weight_planes
 from ..planes import corner_planes
 from .inputs import ShadingInputs
 
@@ -57,7 +57,7 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
         rows = inverse.reshape(pv.shape)
         if two:
             rows = rows + len(uniq) * back
-    colours = corner_planes(planes, table, rows, frags.renderer.empty)
+    colours = corner_planes(planes, table, rows, frags.renderer.empty, run=triangle_run(frags))
     out = frags.evaluate(colours, denominator, np.float32).T
     if inputs.shadow is not None:
         group = 6 if inputs.separate_specular else 3

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..interpolate import at_pixels, weight_planes
+from ..interpolate import at_pixels, triangle_run, weight_planes
 from ..planes import corner_planes
 from .inputs import ShadingInputs
 
@@ -25,7 +25,12 @@ def shade(inputs: ShadingInputs) -> np.ndarray:
     # the normal's direction needs no division by the weights' sum (positive); the planes
     # of the world-space normals are turned into eye space (T of them, not every vertex)
     eye = corner_planes(
-        planes, mesh.world_normals.T, rows, frags.renderer.empty, rotation=mesh.rotation
+        planes,
+        mesh.world_normals.T,
+        rows,
+        frags.renderer.empty,
+        rotation=mesh.rotation,
+        run=triangle_run(frags),
     )
     nrm = frags.evaluate(eye, dtype=np.float32)
     _normalise(nrm, frags.renderer.empty)
