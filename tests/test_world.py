@@ -19,9 +19,30 @@ def _ball(level=2):
 
 
 def test_identity_keeps_the_mesh_itself():
-    m = _ball()
+    m = _ball().frozen()
     assert WorldObject(m).world_mesh is m
     assert World.of(m).merged.mesh is m
+
+
+def test_a_world_keeps_read_only_copies_of_writeable_arrays():
+    """A world remembers its merged and placed meshes: it keeps read-only copies of a mesh's
+    writeable arrays, so changing them afterwards changes neither what it has built nor
+    what it builds later (no stale half of an old mesh beside a new one)."""
+    ball = _ball()
+    V, N = ball.vertices.copy(), ball.normals.copy()
+    m = Mesh(V, ball.faces, N)
+    assert m.vertices is V  # (a Mesh keeps a caller's contiguous float64 array as it is)
+    model = np.diag([2.0, 1.0, 1.0, 1.0])
+    world = World((WorldObject(m), WorldObject(m, model)))
+    merged = world.merged.mesh.vertices.copy()
+    V *= 0.5
+    N[:] = 0.0
+    for o in world.objects:
+        assert not o.mesh.vertices.flags.writeable and not np.shares_memory(o.mesh.vertices, V)
+        assert np.array_equal(o.mesh.vertices, ball.vertices)
+        assert np.array_equal(o.mesh.normals, ball.normals)
+    assert np.array_equal(world.merged.mesh.vertices, merged)
+    assert np.array_equal(world.objects[1].world_mesh.vertices[:, 0], 2.0 * ball.vertices[:, 0])
 
 
 def test_non_uniform_scale_turns_sphere_normals_into_ellipsoid_normals():

@@ -55,7 +55,13 @@ class WorldObject:
     """One object: a prepared ``mesh`` (object coordinates, with normals), its ``model``
     matrix (4, 4) object -> world, its front ``material`` (None: the scene's
     ``[material]``) and ``back_material`` (None: the front one, as GL_FRONT_AND_BACK), and
-    a ``name`` for messages (default: the mesh's)."""
+    a ``name`` for messages (default: the mesh's).
+
+    The object keeps ``mesh.frozen()``: the mesh itself when its arrays are read-only (a
+    prepared mesh's), else a copy of them, read-only. A world remembers what it builds of
+    its objects (``world_mesh``, ``World.merged``, ``World.ray_scene``), so it is a snapshot:
+    arrays changed after it was made would otherwise render stale; to show a changed mesh,
+    make a new object of it."""
 
     mesh: Mesh
     model: np.ndarray = field(default_factory=lambda: IDENTITY)
@@ -69,7 +75,7 @@ class WorldObject:
                 "WorldObject.mesh must be a meshlight Mesh or a trimesh.Trimesh, got "
                 f"{type(self.mesh).__name__}"
             )
-        object.__setattr__(self, "mesh", as_mesh(self.mesh))
+        object.__setattr__(self, "mesh", as_mesh(self.mesh).frozen())
         if not self.name:
             object.__setattr__(self, "name", self.mesh.name)
         object.__setattr__(self, "model", _model_matrix(self.model, self.name))

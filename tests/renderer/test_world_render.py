@@ -9,6 +9,7 @@ import pytest
 
 from meshlight.assembly import build_world, prepare_mesh, render
 from meshlight.errors import MeshlightError
+from meshlight.mesh import Mesh
 from meshlight.renderer.pipeline import render_mesh, render_world
 from meshlight.renderer.world import World, WorldObject
 from meshlight.scene import Material, Scene
@@ -58,6 +59,27 @@ def test_the_one_object_world_is_render_mesh(shading):
     c = render(scene)
     for im in (b, c):
         assert np.array_equal(a.rgb, im.rgb) and np.array_equal(a.mask, im.mask)
+
+
+def test_a_world_renders_its_meshes_as_they_were_when_it_was_made():
+    """A world of meshes with writeable arrays renders them as they were when it was made,
+    before and after the caller changes those arrays in place (it keeps copies: its merged
+    and placed meshes, built on first use, are never of the changed arrays, nor of both)."""
+    scene = _scene("gouraud")
+    built = build_world(scene)
+    expected = render(scene, built)
+    arrays = [(o.mesh.vertices.copy(), o.mesh.normals.copy()) for o in built.objects]
+    world = World(
+        tuple(
+            WorldObject(mesh, o.model, o.material, o.back_material)
+            for o, (V, N) in zip(built.objects, arrays, strict=True)
+            for mesh in [Mesh(V, o.mesh.faces, N, o.mesh.normal_faces)]
+        )
+    )
+    for step in range(2):
+        arrays[step][0][:] *= 0.5
+        im = render(scene, world)
+        assert np.array_equal(im.rgb, expected.rgb) and np.array_equal(im.mask, expected.mask)
 
 
 @pytest.mark.parametrize("two_side", [False, True])
