@@ -28,6 +28,7 @@ and the study goes on.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -36,6 +37,7 @@ import socket
 import threading
 import time
 import traceback
+import warnings
 from collections.abc import Callable
 from contextlib import closing
 from dataclasses import dataclass
@@ -44,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MeshlightError
+from ..errors import MeshlightError, MeshlightWarning
 from ..files import atomic_write_bytes
 from . import behind
 from .executors import RowFailure, make_executor, resolve
@@ -164,7 +166,8 @@ class StudyType:
         spec = _open_folder(self, spec, out, resume)
         tasks = spec.rows()
         by_id = {t.id: t for t in tasks}
-        finished = {r.id for r in load_rows(out) if r.ok and r.id in by_id}
+        records = adopt_rows(out, tasks, load_rows(out)) if resume else load_rows(out)
+        finished = {r.id for r in records if r.ok and r.id in by_id}
         todo = [t for t in tasks if t.id not in finished]
         done, total = len(tasks) - len(todo), len(tasks)
         # the workers (or the Dask scheduler) first: a bad address or a failed start leaves
@@ -373,6 +376,43 @@ def write_row(out: Path, record: RowRecord) -> None:
             atomic_write_bytes(out / "images" / f"{record.id}{suffix}.png", png_bytes(pixels))
     (out / "rows").mkdir(exist_ok=True)
     atomic_write_bytes(out / "rows" / f"{record.id}.json", dumps(record.to_dict()).encode())
+
+
+def adopt_rows(out: Path, tasks, records: list[RowRecord]) -> list[RowRecord]:
+    """``records`` (of ``out/rows``), those under an id no task has but with the index and
+    parameters of a task that has no record stored again under that task's id, their images
+    renamed with them (a warning says how many): the same row, recorded by a version of
+    meshlight that made its id otherwise (a tessellation study's ids hash the row's scene,
+    whose keys grew). Parameters compare without the None ones (a column added later)."""
+    known = {r.id for r in records}
+    ids = {t.id for t in tasks}
+    free = {(t.index, _params_key(t.params)): t for t in tasks if t.id not in known}
+    kept, adopted = [], 0
+    for r in records:
+        t = None if r.id in ids else free.pop((r.index, _params_key(r.params)), None)
+        if t is None:
+            kept.append(r)
+            continue
+        images = out / "images"
+        for old in [images / f"{r.id}.png", *images.glob(f"{r.id}-*.png")]:
+            if old.exists():
+                os.replace(old, images / (t.id + old.name[len(r.id) :]))
+        write_row(out, dataclasses.replace(r, id=t.id))  # (then the old record goes)
+        (out / "rows" / f"{r.id}.json").unlink(missing_ok=True)
+        kept.append(dataclasses.replace(r, id=t.id))
+        adopted += 1
+    if adopted:
+        warnings.warn(
+            f"{out}: {adopted} recorded rows had ids of another meshlight version; taken "
+            "for the rows of the same place and parameters (not computed again)",
+            MeshlightWarning,
+            stacklevel=2,
+        )
+    return kept
+
+
+def _params_key(params: dict[str, Any]) -> str:
+    return json.dumps({k: v for k, v in params.items() if v is not None}, sort_keys=True)
 
 
 def load_rows(out: Path) -> list[RowRecord]:

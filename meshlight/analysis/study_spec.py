@@ -46,10 +46,13 @@ axes.level: must lie in [0, 12], got 13``)::
 The named axes are those of ``axes.AXES``. An axis left out takes the base scene's value
 ("none" for refine_silhouette and simplify when the scene has no such table; the base
 scene's ``mesh.surface`` or the sphere for the surface). A row is identified by a stable
-hash of its resolved configuration (kind, the row's full scene table with the scene
-parser's defaults filled in, ppd, and a Loop surface's level), so ``--resume`` knows which rows a
+hash of its resolved configuration (kind, the row's scene through the scene parser as
+``Scene.identity``: only its keys off their defaults, so a key a later version adds at its
+default changes no id; ppd, and a Loop surface's level), so ``--resume`` knows which rows a
 folder already holds; repeats, timeout and images change how a row is measured, not what
-it is, and are not part of the hash.
+it is, and are not part of the hash. Rows recorded under other ids (by a version that
+hashed otherwise) are taken for the row of the same index and parameters
+(``runner.adopt_rows``).
 """
 
 from __future__ import annotations
@@ -343,11 +346,12 @@ class StudySpec:
                 {f"{FREE_PREFIX}{k}": v for k, v in zip(free, values[len(others) :], strict=True)}
             )
             scene = ax.row_scene(self.scene, params, free, f"{self.source} row {index}")
+            identity = scene
             if self.kind == "render":
-                scene = self._resolve(scene, index, params)
+                scene, identity = self._resolve(scene, index, params)
             loop = params["base"] == ax.LOOP  # its level is not in the scene
             extra = {"loop_levels": params["level"]} if loop else None
-            row_id = row_hash(self.kind, scene, params["ppd"], self.synthetic, extra)
+            row_id = row_hash(self.kind, identity, params["ppd"], self.synthetic, extra)
             tasks.append(
                 RowTask(
                     id=row_id,
@@ -369,9 +373,11 @@ class StudySpec:
             raise MeshlightError(f"{self.source}: the axes repeat a value; each row must differ")
         return tasks
 
-    def _resolve(self, scene: dict[str, Any], index: int, params: dict[str, Any]) -> dict:
-        """The row's scene through the scene parser: validated (errors name the key, the
-        study and the row) and with every default filled in, so equal scenes hash equal."""
+    def _resolve(self, scene: dict[str, Any], index: int, params: dict[str, Any]):
+        """(table, identity): the row's scene through the scene parser, validated (errors
+        name the key, the study and the row), with every default filled in, and its
+        ``Scene.identity`` (only the keys off their defaults), which the row id hashes:
+        equal scenes hash equal, and keys the format gains at their defaults change no id."""
         from ..scene import Scene
 
         source = f"{self.source} row {index}"
@@ -379,7 +385,7 @@ class StudySpec:
             parsed = Scene.from_dict(scene, base_dir=self.base_dir, source=source)
         except MeshlightError as exc:
             raise MeshlightError(f"{exc} (row parameters: {_short(params)})") from None
-        return parsed.to_dict()
+        return parsed.to_dict(), parsed.identity()
 
 
 #: the latest spec's rows (StudySpec.rows), by the spec's stored content

@@ -139,6 +139,15 @@ class Scene:
             out.pop("objects")
         return out
 
+    def identity(self) -> dict[str, Any]:
+        """The keys of the scene that differ from their defaults, as plain data (as
+        ``to_dict``; a table all at its defaults left out): equal scenes have equal
+        identities, and a key added to the format later, at its default, leaves every
+        identity as it was (a study's row ids are hashes of it, so ``--resume`` still finds
+        rows recorded before). A key's default here is its table's (a listed light after
+        the first is dark: its diffuse and specular are written)."""
+        return plain(self, defaults=False)
+
     def to_toml(self) -> str:
         """The scene as TOML text."""
         return to_toml(self.to_dict())

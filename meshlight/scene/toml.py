@@ -37,20 +37,37 @@ def read_toml(path: str | os.PathLike, what: str = "scene file") -> dict[str, An
         raise MeshlightError(f"{p}: cannot read the {what}: {e.strerror}") from None
 
 
-def plain(obj: Any) -> Any:
-    """Dataclasses -> dicts (None fields dropped), tuples -> lists, Paths -> str."""
+def plain(obj: Any, defaults: bool = True) -> Any:
+    """Dataclasses -> dicts (None fields dropped), tuples -> lists, Paths -> str.
+
+    defaults=False: only the fields whose value differs from their field's default (a field
+    of None where the default is not None kept as None), and none that is not compared
+    (``compare=False``)."""
     if dataclasses.is_dataclass(obj):
         out = {}
         for f in dataclasses.fields(obj):
             v = getattr(obj, f.name)
-            if v is not None:
-                out[f.name] = plain(v)
+            if defaults:
+                if v is not None:
+                    out[f.name] = plain(v)
+            elif f.compare and not _is_default(f, v):
+                out[f.name] = None if v is None else plain(v, defaults)
         return out
     if isinstance(obj, tuple | list):
-        return [plain(v) for v in obj]
+        return [plain(v, defaults) for v in obj]
     if isinstance(obj, Path):
         return str(obj)
     return obj
+
+
+def _is_default(f: dataclasses.Field, value: Any) -> bool:
+    if f.default is not dataclasses.MISSING:
+        default = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        default = f.default_factory()
+    else:
+        return False
+    return isinstance(value, bool) == isinstance(default, bool) and value == default
 
 
 def _value(v: Any) -> str:

@@ -9,13 +9,15 @@ import math
 import numpy as np
 import pytest
 
+from meshlight.analysis import study_spec
 from meshlight.analysis.measure import sphere_counts
 from meshlight.analysis.recommend import meets, recommend
 from meshlight.analysis.rows import METRICS, comparable
 from meshlight.analysis.runner import clear, load_rows, run_task
 from meshlight.analysis.study import study
 from meshlight.analysis.study_spec import StudySpec, row_hash
-from meshlight.errors import MeshlightError
+from meshlight.errors import MeshlightError, MeshlightWarning
+from meshlight.scene import Scene
 
 SYNTHETIC = """
 version = 1
@@ -197,6 +199,52 @@ def test_resume_computes_only_missing_and_failed_rows(tmp_path):
         if i not in gone:
             assert after[i].pid == r.pid  # not recomputed
     assert comparable([r.flat() for r in second.rows]) == comparable([r.flat() for r in first.rows])
+
+
+def test_resume_takes_rows_recorded_under_an_older_versions_ids(tmp_path):
+    """Rows recorded by a version that made other ids (its scenes had fewer keys) are the
+    rows of the same index and parameters: resume renames them (and their images) and
+    computes none of them again, with a warning saying so."""
+    spec = _spec(tmp_path)
+    out = tmp_path / "out"
+    study(spec, out, jobs=1)
+    before = {r.index: r for r in load_rows(out)}
+    for r in before.values():  # as an older version would have named them
+        old = f"{r.index:016x}"
+        record = json.loads((out / "rows" / f"{r.id}.json").read_text())
+        (out / "rows" / f"{r.id}.json").unlink()
+        (out / "rows" / f"{old}.json").write_text(json.dumps({**record, "id": old}))
+    (out / "images").mkdir(exist_ok=True)
+    (out / "images" / f"{3:016x}-bands.png").write_bytes(b"png")
+    calls = []
+    with pytest.warns(MeshlightWarning, match="30 recorded rows had ids of another"):
+        again = study(None, out, resume=True, progress=lambda d, t: calls.append(d))
+    assert calls[0] == 30 - 6  # every ok row done from the start; the failed ones again
+    after = {r.index: r for r in load_rows(out)}
+    assert {r.id for r in after.values()} == {t.id for t in spec.rows()}
+    assert sorted(p.stem for p in (out / "rows").iterdir()) == sorted(r.id for r in again.rows)
+    for i, r in before.items():
+        assert after[i].id == r.id
+        if r.ok:
+            assert after[i].pid == r.pid and after[i].values == r.values  # not recomputed
+    assert (out / "images" / f"{before[3].id}-bands.png").read_bytes() == b"png"
+    assert not again.missing
+
+
+def test_render_row_ids_stay_when_the_scene_format_gains_a_key_at_its_default(
+    tmp_path, monkeypatch
+):
+    """A render row's id hashes its scene's keys off their defaults (``Scene.identity``),
+    not ``Scene.to_dict``, which a later version writes with more keys."""
+    text = SYNTHETIC.replace('kind = "synthetic"', 'kind = "render"').split("[synthetic]")[0]
+    spec = _spec(tmp_path, text)
+    ids = [t.id for t in spec.rows()]
+    real = Scene.to_dict
+    monkeypatch.setattr(Scene, "to_dict", lambda self: {**real(self), "later": {"key": 1.0}})
+    study_spec._ROWS.clear()
+    rows = spec.rows()
+    assert rows[0].scene["later"] == {"key": 1.0}  # (the patched form is what rows carry)
+    assert [t.id for t in rows] == ids
 
 
 def test_resume_refuses_a_different_spec_and_fresh_run_refuses_a_used_folder(tmp_path):

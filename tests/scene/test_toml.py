@@ -3,13 +3,14 @@ the shipped example scenes."""
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from pathlib import Path
 
 import pytest
 
 from meshlight.errors import MeshlightError
-from meshlight.scene import Scene, SimplifySpec, SphereSpec
+from meshlight.scene import RenderSpec, Scene, SimplifySpec, SphereSpec
 
 SCENES = Path(__file__).resolve().parents[2] / "data" / "scenes"
 
@@ -66,6 +67,38 @@ def test_to_dict_and_to_toml_round_trip(scene, tmp_path):
     back = Scene.from_toml(tmp_path / "out.toml")
     assert back == scene and back.source == str(tmp_path / "out.toml")
     assert [p.name for p in tmp_path.iterdir()] == ["out.toml"]  # no temp file left behind
+
+
+@pytest.mark.parametrize(
+    "scene",
+    [
+        Scene(),
+        Scene.from_dict(RICH),
+        Scene.from_dict({"lights": [], "mesh": {"sphere": {"base": "uv", "slices": 7}}}),
+        Scene.from_dict({"mesh": {"sphere": {"base": "octahedron", "frequency": 7, "radius": 2}}}),
+        Scene.from_dict({"mesh": {"sphere": {}, "simplify": {"faces": 500}}}),
+    ],
+    ids=["default", "rich", "no-lights-uv", "frequency", "simplify-faces"],
+)
+def test_identity_is_the_keys_off_their_defaults_and_reads_back(scene):
+    assert Scene().identity() == {}
+    assert Scene.from_dict(scene.identity()) == scene
+
+
+def test_a_key_added_at_its_default_leaves_the_identity_as_it_was():
+    """A study's row ids hash ``Scene.identity``: a key a later version adds to a table, at
+    its default, must not change it (``--resume`` of an older study finds its rows)."""
+    scene = Scene.from_dict({"render": {"shading": "flat"}, "fog": {"density": 0.5}})
+    later = dataclasses.make_dataclass(
+        "RenderSpec",
+        [("later_key", float, dataclasses.field(default=0.5))],
+        bases=(RenderSpec,),
+        frozen=True,
+    )
+    grown = dataclasses.replace(scene, render=later(**dataclasses.asdict(scene.render)))
+    assert "later_key" in grown.to_dict()["render"]
+    assert grown.identity() == scene.identity()
+    assert scene.identity()["render"] == {"shading": "flat"} and "image" not in scene.identity()
 
 
 def test_toml_strings_are_escaped(tmp_path):
