@@ -128,6 +128,11 @@ class RayScene:
     def __init__(self, meshes: Mesh | Sequence[Mesh], renderer: Renderer | None = None) -> None:
         rtcore_scene, mesh_construction = _embreex()
         self.renderer = default_renderer() if renderer is None else renderer
+        if not is_mesh(meshes) and not isinstance(meshes, Sequence):
+            raise MeshlightError(
+                "raycast: give a meshlight Mesh or a trimesh.Trimesh, or a sequence of them, "
+                f"got {type(meshes).__name__}"
+            )
         meshes = (meshes,) if is_mesh(meshes) else tuple(meshes)
         for i, m in enumerate(meshes):
             if not is_mesh(m):
@@ -350,17 +355,15 @@ class _Rays:
         self.o = o.reshape(-1, 3)
         d = d.reshape(-1, 3)
         self.n = len(d)
-        length = np.sqrt(_squared_length(d))
+        with np.errstate(over="ignore", under="ignore"):
+            length = np.sqrt(_squared_length(d))
+        odd = ~(length > 0) | ~np.isfinite(length)
+        if odd.any():  # squares under- or overflow: those rows scaled by powers of two first
+            d, length = _rescaled(d, length, odd)
         if self.n and not length.min() > 0:
             raise MeshlightError(
                 f"raycast: directions{_at(int(np.argmin(length)), self.shape)} has zero length; "
                 "every ray needs a non-zero direction"
-            )
-        if not np.isfinite(length).all():
-            bad = int(np.argmax(~np.isfinite(length)))
-            raise MeshlightError(
-                f"raycast: directions{_at(bad, self.shape)} overflows when normalised; "
-                "scale the directions down"
             )
         self._d, self._length = d, length
         self.t0 = _limit(t_min, "t_min", self.shape)
@@ -401,12 +404,33 @@ def _squared_length(d: np.ndarray) -> np.ndarray:
     return out
 
 
+def _rescaled(d: np.ndarray, length: np.ndarray, rows: np.ndarray):
+    """(d, length) with the rows ``rows`` of d (n, 3) divided by the power of two nearest
+    their largest component (exact: the same directions) and their lengths computed again:
+    a direction of 1e-300 or 1e300, whose square under- or overflows, has a unit direction
+    too. Rows of zeros stay zero."""
+    d = d.copy()  # (d may be a broadcast view of one direction)
+    big = np.abs(d[rows]).max(axis=1)
+    exponent = np.frexp(np.where(big > 0, big, 1.0))[1]
+    d[rows] = np.ldexp(d[rows], -exponent[:, None])
+    length = length.copy()
+    length[rows] = np.sqrt(_squared_length(d[rows]))
+    return d, length
+
+
 def _finite(a, what: str) -> np.ndarray:
     """a as float64 (..., 3), or a MeshlightError naming the first non-finite row."""
+    got = ""
     try:
-        x = np.asarray(a, dtype=np.float64)
+        x = np.asarray(a)
+        if x.dtype.kind not in "iufO":  # (complex, booleans, text: not coordinates)
+            got = f", got dtype {x.dtype}"
+            raise TypeError
+        x = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError):
-        raise MeshlightError(f"raycast: {what} must be numbers of shape (..., 3)") from None
+        raise MeshlightError(
+            f"raycast: {what} must be real numbers of shape (..., 3){got}"
+        ) from None
     if x.ndim == 0 or x.shape[-1] != 3:
         raise MeshlightError(f"raycast: {what} must have shape (..., 3), got {x.shape}")
     if not np.isfinite(x).all():

@@ -3,6 +3,7 @@ intersector) and bad input."""
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 import numpy as np
@@ -341,16 +342,31 @@ def test_empty_batches_and_empty_scenes():
         ([[0, 0, 1], [np.nan, 0, 1]], [0, 0, -1], r"origins\[1\] is NaN or infinite"),
         ([[0, 0, 1], [0, np.inf, 1]], [0, 0, -1], r"origins\[1\] is NaN or infinite"),
         ([0, 0, 1], [[0, 0, -1], [0, np.nan, -1]], r"directions\[1\] is NaN or infinite"),
-        ([0, 0, 1], [[1e200, 1e200, 0]], r"directions\[0\] overflows"),
         ([0, 0, 1], [[0, -1]], r"directions must have shape \(\.\.\., 3\)"),
         ([[0, 0, 1]] * 2, [[0, 0, -1]] * 3, "do not broadcast"),
-        ("abc", [0, 0, -1], "origins must be numbers"),
+        ("abc", [0, 0, -1], "origins must be real numbers"),
+        ([0, 0, 1 + 0j], [0, 0, -1], "origins must be real numbers .* got dtype complex128"),
+        ([0, 0, 1], [False, False, True], "directions must be real numbers .* got dtype bool"),
     ],
 )
 def test_bad_rays_are_one_line_errors_naming_the_input(origins, directions, match):
     with pytest.raises(MeshlightError, match=match) as info:
         meshlight.raycast(quad(), origins, directions)
     assert "\n" not in str(info.value)
+
+
+def test_directions_too_long_or_short_to_square_are_directions_all_the_same():
+    """A direction whose squared length over- or underflows float64 (1e200, 1e-200) is
+    normalised all the same: scaled by a power of two first, so its hits are exactly those
+    of the direction at unit scale."""
+    d = np.array([[0.3, -0.2, -1.0], [0.1, 0.05, -1.0]])
+    o = np.array([0.2, 0.1, 1.0])
+    want = meshlight.raycast(quad(), o, d, precise=True)
+    assert want.hit.all()
+    for k in (700, -700, -1000):  # (still normal numbers: exactly d scaled)
+        got = meshlight.raycast(quad(), o, np.ldexp(d, k), precise=True)
+        for a, b in zip(dataclasses.astuple(got), dataclasses.astuple(want), strict=True):
+            assert np.array_equal(a, b)
 
 
 def test_bad_limits_and_meshes_are_refused():
@@ -365,6 +381,8 @@ def test_bad_limits_and_meshes_are_refused():
         scene.intersect([[0, 0, 1]] * 2, [0, 0, -1], t_max=[1.0, 2.0, 3.0])
     with pytest.raises(MeshlightError, match=r"meshes\[1\] is a str, not a meshlight Mesh"):
         RayScene([quad(), "floor.obj"])
+    with pytest.raises(MeshlightError, match="or a sequence of them, got int"):
+        meshlight.raycast(3, [0, 0, 1], [0, 0, -1])
 
 
 def test_missing_engine_names_the_extra_to_install(monkeypatch):
