@@ -264,8 +264,10 @@ def fit_camera(scene: Scene, mesh) -> Scene:
     unit sphere fills the default view: ``FIT_DISTANCE`` radii at fovy 30, scaled by
     sin(15 deg) / sin(half the narrower field of view). near and far are distance / 40 and
     distance x 25 (the default's 0.1 and 100 at distance 4). Measured at a power-of-two
-    scale, so a mesh 1e-200 or 1e200 across frames too; MeshlightError when the mesh has no
-    vertices, they coincide, or the camera would leave float64.
+    scale, so a mesh 1e-200 across frames too; MeshlightError when the mesh has no
+    vertices, they coincide, or the camera would leave float64 or the scene's bound on
+    camera coordinates (``scene.tables.MAX_COORDINATE``, 1e15: a mesh over about 1e14
+    across).
     """
     if isinstance(mesh, np.ndarray):
         V = np.asarray(mesh, dtype=np.float64).reshape(-1, 3)

@@ -68,7 +68,11 @@ def perspective(fovy_deg: float, aspect: float, near: float, far: float) -> np.n
     m[0, 0] = f / aspect
     m[1, 1] = f
     m[2, 2] = (far + near) / (near - far)
-    m[2, 3] = 2.0 * far * near / (near - far)
+    product = 2.0 * far * near
+    if product < np.finfo(np.float64).tiny:  # (a scene 1e-160 across: far * near underflows)
+        m[2, 3] = 2.0 * near * (far / (near - far))
+    else:
+        m[2, 3] = product / (near - far)
     m[3, 2] = -1.0
     return m
 

@@ -4,7 +4,10 @@ zero entries' products (finite points) gives the same bits, signs of zero includ
 import numpy as np
 import pytest
 
-from meshlight.camera import CameraMatrices, transform_rows
+from meshlight.assembly import default_scene, fit_camera, render
+from meshlight.camera import CameraMatrices, perspective, transform_rows
+from meshlight.geometry.sphere import sphere
+from meshlight.mesh import Mesh
 from meshlight.scene import Scene
 
 
@@ -52,3 +55,19 @@ def test_a_negative_zero_translation_keeps_every_term():
     full = transform_rows(m, p, 1)
     assert not np.signbit(full).any()
     assert np.array_equal(_bits(transform_rows(m, p, 1, finite=True)), _bits(full))
+
+
+def test_a_tiny_scene_keeps_its_depth_range():
+    """gluPerspective's 2 f n / (n - f) of a camera 1e-170 from its target: f n underflows
+    float64, which put the whole mesh beyond the far plane (a blank image). A mesh 2^-600
+    across, fitted, renders as the same mesh at unit size, bit for bit."""
+    m = perspective(30.0, 1.0, 1e-171, 1e-168)
+    assert m[2, 3] == 2.0 * 1e-171 * (1e-168 / (1e-171 - 1e-168)) and m[2, 3] < 0.0
+    ball = sphere("icosahedron", level=2)
+    base = default_scene().with_overrides({"image": {"width": 32, "height": 32}})
+    images = []
+    for k in (0, -600):
+        mesh = Mesh(np.ldexp(ball.vertices, k), ball.faces)
+        images.append(render(fit_camera(base, mesh), mesh))
+    assert images[0].mask.sum() > 500
+    assert np.array_equal(images[0].rgb, images[1].rgb)
