@@ -37,6 +37,10 @@ Conventions:
   an edge shared by two faces, either) stays a float32 decision. Weights may then fall
   outside [0, 1] by float32 rounding near an edge. Embree's scene is built in robust mode
   (watertight: a ray through a shared edge or vertex of a closed mesh hits one of its faces).
+- Scale: Embree's float32 intersection fails for meshes beyond about 2^42 (4e12) from the
+  origin or within 2^-45 of it (its products of three coordinates leave float32); meshes
+  reaching beyond 2^24, or not as far as 2^-24, are handed to it (with the rays) scaled by
+  a power of two, which changes no bit of its answers, so any scale traces as unit size.
 - Rays start at t_min by moving the origin forward (the embreex binding starts every ray at
   t = 0), so a ray leaving a surface needs a t_min (or an origin offset) a little above the
   float32 resolution of the scene's coordinates, as in any ray tracer.
@@ -143,11 +147,13 @@ class RayScene:
         meshes = tuple(as_mesh(m) for m in meshes)
         self.meshes: tuple[Mesh, ...] = meshes
         self._scene = rtcore_scene.EmbreeScene(robust=True)
+        self._exponent = _exponent(meshes)
         geometry_object = []
         for i, m in enumerate(meshes):
             if m.n_faces:
+                V = np.ldexp(m.vertices, self._exponent) if self._exponent else m.vertices
                 mesh_construction.TriangleMesh(
-                    self._scene, m.vertices.astype(np.float32), m.faces.astype(np.int32)
+                    self._scene, V.astype(np.float32), m.faces.astype(np.int32)
                 )
                 geometry_object.append(i)
         # Embree geometry id -> object index (empty meshes get no geometry), -1 for a miss
@@ -217,21 +223,24 @@ class RayScene:
         if rays.n and self.n_faces:
 
             def chunk(sl: slice) -> None:
-                o32, d32, far32 = rays.float32(sl)
+                o32, d32, far32 = rays.float32(sl, self._exponent)
                 out[sl] = self._scene.run(o32, d32, dists=far32, query="OCCLUDED") >= 0
 
             self._chunked(rays.n, chunk)
         return out.reshape(rays.shape)
 
     def _intersect_chunk(self, rays: _Rays, sl: slice, out: Hits, precise: bool) -> None:
-        o32, d32, far32 = rays.float32(sl)
+        o32, d32, far32 = rays.float32(sl, self._exponent)
         r = self._scene.run(o32, d32, dists=far32, query="INTERSECT", output=True)
         prim, u, v = r["primID"], r["u"], r["v"]
         missed = prim < 0
         out.object[sl] = self._object_of[r["geomID"]]  # geomID -1 (a miss) -> the -1 sentinel
         out.face[sl] = prim
         distance = out.distance[sl]
-        np.add(r["tfar"], rays.t0[sl], out=distance)
+        tfar = r["tfar"]
+        if self._exponent:
+            tfar = np.ldexp(tfar.astype(np.float64), -self._exponent)
+        np.add(tfar, rays.t0[sl], out=distance)
         distance[missed] = np.inf
         w = out.barycentric[sl]
         np.subtract(1.0, u, out=w[:, 0])
@@ -379,17 +388,37 @@ class _Rays:
         the chunk that needs them (on its thread), not all at once."""
         return self._d[rows] / self._length[rows, None]
 
-    def float32(self, sl: slice):
+    def float32(self, sl: slice, exponent: int = 0):
         """Embree's rays for rows sl: origins moved forward by t_min, unit directions and the
-        remaining length t_max - t_min, float32 (k, 3), (k, 3), (k,)."""
+        remaining length t_max - t_min, float32 (k, 3), (k, 3), (k,); origins and lengths
+        times 2^exponent (the scene's ``_exponent``)."""
         o, d, t0 = self.o[sl], self.unit(sl), self.t0[sl]
         if self._shifted:
             o = o + d * t0[:, None]
-        far = (self.t1[sl] - t0).astype(np.float32)
+        far = self.t1[sl] - t0
+        if exponent:
+            o, far = np.ldexp(o, exponent), np.ldexp(far, exponent)
+        far = far.astype(np.float32)
         d32 = np.ascontiguousarray(d, np.float32)  # rows of 3 from any layout
         if len(o) > 1 and o.strides[0] == 0:  # one origin for all (a camera's): one row,
             return np.broadcast_to(o[:1].astype(np.float32), o.shape), d32, far  # read k times
         return np.ascontiguousarray(o, np.float32), d32, far
+
+
+def _exponent(meshes) -> int:
+    """0, or k such that the meshes times 2^k reach 0.5 to 1 from the origin when they reach
+    beyond ``_SCALE_BOUND`` or not as far as its inverse. Embree's float32 intersection
+    failed outside about 2^-45 .. 2^42 (hits at an infinite distance, or of the wrong face;
+    its products of three coordinates leave float32) and gave the bits of a unit-sized
+    scene's hits, scaled, within it: scaled by a power of two, a scene has them everywhere
+    (until float32 cannot hold its coordinates' ratios)."""
+    extent = max((float(np.abs(m.vertices).max()) for m in meshes if m.n_faces), default=0.0)
+    if extent == 0.0 or 1.0 / _SCALE_BOUND <= extent <= _SCALE_BOUND:
+        return 0
+    return -int(np.frexp(extent)[1])
+
+
+_SCALE_BOUND = 2.0**24  # within it (and its inverse) a scene is traced as it is
 
 
 def _squared_length(d: np.ndarray) -> np.ndarray:

@@ -69,8 +69,9 @@ _THREADS = min(4, available_cores())
 _HIT_CHUNK = 1 << 14
 
 OFFSET = 1e-4
-"""Secondary and shadow rays start OFFSET (1 + the scene's largest coordinate) off the
-surface: above Embree's float32 resolution there, far below a pixel."""
+"""Secondary and shadow rays start OFFSET (1 + R) off the surface, R the scene's largest
+coordinate (2 R below R = 1: a scene in millimetres is not shadowed from a tenth of its
+size away): above Embree's float32 resolution there, far below a pixel."""
 
 
 def render_raytrace(
@@ -221,7 +222,8 @@ class _Tracer:
             self.corner_colours = tables.corner_colours
         self.bounds = tables.bounds
         extent = tables.extent
-        self.eps = OFFSET * (1.0 + max(extent, float(np.abs(self.camera.eye_position).max())))
+        reach = max(extent, float(np.abs(self.camera.eye_position).max()))
+        self.eps = OFFSET * (min(reach, 1.0) + reach)  # (1 + reach from 1 up, as it was)
         self.lights: EyeLights = eye_space_lights(scene.lights, self.camera.view)
         self.world_lights = self.lights.moved(np.linalg.inv(self.camera.view))
         self.surfaces = _Surfaces.of(scene, world)

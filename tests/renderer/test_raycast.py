@@ -369,6 +369,25 @@ def test_directions_too_long_or_short_to_square_are_directions_all_the_same():
             assert np.array_equal(a, b)
 
 
+@pytest.mark.parametrize("k", [-300, -60, -30, 30, 44, 60, 300])
+def test_a_scene_scaled_by_a_power_of_two_has_the_hits_scaled(k):
+    """Embree's float32 intersection fails outside about 2^-45 .. 2^42 (at 2^44: hits at
+    an infinite distance, of the wrong face): a RayScene scales such meshes (and the rays)
+    by a power of two, so every scale gives the unit-sized scene's hits, scaled, bit for
+    bit (and within Embree's range, where it is not scaled, as well)."""
+    ball = sphere("icosahedron", level=2)
+    d = np.random.default_rng(3).normal(size=(500, 3)) * 0.1 + [0.0, 0.0, -1.0]
+    want = RayScene(ball).intersect([0.0, 0.0, 4.0], d)
+    assert want.hit.sum() > 400
+    s = 2.0**k
+    scaled = RayScene(Mesh(ball.vertices * s, ball.faces))
+    got = scaled.intersect(np.array([0.0, 0.0, 4.0]) * s, d)
+    assert np.array_equal(got.face, want.face) and np.array_equal(got.distance, want.distance * s)
+    assert np.array_equal(got.barycentric, want.barycentric, equal_nan=True)
+    blocked = scaled.occluded(np.array([0.0, 0.0, 4.0]) * s, d, t_max=2.9 * s)
+    assert np.array_equal(blocked, want.distance <= 2.9)
+
+
 def test_bad_limits_and_meshes_are_refused():
     scene = RayScene(quad())
     with pytest.raises(MeshlightError, match="t_min must be >= 0"):

@@ -123,6 +123,32 @@ def test_a_shadowed_light_gives_only_its_ambient_term():
     assert len(rows) > 20 and np.hypot(rows + 0.5 - y, cols + 0.5 - x).max() < 9
 
 
+def test_a_scene_scaled_by_a_power_of_two_casts_the_same_shadow():
+    """The ball's shadow on the floor, the whole scene scaled by 2^-10 (millimetres for
+    metres), 2^-20 or 2^44: the same image bit for bit. The shadow rays' offset was at
+    least 1e-4 world units (a tenth of a millimetre ball: its shadow lost pixels, at 2^-20
+    all of them), and Embree's float32 intersection fails beyond about 2^42 (``raycast``
+    scales such scenes by a power of two)."""
+    images = []
+    for k in (0, -10, -20, 44):
+        s = 2.0**k
+        sc = scene(
+            n=48,
+            samples=1,
+            camera={"eye": [0.0, 6.0 * s, 0.0], "target": [0.0, -s, 0.0], "up": [0, 0, -1],
+                    "fovy": 50.0, "near": 0.1 * s, "far": 100.0 * s},
+            lights=[{"position": [3.0 * s, 5.0 * s, 0.0, 1.0], "ambient": [0.1, 0.05, 0.0]}],
+            material={"specular": [0, 0, 0]},
+        )  # fmt: skip
+        world = World.of([ball(3, (0.0, s, 0.0), 0.5 * s), floor(-s, 4.0 * s)])
+        images.append(render_raytrace(sc, world).rgb)
+        if k == 0:
+            lit = render_raytrace(sc, world, shadows=False).rgb
+            assert (np.abs(images[0] - lit).max(-1) > 0.1).sum() > 80  # (a shadow to see)
+    for im in images[1:]:
+        assert np.array_equal(im, images[0])
+
+
 @pytest.mark.parametrize(
     ("tables", "match"),
     [
