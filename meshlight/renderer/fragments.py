@@ -211,6 +211,10 @@ class Fragments:
         ``RUN_SHARE`` of the pixels (then a run's work costs more than it saves)."""
         if self.span_counts is None or self.span_bounds is None:
             return None
+        if self.width * self.height >= self.renderer.tuning.trim_samples:
+            # (a frame that trims the heap: the repeats' fresh arrays would fault their
+            # pages in, and a 2048 x 2048 frame of 20-320 faces became 1.06-1.24x as long)
+            return None
         h, P = int(self.span_bounds[0]), len(self.pixels)
         S = h + len(self.span_counts)
         if S * RUN_SHARE > P:
@@ -255,14 +259,14 @@ class Fragments:
         item = np.dtype((np.void, 8 * m))
         entries = table.view(item).reshape(len(tri))
         out = rd.empty((k, P), dtype)
-        iota = rd.iota(P)
 
         def run(runs: tuple[int, int]) -> None:
             a, b = runs
             p0, p1 = int(offsets[a]), int(offsets[b])
             n = p1 - p0
             entry = np.repeat(base[a:b], counts[a:b])
-            entry += iota[p0:p1]
+            entry += p0
+            entry += rd.iota(n)
             v = rd.empty((n, m))
             entries.take(entry, out=v.view(item).reshape(n), mode="clip")
             v += np.repeat(row_terms[a:b], counts[a:b], axis=0)

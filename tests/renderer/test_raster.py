@@ -519,15 +519,15 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
     else:
         mesh = sphere("icosahedron", level=2 if case == "level2" else 0)
         clip, F = clip_of(camera(W, H, fovy=40.0), mesh.vertices), mesh.faces
-    for chunk in (1 << 16, 700):
-        rd = Renderer(Tuning(pixel_chunk=chunk), poison=True)
+    for chunk, trim in ((1 << 16, 1 << 21), (700, 1 << 21), (1 << 16, 1)):
+        rd = Renderer(Tuning(pixel_chunk=chunk, trim_samples=trim), poison=True)
         frags = rasterize(clip, F, W, H, cull_backfaces=cull, renderer=rd)
         assert frags._columns is not None and len(frags.pixels) > 1024
         assert (frags.clip_rows.size > 0) == (case == "near plane")
         # run by run where the runs are few (not at level 2's 256 x 192, nor once a depth
-        # test resolved back faces)
+        # test resolved back faces, nor in a frame that trims the heap)
         runs = frags._span_runs
-        assert (runs is not None) == (case not in ("level2", "back faces"))
+        assert (runs is not None) == (case not in ("level2", "back faces") and trim > 1)
         if case == "small boxes":
             assert frags.span_bounds[0] > 0
         r, c = pixel_rows_columns(frags.pixels, W, np.empty)
