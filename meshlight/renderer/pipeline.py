@@ -27,6 +27,7 @@ from ..errors import MeshlightError
 from ..mesh import Mesh
 from ..scene import Material, Scene
 from .aovs import check_aovs, render_aovs
+from .clusters import front_candidates
 from .context import Renderer, default_renderer
 from .fog import apply_fog
 from .image import Image
@@ -97,17 +98,23 @@ def render_mesh(
         shadow = scene_visibility(scene, eye.points, eye.faces, lights, rd)
     ts = time.perf_counter()
     xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
+    clip_matrix = cam.projection @ cam.view
+    cull = scene.render.cull_backfaces and not two_side
+    maybe_front = None
+    if cull:  # whole clusters of back faces left out (a prepared mesh's, from its 2nd frame)
+        maybe_front = front_candidates(mesh.vertices, mesh.faces, clip_matrix, W * s, H * s)
     frags = rasterize(  # (the clip coordinates are the rasterizer's only: freed with it;
         # pooled: fresh pages of a frame's vertices are faulted in again in many frames)
         transform_rows(  # (finite: mesh.check)
-            cam.projection @ cam.view, xyz, 4, out=rd.empty((4, xyz.shape[1])), finite=True
+            clip_matrix, xyz, 4, out=rd.empty((4, xyz.shape[1])), finite=True
         ).T,
         mesh.faces,
         W * s,
         H * s,
-        cull_backfaces=scene.render.cull_backfaces and not two_side,
+        cull_backfaces=cull,
         renderer=rd,
         faces_checked=True,  # (mesh.check)
+        maybe_front=maybe_front,
     )
     rd.trim(W * s * H * s)  # (a big frame: the scan's freed temporaries go back to the OS)
     t1 = time.perf_counter()

@@ -323,6 +323,7 @@ def rasterize(
     renderer: Renderer | None = None,
     *,
     faces_checked: bool = False,
+    maybe_front: np.ndarray | None = None,
 ) -> Fragments:
     """Rasterize triangles given by clip coordinates (n, 4) float64 and faces (m, 3) int64.
 
@@ -330,11 +331,18 @@ def rasterize(
     supersample). Back faces (clockwise in GL's window) are skipped when cull_backfaces.
     renderer: whose memory and tuning to use (None: ``default_renderer()``); the
     fragments keep it. faces_checked: the caller vouches that the faces index the rows of
-    clip (a mesh's, ``Mesh.check``): not checked again. Returns the ``Fragments`` of the
-    nearest (GL_LESS) triangle at every pixel centre.
+    clip (a mesh's, ``Mesh.check``): not checked again. maybe_front: None, or the faces
+    (k,) intp ascending that may face the viewer, when culling back faces: the caller
+    vouches that every other face's fixed-point window area is <= 0
+    (``clusters.front_candidates``), so only these are culled face by face (where no
+    triangle needs clipping; else all are). Returns the ``Fragments`` of the nearest
+    (GL_LESS) triangle at every pixel centre.
     """
     rd = default_renderer() if renderer is None else renderer
-    faces, W, H, cs, done = _scanned(clip, faces, width, height, cull_backfaces, rd, faces_checked)
+    maybe_front = maybe_front if cull_backfaces else None
+    faces, W, H, cs, done = _scanned(
+        clip, faces, width, height, cull_backfaces, rd, faces_checked, maybe_front
+    )
     # kept triangles of all ranges, ascending in face order (their index is the GL_LESS rank)
     tri, A, back = (_joined_ranges([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
     # the candidates of all ranges, written once into their final arrays: first the small
@@ -396,10 +404,17 @@ def _drained(items: list):
 
 
 def _scanned(
-    clip, faces, width: int, height: int, cull_backfaces: bool, rd: Renderer, faces_checked=False
+    clip,
+    faces,
+    width: int,
+    height: int,
+    cull_backfaces: bool,
+    rd: Renderer,
+    faces_checked=False,
+    maybe_front=None,
 ):
     """Check the arguments of ``rasterize`` and scan them: (faces (m, 3) int64, W, H, the
-    ``_Corners``, one ``_RangeScan`` per range of triangles). faces_checked: as
+    ``_Corners``, one ``_RangeScan`` per range of triangles). faces_checked, maybe_front: as
     ``rasterize``'s. (That the clip coordinates are finite ``_corners`` finds out.)"""
     clip = np.asarray(clip, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
@@ -420,7 +435,9 @@ def _scanned(
     cs = _corners(clip, faces, W, H, rd.empty)
     t = cs.tris.shape[1]
     big = t >= rd.tuning.threaded_triangles
-    kept, A = _kept(cs, cull_backfaces, rd, big)
+    # (the faces are the triangles where nothing is clipped: cs.face is None)
+    subset = maybe_front if cs.face is None else None
+    kept, A = _kept(cs, cull_backfaces, rd, big, subset)
     # contiguous ranges of the kept triangles (in face order; how many depends on the job
     # only, so the result does not depend on the threads; small enough for their
     # temporaries to stay in cache) run in a few threads when there are many (NumPy releases
@@ -444,17 +461,17 @@ def _scanned(
 _AREA_BLOCK = 1 << 14  # triangles per block of _kept's areas: (3, b) complex in the L2 cache
 
 
-def _kept(cs: _Corners, cull_backfaces: bool, rd: Renderer, big: bool):
+def _kept(cs: _Corners, cull_backfaces: bool, rd: Renderer, big: bool, subset=None):
     """The triangles of ``cs`` to scan: (kept (k,) intp ascending, A (k,) twice their signed
     fixed-point area), the front faces (A > 0) when culling back faces, else every triangle
-    of non-zero area.
+    of non-zero area; only among ``subset`` (ascending triangles) unless it is None.
 
     A = (Y1 - Y0)(X2 - X0) - (X1 - X0)(Y2 - Y0) = -Im(conj(u) v), u = Z1 - Z0, v = Z2 - Z0
     with Z = X + iY: A > 0 <=> counter-clockwise in GL's window (y up) <=> front facing
     (exact: integer products below 2^53). Blocks of ``_AREA_BLOCK`` triangles (in threads
     when ``big``), the corners as complex numbers gathered from the contiguous corner rows.
     """
-    t = cs.tris.shape[1]
+    t = cs.tris.shape[1] if subset is None else len(subset)
     areas = rd.empty(t)
     Z = cs.XY.view(np.complex128)[:, 0]
 
@@ -463,7 +480,8 @@ def _kept(cs: _Corners, cull_backfaces: bool, rd: Renderer, big: bool):
         n = sl.stop - s0
         z = rd.empty((3, n), np.complex128)
         for k in range(3):  # (a 1-D slice of each row: a (3, b) slice is copied by take)
-            Z.take(cs.tris[k, sl], out=z[k], mode="clip")
+            corners = cs.tris[k, sl] if subset is None else cs.tris[k].take(subset[sl])
+            Z.take(corners, out=z[k], mode="clip")
         u, v = z[1], z[2]
         u -= z[0]
         v -= z[0]
@@ -474,7 +492,8 @@ def _kept(cs: _Corners, cull_backfaces: bool, rd: Renderer, big: bool):
     rd.map(block, range(0, t, _AREA_BLOCK), big)
     keep = areas > 0 if cull_backfaces else areas != 0
     kept = keep.nonzero()[0]
-    return kept, areas.take(kept, out=rd.empty(len(kept)), mode="clip")
+    A = areas.take(kept, out=rd.empty(len(kept)), mode="clip")
+    return (kept if subset is None else subset.take(kept)), A
 
 
 def rasterize_at(

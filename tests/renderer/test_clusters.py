@@ -1,0 +1,89 @@
+"""Back faces culled a cluster at a time (renderer/clusters.py): never a face the
+rasterizer's own face-by-face culling keeps, and renders bit for bit the same."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from meshlight.assembly import prepare_mesh, render
+from meshlight.camera import CameraMatrices, look_at, perspective, transform_rows
+from meshlight.geometry.sphere import sphere
+from meshlight.mesh import Mesh
+from meshlight.renderer import raster
+from meshlight.renderer.clusters import CLUSTER, _back, _clusters, front_candidates
+from meshlight.renderer.context import Renderer
+from meshlight.scene import Scene
+
+
+def _meshes():
+    """A fine sphere, the same with its vertices jittered (folds, faces of any
+    orientation in a cluster), and a flattened one (faces seen nearly edge-on)."""
+    base = sphere("icosahedron", level=4)
+    rng = np.random.default_rng(3)
+    jitter = base.vertices + rng.normal(scale=0.02, size=base.vertices.shape)
+    flat = base.vertices * np.array([1.0, 1.0, 0.02])
+    return [(v, np.asarray(base.faces, dtype=np.int64)) for v in (base.vertices, jitter, flat)]
+
+
+def _kept_faces(V, F, M, W, H):
+    """The faces the rasterizer keeps face by face (window area > 0), or None where it
+    clips (then clusters are not used)."""
+    rd = Renderer()
+    clip = transform_rows(M, V.T, 4, finite=True).T
+    cs = raster._corners(clip, F, W, H, rd.empty)
+    if cs.face is not None:
+        return None
+    return raster._kept(cs, True, rd, False)[0]
+
+
+@pytest.mark.parametrize("which", [0, 1, 2])
+def test_culled_clusters_hold_no_face_the_rasterizer_keeps(which):
+    V, F = _meshes()[which]
+    cl = _clusters(V, F)
+    rng = np.random.default_rng(11 + which)
+    culled = checked = 0
+    for _ in range(60):
+        d = rng.normal(size=3)
+        eye = d / np.linalg.norm(d) * rng.uniform(1.05, 30.0)
+        W, H = (int(s) for s in rng.integers(8, 2048, size=2))
+        view = look_at(eye, rng.normal(scale=0.5, size=3), (0.0, 1.0, 0.0))
+        M = perspective(float(rng.uniform(5.0, 150.0)), W / H, 0.01, 100.0) @ view
+        kept = _kept_faces(V, F, M, W, H)
+        if kept is None:
+            continue
+        back = np.repeat(_back(cl, M, W, H), CLUSTER)[: len(F)]
+        assert not back[kept].any()  # no kept face in a culled cluster
+        culled += int(back.sum())
+        checked += 1
+    assert checked >= 20 and culled > 0
+
+
+def test_renders_use_the_clusters_from_the_third_frame_the_same_bits():
+    scene = Scene.from_dict(
+        {
+            "mesh": {"sphere": {"base": "icosahedron", "level": 5}},
+            "image": {"width": 96, "height": 80},
+            "render": {"shading": "gouraud"},
+        }
+    )
+    mesh = prepare_mesh(scene)
+    first = render(scene, mesh)  # frames 1 and 2 cull face by face, 3 and 4 by cluster first
+    for _ in range(3):
+        image = render(scene, mesh)
+        assert np.array_equal(image.rgb, first.rgb) and np.array_equal(image.mask, first.mask)
+    c = CameraMatrices.from_camera(scene.camera, 96, 80)
+    maybe = front_candidates(mesh.vertices, mesh.faces, c.projection @ c.view, 96, 80)
+    assert maybe is not None and 0 < len(maybe) < len(mesh.faces)  # (in use, culling)
+    kept = _kept_faces(mesh.vertices, mesh.faces, c.projection @ c.view, 96, 80)
+    assert np.isin(kept, maybe).all()
+
+
+def test_no_clusters_for_arrays_that_may_change():
+    V, F = _meshes()[0]
+    M = perspective(40.0, 1.0, 0.1, 100.0) @ look_at((0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0))
+    for _ in range(4):  # writeable arrays: never remembered, never culled by cluster
+        assert front_candidates(V, F, M, 64, 64) is None
+    m = Mesh(vertices=V, faces=F).frozen()
+    got = [front_candidates(m.vertices, m.faces, M, 64, 64) for _ in range(3)]
+    assert got[0] is None and got[1] is None and got[2] is not None
