@@ -1083,11 +1083,27 @@ def _span_pass(g: slice, r0, ph, tri: _SpanSetup, W, rd: Renderer, changes) -> _
 
     In a row of its box a triangle's span is bounded by its edges alone: the box is its
     pixel bounding box, and rows past its last (the size class pads the boxes) are empty.
-    Only where the image clamped a box (``clamped``) are the spans clamped to it too."""
+    Only where the image clamped a box (``clamped``) are the spans clamped to it too.
+
+    Fewer triangles than rows (a few big ones: low levels): the work arrays are (triangles,
+    rows) instead, the same operations on each cell: the rows are then the long axis, and
+    the spans come out triangle by triangle without the transposed copies. (The (384, 8)
+    pass of a level-0 frame at 512 x 512 made 25 ufunc calls of 384 inner loops of 8; the
+    passes of levels 0-3 at 512 x 512, CPU min alternated in one process: 152 -> 116,
+    194 -> 165, 302 -> 282, 514 -> 501 us.)"""
     first, cols, rows, clamped, own = tri.first, tri.cols, tri.rows, tri.clamped, tri.own
-    ea, sa, na, eb, sb, nb, ec, lob, hib, sc, nc = (q[g] for q in tri.edges)
-    ii = np.arange(r0, r0 + ph, dtype=np.float64)[:, None]
-    lo, hi, t = rd.empty((3, ph, g.stop - g.start))  # (pooled: no page faults)
+    n = g.stop - g.start
+    tall = n < ph
+    if tall:  # per-triangle terms as (n, 1) columns, the rows as a (1, ph) row
+        first, cols, rows = (q[g, None] for q in (first, cols, rows))
+        ea, sa, na, eb, sb, nb, ec, lob, hib, sc, nc = (q[g, None] for q in tri.edges)
+        ii = np.arange(r0, r0 + ph, dtype=np.float64)[None, :]
+        lo, hi, t = rd.empty((3, n, ph))  # (pooled: no page faults)
+    else:
+        first, cols, rows = first[g], cols[g], rows[g]
+        ea, sa, na, eb, sb, nb, ec, lob, hib, sc, nc = (q[g] for q in tri.edges)
+        ii = np.arange(r0, r0 + ph, dtype=np.float64)[:, None]
+        lo, hi, t = rd.empty((3, ph, n))  # (pooled: no page faults)
     np.multiply(ii, sa, out=t)  # edge a: the first column >= t
     t += ea
     t /= na
@@ -1107,15 +1123,18 @@ def _span_pass(g: slice, r0, ph, tri: _SpanSetup, W, rd: Renderer, changes) -> _
     np.minimum(hi, t, out=hi)
     if clamped[g].any():
         np.maximum(lo, 0.0, out=lo)
-        np.minimum(hi, cols[g], out=hi)
-        np.copyto(hi, -np.inf, where=ii >= rows[g])
+        np.minimum(hi, cols, out=hi)
+        np.copyto(hi, -np.inf, where=ii >= rows)
     hi -= lo  # the covered centres of each row (<= 0: none)
     np.multiply(ii, W, out=t)
-    t += first[g]
+    t += first
     t += lo  # the first pixel of each row's span
-    counts, start = rd.empty((2, g.stop - g.start, ph))  # triangle by triangle
-    np.copyto(counts, hi.T)
-    np.copyto(start, t.T)
+    if tall:  # (triangle by triangle already)
+        counts, start = hi, t
+    else:
+        counts, start = rd.empty((2, n, ph))  # triangle by triangle
+        np.copyto(counts, hi.T)
+        np.copyto(start, t.T)
     keep = (counts > 0.0).ravel().nonzero()[0]
     counts = counts.take(keep).astype(np.int32)
     start = start.take(keep).astype(np.int64)
