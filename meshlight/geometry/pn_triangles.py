@@ -19,7 +19,8 @@ import numpy as np
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore"):  # (NaN rows stay NaN: the caller refuses them)
+        return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
 def pn_edge_point(
@@ -28,7 +29,8 @@ def pn_edge_point(
     """The point and unit normal at parameter t of the PN edge curves from p1 to p2.
 
     p1, p2: (k, 3) float64 end points (distinct); n1, n2: (k, 3) float64 unit normals there;
-    t in [0, 1]. Returns (points (k, 3), normals (k, 3) unit).
+    t in [0, 1]. Returns (points (k, 3), normals (k, 3) unit; NaN for an edge of zero
+    length).
     """
     d = p2 - p1
     w12 = np.einsum("ij,ij->i", d, n1)[:, None]
@@ -38,7 +40,8 @@ def pn_edge_point(
     s = 1.0 - t
     points = s**3 * p1 + 3.0 * s * s * t * b210 + 3.0 * s * t * t * b120 + t**3 * p2
     nsum = n1 + n2
-    v12 = 2.0 * np.einsum("ij,ij->i", d, nsum) / np.einsum("ij,ij->i", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):  # (an edge of zero length: NaN)
+        v12 = 2.0 * np.einsum("ij,ij->i", d, nsum) / np.einsum("ij,ij->i", d, d)
     n110 = nsum - v12[:, None] * d
     length = np.linalg.norm(n110, axis=1, keepdims=True)
     # n110 is undefined where N1 + N2 is parallel to the chord (folded input): left zero there

@@ -441,7 +441,8 @@ def refine_silhouette(
         if not (np.isfinite(p_new).all() and np.isfinite(n_new).all()):
             raise MeshlightError(
                 f"refine_silhouette: the surface of {mesh.name} is undefined at some edge "
-                "midpoints (opposite normals at an edge's ends?); check the mesh's normals"
+                "midpoints (an edge of zero length, or opposite normals at an edge's "
+                "ends?); check the mesh and its normals"
             )
         new_id = np.full(len(E), -1, dtype=np.int64)
         new_id[split] = len(V) + np.arange(len(split))

@@ -1,3 +1,4 @@
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -404,3 +405,16 @@ def test_a_far_too_small_bound_is_refused_before_the_third_pass():
             progress=lambda done, most: passes.append(done),
         )
     assert passes == [0, 1]
+
+
+def test_a_face_repeating_a_corner_is_a_one_line_error_without_numpy_warnings(camera):
+    """An OBJ face ``f 0 1 2`` (index 0, which trimesh wraps) gives a face with one corner
+    twice: its zero-length edge has no PN midpoint. One error, no RuntimeWarning first."""
+    V = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    N = V - V.mean(axis=0)  # (the normals' fallback there: in the plane, a silhouette)
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    mesh = Mesh(V, [[0, 1, 2], [2, 1, 0], [0, 0, 1]], N, name="repeated")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(MeshlightError, match="repeated is undefined .* zero length"):
+            refine_silhouette(mesh, camera, 0.5)
