@@ -31,13 +31,14 @@ only when complete (``os.replace``), so a failed write never leaves a half-writt
 
 from __future__ import annotations
 
+import re
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 from .errors import MeshlightError, MeshlightWarning
-from .files import atomic_write_bytes, atomic_write_text, check_parent
+from .files import atomic_write_bytes, atomic_write_text, check_parent, read_bytes
 from .mesh import Mesh, as_mesh
 
 MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
@@ -122,6 +123,8 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         raise MeshlightError(f"{path}: no such mesh file")
     if not path.is_file():
         raise MeshlightError(f"{path}: is not a file")
+    if ext == "obj":
+        _refuse_obj_index_zero(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -155,6 +158,23 @@ def load_mesh(path, name: str | None = None) -> Mesh:
             V, F, NF = welded, index[F], (None if N is None else F)
             C = None if C is None else C[first]
     return Mesh(V, F, normals=N, normal_faces=NF, name=name, colors=C)
+
+
+# a face line's vertex index 0 (a token "0" or "0/..."): OBJ counts from 1 (or back from -1)
+_OBJ_INDEX_ZERO = re.compile(rb"(?m)^[ \t]*f[ \t][^\n]*?(?<=[ \t])0(?=[/ \t\r\n]|$)")
+
+
+def _refuse_obj_index_zero(path: Path) -> None:
+    """A MeshlightError naming the line of an OBJ face with vertex index 0, which trimesh
+    reads as some other vertex (a wrong mesh, silently)."""
+    data = read_bytes(path, "mesh file")
+    found = _OBJ_INDEX_ZERO.search(data)
+    if found is not None:
+        line = data.count(b"\n", 0, found.start()) + 1
+        raise MeshlightError(
+            f"{path}: line {line}: a face with vertex index 0 (OBJ numbers vertices from 1, "
+            "or from -1 backwards); fix the file"
+        )
 
 
 def _first_of(index: np.ndarray) -> np.ndarray:

@@ -222,6 +222,21 @@ def test_malformed_files_are_errors_that_name_the_file(tmp_path):
         assert "re-export" in message or "give a mesh with triangle" in message
 
 
+def test_an_obj_face_with_vertex_index_0_is_an_error_naming_its_line(tmp_path):
+    """OBJ numbers vertices from 1 (or from -1 backwards); trimesh read an index 0 as some
+    other vertex (``f 1 2 0`` as [0, 1, 0]: a wrong mesh, silently). Indices like 10 or 20,
+    a 0 in a comment or as a texture index are not it."""
+    head = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n"
+    for face, line in ((b"f 1 2 0\n", 5), (b"f 2 4 3\nf 0/1 2/1 3/1\n", 6), (b"f 1\t0 3\n", 5)):
+        (tmp_path / "zero.obj").write_bytes(head + face)
+        with pytest.raises(
+            MeshlightError, match=rf"zero\.obj: line {line}: a face with vertex index 0"
+        ):
+            load_mesh(tmp_path / "zero.obj")
+    (tmp_path / "fine.obj").write_bytes(head + b"# f 0 1 2\nvt 0 0\nf 1/1 2/1 4/1\nf 1 4 3 \r\n")
+    assert load_mesh(tmp_path / "fine.obj").faces.tolist() == [[0, 1, 3], [0, 3, 2]]
+
+
 # ---- vertex colours ----------------------------------------------------------------------
 
 
