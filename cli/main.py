@@ -5,7 +5,7 @@ understood: an unknown flag, a malformed value, flags that exclude each other; a
 errors and :class:`~meshlight.errors.UsageError`); 1 a runtime error (every other
 :class:`~meshlight.errors.MeshlightError`: an input file that is missing or invalid, an
 output that cannot be written, a size past its limit or the memory); 130 interrupted
-(Ctrl-C, SIGTERM in a study). Errors are one line on stderr, ``error: ...``, and warnings
+(Ctrl-C or SIGTERM). Errors are one line on stderr, ``error: ...``, and warnings
 ``warning: ...`` (``meshlight_cli._messages``); a traceback means a bug in meshlight.
 """
 
@@ -67,28 +67,33 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class _InterruptWatch:
-    """While a command runs, Ctrl-C raises KeyboardInterrupt as Python's own handler does,
-    and is also remembered: an interrupt that arrives inside a finaliser or a callback is
-    printed by Python as "Exception ignored ..." and lost, and the command would go on and
-    exit 0. With the flag, it still ends the command with status 130."""
+    """While a command runs, Ctrl-C (and SIGTERM, which would otherwise kill the process at
+    once: exit 143, a temporary file of an atomic write left behind) raises
+    KeyboardInterrupt as Python's own handler does, and is also remembered: an interrupt
+    that arrives inside a finaliser or a callback is printed by Python as "Exception ignored
+    ..." and lost, and the command would go on and exit 0. With the flag, it still ends the
+    command with status 130."""
+
+    _DEFAULTS = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
 
     def __init__(self):
         self.seen = False
-        self._previous = None
+        self._previous = {}
 
     def _handler(self, signum, frame):
         self.seen = True
         raise KeyboardInterrupt
 
     def __enter__(self):
-        in_main = threading.current_thread() is threading.main_thread()
-        if in_main and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+        if threading.current_thread() is threading.main_thread():
+            for signum, default in self._DEFAULTS.items():
+                if signal.getsignal(signum) is default:
+                    self._previous[signum] = signal.signal(signum, self._handler)
         return self
 
     def __exit__(self, *exc):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
         return False
 
 

@@ -174,13 +174,14 @@ def atomic_path(path) -> Iterator[Path]:
 
 @contextlib.contextmanager
 def _ctrl_c_held() -> Iterator[None]:
-    """SIGINT held back (POSIX) for a few statements, then raised as usual: a Ctrl-C that
-    lands between making a temporary file and recording it (or between renaming it and
-    forgetting it) would otherwise leave the file behind."""
+    """SIGINT and SIGTERM held back (POSIX) for a few statements, then raised as usual: a
+    Ctrl-C (or a SIGTERM, which the command line turns into one) that lands between making a
+    temporary file and recording it (or between renaming it and forgetting it) would
+    otherwise leave the file behind."""
     if not hasattr(signal, "pthread_sigmask"):
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
         yield
     finally:

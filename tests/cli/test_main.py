@@ -3,6 +3,8 @@ one ``error:`` line, ``warning:`` lines without Python file paths, never a trace
 
 import os
 import signal
+import subprocess
+import sys
 
 import pytest
 
@@ -99,6 +101,45 @@ def test_an_interrupt_ends_a_command_with_130(cli, monkeypatch):
     monkeypatch.setattr(meshlight_cli.info, "run", command)
     code, _, err = cli("info", "octahedron")
     assert code == 130 and err == "interrupted\n"
+
+
+_SIGTERM_MID_WRITE = """
+import os, signal, sys
+import meshlight_cli.info
+from meshlight.files import atomic_write
+from meshlight_cli.main import main
+
+def writer(tmp):
+    tmp.write_bytes(b"half")
+    os.kill(os.getpid(), signal.SIGTERM)
+    for _ in range(10**6):  # the handler runs here
+        pass
+    tmp.write_bytes(b"all of it")
+
+def command(args):
+    atomic_write(sys.argv[1], writer)
+    return 0
+
+meshlight_cli.info.run = command
+code = main(["info", "octahedron"])
+assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # put back
+sys.exit(code)
+"""
+
+
+def test_sigterm_ends_a_command_with_130_and_no_temporary_file(tmp_path):
+    """SIGTERM killed every command but a study at once (exit 143 by the signal), an atomic
+    write's temporary file left behind when it landed mid-write; now it is Ctrl-C's
+    KeyboardInterrupt for every command: the write is abandoned cleanly, status 130. (In a
+    process of its own: a SIGTERM not handled would end pytest.)"""
+    run = subprocess.run(
+        [sys.executable, "-c", _SIGTERM_MID_WRITE, str(tmp_path / "out.png")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 130 and run.stderr == "interrupted\n", run.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize(
