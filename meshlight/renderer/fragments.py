@@ -217,8 +217,8 @@ class Fragments:
             return None
         h, P = int(self.span_bounds[0]), len(self.pixels)
         S = h + len(self.span_counts)
-        if S * RUN_SHARE > P:
-            return None
+        if S * RUN_SHARE > P or h + int(self.span_counts.sum()) != P:
+            return None  # (too many runs, or counts of other bounds: a replaced record's)
         offsets = np.empty(S + 1, np.int64)
         offsets[:h] = np.arange(h)
         offsets[h] = h

@@ -530,6 +530,13 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
         assert (runs is not None) == (case not in ("level2", "back faces") and trim > 1)
         if case == "small boxes":
             assert frags.span_bounds[0] > 0
+            # bounds that do not match the counts (a replaced record): pixel by pixel
+            other = dataclasses.replace(frags, span_bounds=np.array([len(frags.pixels)]))
+            assert other._span_runs is None
+            got = other.evaluate(frags.tri_persp, frags.persp_denominator, np.float32)
+            assert np.array_equal(
+                got, frags.evaluate(frags.tri_persp, frags.persp_denominator, np.float32)
+            )
         r, c = pixel_rows_columns(frags.pixels, W, np.empty)
         lo, hi = frags._column_ranges()
         t = frags.pixel_tri
