@@ -209,6 +209,15 @@ def render(
     them); none by default, at no cost.
     """
     aovs = check_aovs(aovs)  # a bad name before any work
+    if renderer is not None and not isinstance(renderer, Renderer):
+        raise MeshlightError(
+            f"render: renderer must be a meshlight Renderer, got {type(renderer).__name__}"
+        )
+    if timings is not None and not isinstance(timings, dict):
+        raise MeshlightError(
+            f"render: timings must be a dict (seconds per stage go in it), got "
+            f"{type(timings).__name__}"
+        )
     if not isinstance(scene, Scene):
         if mesh is not None:
             raise MeshlightError("render: give a Scene (and a mesh to render in it), or a mesh")
@@ -270,12 +279,16 @@ def fit_camera(scene: Scene, mesh) -> Scene:
     across).
     """
     if isinstance(mesh, np.ndarray):
-        V = np.asarray(mesh, dtype=np.float64).reshape(-1, 3)
+        if mesh.ndim != 2 or mesh.shape[1] != 3:
+            raise MeshlightError(f"fit camera: vertices must have shape (n, 3), got {mesh.shape}")
+        V = np.asarray(mesh, dtype=np.float64)
     else:
         m = as_mesh(mesh)
         V = m.vertices[np.unique(m.faces)] if m.n_faces else m.vertices
     if len(V) == 0:
         raise MeshlightError("fit camera: the mesh has no vertices to aim the camera at")
+    if not np.isfinite(V).all():
+        raise MeshlightError("fit camera: some vertices are NaN or infinite; repair them first")
     k = safe_exponent(V)  # squares neither over- nor underflow (exact, scaled back)
     V = scaled(V, k)
     centre = (V.min(axis=0) + V.max(axis=0)) / 2

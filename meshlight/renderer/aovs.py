@@ -26,9 +26,17 @@ from .interpolate import at_pixels
 from .shaders.inputs import EyeMesh
 
 
-def check_aovs(names: Iterable[str]) -> tuple[str, ...]:
-    """``names`` as a tuple of AOV names (each once, in order), or a MeshlightError naming
-    the unknown one and the accepted ones."""
+def check_aovs(names: Iterable[str] | str) -> tuple[str, ...]:
+    """``names`` (or one name) as a tuple of AOV names (each once, in order), or a
+    MeshlightError naming the unknown one and the accepted ones."""
+    if isinstance(names, str):  # ("depth" is one output, not the letters d, e, p, t, h)
+        names = (names,)
+    try:
+        names = tuple(names)
+    except TypeError:
+        raise MeshlightError(
+            f"aovs: give a list of output names ({', '.join(AOVS)}), got {type(names).__name__}"
+        ) from None
     out = []
     for name in names:
         if name not in AOVS:

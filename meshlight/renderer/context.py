@@ -28,6 +28,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from ..errors import MeshlightError
 from .buffers import BufferPool
 from .heap import trim
 from .tuning import Tuning
@@ -80,6 +81,16 @@ class Renderer:
     _pool_lock: threading.Lock = field(
         default_factory=threading.Lock, init=False, repr=False, compare=False
     )
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.tuning, Tuning):
+            raise MeshlightError(
+                f"Renderer: tuning must be a meshlight Tuning, got {type(self.tuning).__name__}"
+            )
+        if self.pool is not None and not isinstance(self.pool, BufferPool):
+            raise MeshlightError(
+                f"Renderer: pool must be a BufferPool or None, got {type(self.pool).__name__}"
+            )
 
     def empty(self, shape, dtype=np.float64) -> np.ndarray:
         """An array of ``shape`` and ``dtype``, C-contiguous, uninitialised as from

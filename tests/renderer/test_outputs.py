@@ -126,6 +126,28 @@ def test_aovs_only_when_asked_and_the_colours_unchanged():
     assert s2.extras["face"].shape == (80, 96)  # at the samples
     with pytest.raises(MeshlightError, match="unknown output 'colour'"):
         meshlight.render(scene(), aovs=["colour"])
+    # one name is one output (it was taken letter by letter: "unknown output 'd'")
+    assert set(meshlight.render(scene(), aovs="depth").extras) == {"depth"}
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda s: meshlight.render(s, renderer=3), "renderer must be a meshlight Renderer"),
+        (lambda s: meshlight.render(s, timings=[]), "timings must be a dict"),
+        (lambda s: meshlight.render(s, aovs=3), "aovs: give a list of output names"),
+        (lambda s: meshlight.Renderer(tuning=3), "tuning must be a meshlight Tuning, got int"),
+        (lambda s: meshlight.Renderer(pool=3), "pool must be a BufferPool or None"),
+        (lambda s: meshlight.fit_camera(s, np.zeros((3, 2))), r"shape \(n, 3\), got \(3, 2\)"),
+        (lambda s: meshlight.fit_camera(s, np.array([[np.nan, 0, 0], [1, 1, 1.0]])), "NaN"),
+    ],
+)
+def test_wrong_arguments_to_render_are_one_line_errors(call, match):
+    """Arguments of the wrong kind were AttributeErrors from deep inside ('int' object has
+    no attribute 'empty'), or a misleading message (NaN vertices: 'too large or too small
+    to frame', a (3, 2) array: 'all the vertices coincide')."""
+    with pytest.raises(MeshlightError, match=match):
+        call(scene())
 
 
 def test_aovs_agree_with_ray_casting():
