@@ -215,6 +215,13 @@ def run(args) -> int:
     image_output(args.output)  # a bad extension or an unwritable path fails before any work
     outputs = _check_outputs(args)
     if args.scene is not None:
+        from meshlight.io import MESH_FORMATS
+
+        if args.scene.suffix.lower().lstrip(".") in MESH_FORMATS:
+            raise UsageError(
+                f"{args.scene}: is a mesh, not a scene file (TOML); render it with --mesh "
+                f"{args.scene}"
+            )
         scene = Scene.from_toml(args.scene)
     else:  # the default scene, not named in messages: the user gave no scene file
         scene = Scene.from_toml(DEFAULT_SCENE).replace(source=None)

@@ -56,6 +56,11 @@ def test_unknown_extension_fails_before_rendering(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert main(["shade", "-o", str(tmp_path / "x.png"), "--sphere", "cube:2"]) == 2
     assert "mesh.sphere.base" in capsys.readouterr().err
+    # a mesh given as the scene (it was "bunny.ply: not valid TOML: Expected '='...")
+    assert main(["shade", "bunny.PLY", "-o", str(tmp_path / "x.png")]) == 2
+    assert "bunny.PLY: is a mesh, not a scene file (TOML); render it with --mesh bunny.PLY" in (
+        capsys.readouterr().err
+    )
     assert not any(tmp_path.iterdir())
 
 
