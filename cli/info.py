@@ -35,11 +35,11 @@ HELP = (
     "print the quality report of a mesh file or sphere spec, or a scene's objects (table or JSON)"
 )
 
-SPEC_HELP = (
+MESH_HELP = (
     "mesh file (.obj .ply .stl .off .glb) or sphere spec: icosahedron:3 (level), "
-    "octahedron:f5 (frequency), uv:16x32 (stacks x slices); or a scene file (.toml): its "
-    "objects"
+    "octahedron:f5 (frequency), uv:16x32 (stacks x slices)"
 )
+SPEC_HELP = MESH_HELP + "; or a scene file (.toml): its objects"
 
 
 def parse_sphere_spec(text: str) -> dict | None:

@@ -23,9 +23,9 @@ HELP = "compute vertex normals (uniform, area, angle, max, exact, file) and save
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from meshlight_cli.info import SPEC_HELP
+    from meshlight_cli.info import MESH_HELP
 
-    p.add_argument("mesh", metavar="MESH", help=SPEC_HELP)
+    p.add_argument("mesh", metavar="MESH", help=MESH_HELP)
     p.add_argument(
         "--weighting", "-w", choices=NORMAL_SOURCES, default="uniform", help="default uniform"
     )

@@ -75,6 +75,12 @@ def run(args) -> int:
             if value is not None:
                 raise UsageError(f"refine: {flag} only applies to a mesh input, not a scene")
         scene = Scene.from_toml(args.input)
+        if scene.objects:
+            raise UsageError(
+                f"refine: {args.input} has [[objects]]; refine takes a scene of one [mesh] "
+                "(or a mesh file); for objects, set objects[i].mesh.refine_silhouette and "
+                "render the scene"
+            )
         spec = scene.mesh.refine_silhouette
         bound = spec.max_error_px if spec is not None else 0.5
         if args.max_error_px is not None:

@@ -92,6 +92,17 @@ def test_refine_a_sphere_scene_through_its_camera(tmp_path, capsys):
     assert int(tight["faces_after"]) > int(rows["faces_after"])
 
 
+def test_refine_of_a_scene_of_objects_says_what_it_takes(tmp_path, capsys):
+    """It said "objects: give [mesh] (one object) or [[objects]], not both" of a scene that
+    gave only [[objects]] (refine set mesh.refine_silhouette on it)."""
+    scene = tmp_path / "objects.toml"
+    scene.write_text("[[objects]]\nmesh = { sphere = { level = 1 } }\n")
+    assert main(["refine", str(scene), "-o", str(tmp_path / "r.ply")]) == 2
+    err = capsys.readouterr().err
+    assert "objects.toml has [[objects]]; refine takes a scene of one [mesh]" in err
+    assert "not both" not in err and not (tmp_path / "r.ply").exists()
+
+
 def test_refine_a_mesh_file_onto_its_original_or_pn(tmp_path, capsys):
     coarse, fine = tmp_path / "coarse.ply", tmp_path / "fine.ply"
     io.save_mesh(Mesh(*_vf(sphere("icosahedron", level=1))), coarse)
