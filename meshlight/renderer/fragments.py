@@ -34,6 +34,10 @@ _TABLE_ENTRIES = 1 << 15
 # ``Fragments.evaluate`` works run by run (``_span_runs``) where the runs are at most 1 /
 # RUN_SHARE of the covered pixels
 RUN_SHARE = 8
+# ... and planes without a denominator only where the runs are at most 1 / PLAIN_RUN_SHARE
+# of the pixels: three such planes (Phong's normals) of runs of 13 pixels took 2.42 instead
+# of 2.22 ms pixel by pixel (level 3 at 512^2), of 95 pixels 1.58 instead of 1.72 (level 0)
+PLAIN_RUN_SHARE = 32
 GATHERED_HEAD = 4096
 """Pixels before the span passes up to which ``Fragments.key_runs`` gathers their keys
 instead of finding their stretches and searching each (a 512^2 frame of 16 spheres: 36
@@ -155,11 +159,13 @@ class Fragments:
         W = self.width
         if P <= _AT_ONCE:
             return self._evaluate_at_once(flat, denominator, dtype).reshape(*lead, P)
-        columns = self._columns  # (None: q0 + c q1 per pixel)
         big = P >= rd.tuning.threaded_pixels if big is None else big
-        if columns is not None and self._span_runs is not None:
-            out = self._evaluate_by_spans(flat, denominator, dtype, big, columns)
+        runs = self._run_count()  # (without making the runs: checked first)
+        share = RUN_SHARE if denominator is not None else PLAIN_RUN_SHARE
+        if runs is not None and runs * share <= P and self._run_columns is not None:
+            out = self._evaluate_by_spans(flat, denominator, dtype, big, self._run_columns)
             return out.reshape(*lead, P)
+        columns = self._columns  # (None: q0 + c q1 per pixel)
         out = rd.empty((len(flat), P), dtype)
         tables, den_table = [None] * len(flat), None
         if columns is not None:
@@ -209,25 +215,36 @@ class Fragments:
         pixels; tri (S,) int64 their triangle; row (S,) float64 and column (S,) int64 their
         first pixel's), or None without ``span_counts`` or where the runs are more than 1 /
         ``RUN_SHARE`` of the pixels (then a run's work costs more than it saves)."""
-        if self.span_counts is None or self.span_bounds is None:
+        S = self._run_count()
+        if S is None or S * RUN_SHARE > len(self.pixels):
             return None
-        if self.width * self.height >= self.renderer.tuning.trim_samples:
-            # (a frame that trims the heap: the repeats' fresh arrays would fault their
-            # pages in, and a 2048 x 2048 frame of 20-320 faces became 1.06-1.24x as long)
-            return None
-        h, P = int(self.span_bounds[0]), len(self.pixels)
-        S = h + len(self.span_counts)
-        if S * RUN_SHARE > P or h + int(self.span_counts.sum()) != P:
-            return None  # (too many runs, or counts of other bounds: a replaced record's)
-        offsets = np.empty(S + 1, np.int64)
-        offsets[:h] = np.arange(h)
+        h = int(self.span_bounds[0])
+        # (pooled, as every array of the runs' or the entries' size here: a 2048 x 2048
+        # frame's 60-240 k runs made fresh arrays fault their pages in, the heap trimmed)
+        empty = self.renderer.empty
+        offsets = empty(S + 1, np.int64)
+        offsets[:h] = self.renderer.iota(h)
         offsets[h] = h
         np.cumsum(self.span_counts, out=offsets[h + 1 :])
         offsets[h + 1 :] += h
-        counts = np.diff(offsets).astype(np.intp)
-        first = self.pixels.take(offsets[:-1])
-        row, column = np.divmod(first, self.width)
-        return offsets, counts, self.pixel_tri.take(offsets[:-1]), row.astype(np.float64), column
+        counts = np.subtract(offsets[1:], offsets[:-1], out=empty(S, np.intp))
+        start = offsets[:-1]
+        first = self.pixels.take(start, out=empty(S, np.int64), mode="clip")
+        row, column = pixel_rows_columns(first, self.width, empty)  # (exact, as floats)
+        column = column.astype(np.int64)
+        tri = self.pixel_tri.take(start, out=empty(S, np.int64), mode="clip")
+        return offsets, counts, tri, row, column
+
+    def _run_count(self) -> int | None:
+        """The runs of ``_span_runs`` (S), or None without ``span_counts`` or where they do
+        not add up to the pixels after span_bounds[0] (counts of other bounds: a replaced
+        record's)."""
+        if self.span_counts is None or self.span_bounds is None:
+            return None
+        h = int(self.span_bounds[0])
+        if h + int(self.span_counts.sum()) != len(self.pixels):
+            return None
+        return h + len(self.span_counts)
 
     def _evaluate_by_spans(self, flat, denominator, dtype, big: bool, columns) -> np.ndarray:
         """``evaluate`` of planes (k, 3, T) from column tables (``_columns``) where the pixels
@@ -246,18 +263,24 @@ class Fragments:
         offsets, counts, tri_of, row_of, column_of = self._span_runs
         at, tri, col = columns
         rd, P, k = self.renderer, len(self.pixels), len(flat)
-        m = k + (denominator is not None)
-        table = rd.empty((len(tri), m))
-        row_terms = np.empty((len(tri_of), m))
-        for i, q in enumerate(flat if denominator is None else (*flat, denominator)):
-            table[:, i] = column_table(q, tri, col)
-            np.multiply(q[2].take(tri_of), row_of, out=row_terms[:, i])
+        every = flat if denominator is None else (*flat, denominator)
+        m, E, S = len(every), len(tri), len(tri_of)
+        # the tables as rows of m: column i plane i's q0 + c q1 (``column_table``'s
+        # operations), the row terms r q2 (pooled, as the runs)
+        table, row_terms = rd.empty((E, m)), rd.empty((S, m))
+        scratch = rd.empty(max(E, S))
+        for i, q in enumerate(every):
+            entry, gathered, part = table[:, i], scratch[:E], scratch[:S]
+            np.multiply(q[1].take(tri, out=gathered, mode="clip"), col, out=entry)
+            np.add(q[0].take(tri, out=gathered, mode="clip"), entry, out=entry)
+            np.multiply(q[2].take(tri_of, out=part, mode="clip"), row_of, out=row_terms[:, i])
         # each run's first entry, less its first pixel's place (exact integers)
-        base = at.take(tri_of).astype(np.int64)
+        base = at.take(tri_of, out=scratch[:S], mode="clip").astype(np.int64)
         base += column_of
         base -= offsets[:-1]
+        del scratch
         item = np.dtype((np.void, 8 * m))
-        entries = table.view(item).reshape(len(tri))
+        entries = table.view(item).reshape(E)
         out = rd.empty((k, P), dtype)
 
         def run(runs: tuple[int, int]) -> None:
@@ -298,16 +321,39 @@ class Fragments:
         of 2.76-2.91, of 1280 faces 3.40 instead of 3.89 (CPU minima)."""
         if len(self.tri_face) > _TABLE_ENTRIES // 8:
             return None  # (their ranges alone took 0.2 ms at 7 k triangles: seldom worth it)
+        return self._column_layout(_TABLE_ENTRIES)
+
+    @cached_property
+    def _run_columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The column tables (as ``_columns``) that ``_evaluate_by_spans`` reads where the
+        pixels are few runs (``_span_runs``), or None. A run's pixels read consecutive
+        entries, so a table is read in order whatever its size: bounded only by 1 /
+        ``_TABLE_SHARE`` of the pixels (a 2048 x 2048 frame's 60-275 k entries too)."""
+        if self._span_runs is None or len(self.tri_face) * 32 > len(self.pixels):
+            return None  # (the ranges of many triangles cost more than a few pixels save)
+        return self._column_layout(len(self.pixels))
+
+    def _column_layout(self, most: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``_columns``' tables, or None where they would hold more than 1 / ``_TABLE_SHARE``
+        as many entries as there are covered pixels or more than ``most``."""
         lo, hi = self._column_ranges()
         widths = hi - lo + 1
         E = int(widths.sum())
-        if E * _TABLE_SHARE > len(self.pixels) or E > _TABLE_ENTRIES:
+        if E * _TABLE_SHARE > len(self.pixels) or E > most:
             return None
         first = np.cumsum(widths) - widths  # each triangle's first entry
         at = first - lo
-        tri = np.repeat(np.arange(len(widths)), widths)
-        col = np.arange(E) - at.take(tri)  # lo, lo + 1, ... hi of each triangle
-        return at.astype(np.float64), tri, col.astype(np.float64)
+        # each entry's triangle: ones where the triangles start, summed (in pooled memory,
+        # as its column: fresh arrays of a big frame's entries faulted their pages in)
+        empty = self.renderer.empty
+        tri = empty(E, np.intp)
+        tri.fill(0)
+        tri[first[1:]] = 1
+        np.cumsum(tri, out=tri)
+        col = np.subtract(  # lo, lo + 1, ... hi of each triangle (exact integers)
+            self.renderer.iota(E), at.take(tri, out=empty(E, np.int64), mode="clip"), out=empty(E)
+        )
+        return at.astype(np.float64), tri, col
 
     def _column_ranges(self) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) (T,) int64: columns 0 <= lo <= hi < width between which each triangle's

@@ -525,9 +525,9 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
         assert frags._columns is not None and len(frags.pixels) > 1024
         assert (frags.clip_rows.size > 0) == (case == "near plane")
         # run by run where the runs are few (not at level 2's 256 x 192, nor once a depth
-        # test resolved back faces, nor in a frame that trims the heap)
+        # test resolved back faces), in frames that trim the heap or not
         runs = frags._span_runs
-        assert (runs is not None) == (case not in ("level2", "back faces") and trim > 1)
+        assert (runs is not None) == (case not in ("level2", "back faces"))
         if case == "small boxes":
             assert frags.span_bounds[0] > 0
             # bounds that do not match the counts (a replaced record): pixel by pixel
@@ -553,3 +553,7 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
         screen = frags.evaluate(frags.tri_screen)
         want = np.array([at_pixels(q) for q in frags.tri_screen])
         assert np.array_equal(screen.view(np.uint64), want.view(np.uint64))
+        if runs is not None:  # run by run without a denominator too (taken for long runs)
+            columns = frags._run_columns
+            screen = frags._evaluate_by_spans(frags.tri_screen, None, np.float64, False, columns)
+            assert np.array_equal(screen.view(np.uint64), want.view(np.uint64))
