@@ -24,7 +24,9 @@ How (the way GPUs and Mesa's llvmpipe do it):
   bounds the span on the left, one on the right, the third either), for all triangles of a
   class at once by broadcasting, in passes of a bounded number of box rows, and only the
   covered pixels are enumerated. Triangles whose bounding box holds no pixel centre, back
-  faces (when culled) and zero-area triangles are dropped before any per-pixel work.
+  faces (when culled) and zero-area triangles are dropped before any per-pixel work: back
+  faces first, by the sign of their exact area, and of a prepared mesh whole clusters of
+  them before that (``clusters.py``: a caller's ``maybe_front``).
 - Depth (GL_LESS): only pixels with more than one candidate need a test (on a closed mesh
   with culled back faces, none). There window z is interpolated linearly in window space (as
   GL), packed into one int64 key per candidate, (depth quantised to 30 bits) << 32 |
@@ -160,8 +162,8 @@ class _Spans:
 
 @dataclass(frozen=True, eq=False)
 class _RangeScan:
-    """One range of triangles culled, set up and scanned (``_raster_range``): ``tri`` (k,)
-    the kept triangles (ascending, indices into ``_Corners.tris``), ``A`` (k,) twice their
+    """One range of kept triangles (``_kept``) set up and scanned (``_raster_range``): ``tri``
+    (k,) the kept triangles (ascending, indices into ``_Corners.tris``), ``A`` (k,) twice their
     fixed-point area (> 0), ``back`` (k,) bool clockwise (scanned with corners 1 and 2
     swapped, see ``_ccw``), and their candidates: ``boxes`` (small triangles) and
     ``spans`` (bigger ones), the triangles as rows of ``tri``."""

@@ -46,13 +46,22 @@ class Tuning:
 
     - ``threads``: at most this many threads for the jobs big enough to use them (NumPy
       releases the GIL in its loops); default min(4, available cores).
-    - ``threaded_triangles``, ``threaded_pixels``: jobs from this many triangles (set-up and
-      scan) or covered pixels (per-pixel evaluation) run in threads. Measured on a shared,
-      loaded 2-core machine, two threads were 5-15 % slower than one at 330 k triangles and
-      191 k pixels (thread start-up, contention, per-thread malloc arenas), hence the
-      default of a million: only jobs well beyond that use them.
-    - ``triangle_range``: triangles per range of set-up and scan work (small enough for
-      the temporaries to stay in cache; the ranges, not the threads, fix the pixel order).
+    - ``threaded_triangles``, ``threaded_pixels``: jobs from this many triangles (the
+      culling, set-up and scan of a frame's triangles; the planes of its visible ones) or
+      covered pixels (per-pixel evaluation) run in threads. Two threads pay only where a
+      core is idle. On this project's 2-core machine, shared with other work, none was for
+      a whole session: two threads of np.exp on 4 M floats took 0.82-0.98x the serial wall
+      time for the same CPU (an idle core halves it), and icosphere level 7 and 8 frames
+      at 512 x 512 with both thresholds at 100 k, against the defaults, in alternating
+      processes (26 cases in 8 runs, load 1.2-3.4), took 0.76-1.31x the wall time (minima;
+      medians 0.93-1.42x) and 0.95-1.37x the CPU (pinned to one core 0.97-1.03x: the
+      threads' own overhead is small; the rest is two cores sharing caches and memory).
+      On the quiet machine the same level-7 frame took 31.0 against 38.1 ms (0.81x).
+      Hence the default of a million: on a machine with a core to spare, lower both
+      (``benchmarks/vs_mesa.py --tuning threaded_triangles=100000,threaded_pixels=100000``).
+    - ``triangle_range``: kept triangles (after culling) per range of set-up and scan work
+      (small enough for the temporaries to stay in cache; the ranges, not the threads, fix
+      the pixel order).
     - ``pixel_chunk``: pixels per pass of per-pixel work (bounds its temporaries).
     - ``span_cells``: box rows (rows x triangles) per span pass (bounds its temporaries).
     - ``merge_rows``: box rows a small size class may be padded by to save a span pass
