@@ -265,7 +265,7 @@ def refuse_too_big(what: str, prediction: SpherePrediction, max_faces: int) -> N
     if prediction.F > max_faces:
         raise MeshlightError(
             f"{what} would have {prediction.describe()}: more than max_faces = {max_faces:,}; "
-            "pass a larger max_faces= (command line: --max-faces) if you really want it"
+            "pass a larger max_faces= if you really want it (meshlight subdivide --max-faces)"
         )
     refuse_if_it_does_not_fit(prediction.bytes, f"{what} would have {prediction.describe()}")
 

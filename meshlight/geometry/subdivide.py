@@ -66,8 +66,8 @@ def _check_levels(levels, n_faces: int, max_faces: int, scheme: str) -> int:
     )
     if faces > max_faces:
         raise MeshlightError(
-            f"{what}: more than max_faces = {max_faces:,}; pass a larger max_faces= "
-            "(command line: --max-faces) if you really want it"
+            f"{what}: more than max_faces = {max_faces:,}; pass a larger max_faces= if you "
+            "really want it (meshlight subdivide --max-faces)"
         )
     refuse_if_it_does_not_fit(nbytes, what)
     return levels

@@ -64,6 +64,15 @@ def test_unknown_extension_fails_before_rendering(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
+def test_a_sphere_too_big_to_build_names_the_command_that_can(tmp_path, capsys):
+    """The face limit's message said "(command line: --max-faces)" in commands that have no
+    such flag (shade, info, a study's rows); only subdivide has it."""
+    assert main(["shade", "--sphere", "icosahedron:12", "-o", str(tmp_path / "x.png")]) == 1
+    err = capsys.readouterr().err
+    assert "more than max_faces = 33,554,432" in err and "(meshlight subdivide --max-faces)" in err
+    assert "command line: --max-faces" not in err and not any(tmp_path.iterdir())
+
+
 def test_sphere_specs():
     assert parse_sphere("icosahedron:3") == {"base": "icosahedron", "level": 3}
     assert parse_sphere("octahedron:f5") == {"base": "octahedron", "frequency": 5}
