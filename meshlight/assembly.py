@@ -242,7 +242,7 @@ def render(
             spec = scene.mesh
             mesh = compute_normals(mesh, spec.normals, crease_angle_deg=spec.crease_angle)
             _add(timings, "normals", time.perf_counter() - t0)
-        world = World.of(mesh)
+        world = World.of(mesh, snapshot=False)  # (made for this frame alone)
     if scene.render.method == "raytrace":
         from .renderer.raytrace import render_raytrace
 

@@ -43,6 +43,8 @@ def test_a_world_keeps_read_only_copies_of_writeable_arrays():
         assert np.array_equal(o.mesh.normals, ball.normals)
     assert np.array_equal(world.merged.mesh.vertices, merged)
     assert np.array_equal(world.objects[1].world_mesh.vertices[:, 0], 2.0 * ball.vertices[:, 0])
+    # a world for one frame (render's of a mesh) keeps the mesh itself: no copy
+    assert World.of(m, snapshot=False).objects[0].mesh is m
 
 
 def test_non_uniform_scale_turns_sphere_normals_into_ellipsoid_normals():

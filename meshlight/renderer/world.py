@@ -61,13 +61,16 @@ class WorldObject:
     prepared mesh's), else a copy of them, read-only. A world remembers what it builds of
     its objects (``world_mesh``, ``World.merged``, ``World.ray_scene``), so it is a snapshot:
     arrays changed after it was made would otherwise render stale; to show a changed mesh,
-    make a new object of it."""
+    make a new object of it. ``snapshot=False`` keeps the mesh as it is, for a world that
+    lives for one frame (``render``'s of a mesh: a copy of a million faces' arrays was a
+    tenth of the frame)."""
 
     mesh: Mesh
     model: np.ndarray = field(default_factory=lambda: IDENTITY)
     material: Material | None = None
     back_material: Material | None = None
     name: str = ""
+    snapshot: bool = field(default=True, repr=False)
 
     def __post_init__(self) -> None:
         if not is_mesh(self.mesh):
@@ -75,7 +78,8 @@ class WorldObject:
                 "WorldObject.mesh must be a meshlight Mesh or a trimesh.Trimesh, got "
                 f"{type(self.mesh).__name__}"
             )
-        object.__setattr__(self, "mesh", as_mesh(self.mesh).frozen())
+        mesh = as_mesh(self.mesh)
+        object.__setattr__(self, "mesh", mesh.frozen() if self.snapshot else mesh)
         if not self.name:
             object.__setattr__(self, "name", self.mesh.name)
         object.__setattr__(self, "model", _model_matrix(self.model, self.name))
@@ -161,10 +165,11 @@ class World:
         object.__setattr__(self, "objects", objects)
 
     @classmethod
-    def of(cls, meshes: Mesh | Sequence[Mesh]) -> World:
-        """Meshes placed where they are, with the scene's material."""
+    def of(cls, meshes: Mesh | Sequence[Mesh], snapshot: bool = True) -> World:
+        """Meshes placed where they are, with the scene's material (snapshot: as
+        ``WorldObject``'s)."""
         meshes = (meshes,) if is_mesh(meshes) else tuple(meshes)
-        return cls(tuple(WorldObject(m) for m in meshes))
+        return cls(tuple(WorldObject(m, snapshot=snapshot) for m in meshes))
 
     def palettes(
         self, material: Material, back_material: Material | None = None
