@@ -311,6 +311,7 @@ def build_mesh_spec(args):
     from meshlight.analysis.rows import DEFAULT_THRESHOLDS
     from meshlight.errors import UsageError
     from meshlight.scene.toml import read_toml
+    from meshlight.vocabulary import SIMPLIFY_METHODS
 
     others = [a.flag for a in AXES if a.name not in _MESH_AXES and getattr(args, a.name)]
     if args.spec or others:
@@ -334,8 +335,10 @@ def build_mesh_spec(args):
         "thresholds": {**DEFAULT_THRESHOLDS, **thresholds_from(args)},
         "source": "the command line",
     }
-    if args.methods:
+    if args.methods is not None:
         options["methods"] = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+        if not options["methods"]:  # ("" is not "every installed backend")
+            raise UsageError(f"--methods: name at least one of {', '.join(SIMPLIFY_METHODS)}")
     names = {"timeout": "timeout_s"}  # the spec's field names
     options.update({names.get(k, k): v for k, v in measuring(args).items()})
     base_dir = Path(args.scene).resolve().parent if args.scene else None

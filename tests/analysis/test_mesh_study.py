@@ -100,3 +100,7 @@ def test_cli_mesh_study_runs_resumes_and_refuses_tessellation_flags(scan, tmp_pa
     assert main(["study", "--mesh", str(scan), "--level", "1", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err
     assert "--level is for tessellation studies" in err and len(err.strip().splitlines()) == 1
+    # an empty list was every installed backend
+    assert main(["study", "--mesh", str(scan), "--methods", "", "--out", str(tmp_path / "y")]) == 2
+    assert "--methods: name at least one of fast, meshlab, igl" in capsys.readouterr().err
+    assert not (tmp_path / "y").exists()
