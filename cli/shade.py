@@ -231,6 +231,11 @@ def run(args) -> int:
             scene = scene.with_overrides(overrides, origin="command line")
         except MeshlightError as exc:  # a flag's value the scene cannot take
             raise UsageError(str(exc)) from None
+    if args.shadows == "none" and scene.render.method == "raytrace":  # (no key says it)
+        raise UsageError(
+            "--shadows none: the ray tracer always casts shadow rays; drop the flag, or "
+            "render with --method raster"
+        )
     from meshlight.memory import check_image
 
     im = scene.image  # the image's size before the mesh is built (--fit builds it first)

@@ -166,7 +166,13 @@ class RenderSpec:
                 'normal: set "phong" with method "raytrace"',
             )
         c.choice("flat_source", FLAT_SOURCES)
-        c.choice("shadows", SHADOW_METHODS)
+        shadows = c.choice("shadows", SHADOW_METHODS)
+        if method == "raytrace" and shadows == "map":  # (it was ignored: shadow rays were cast)
+            raise c.fail(
+                "shadows",
+                'is "map", the rasterizer\'s shadow maps; the ray tracer always casts shadow '
+                'rays: leave it out (or "ray") with method "raytrace"',
+            )
 
 
 @dataclass(frozen=True)

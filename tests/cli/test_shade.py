@@ -73,6 +73,23 @@ def test_a_sphere_too_big_to_build_names_the_command_that_can(tmp_path, capsys):
     assert "command line: --max-faces" not in err and not any(tmp_path.iterdir())
 
 
+def test_shadow_flags_the_ray_tracer_would_ignore_are_usage_errors(tmp_path, capsys):
+    """--method raytrace with --shadows map or none rendered shadow rays all the same."""
+    for shadows, words in (("map", 'render.shadows: is "map"'), ("none", "--shadows none:")):
+        argv = [
+            "shade",
+            "--method",
+            "raytrace",
+            "--shadows",
+            shadows,
+            "-o",
+            str(tmp_path / "x.png"),
+        ]
+        assert main(argv) == 2
+        assert words in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
 def test_sphere_specs():
     assert parse_sphere("icosahedron:3") == {"base": "icosahedron", "level": 3}
     assert parse_sphere("octahedron:f5") == {"base": "octahedron", "frequency": 5}

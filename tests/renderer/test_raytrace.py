@@ -159,6 +159,8 @@ def test_a_scene_scaled_by_a_power_of_two_casts_the_same_shadow():
             r"material\.transparency: reflectivity \+ transparency must be at most 1",
         ),
         ({"render": {"max_depth": 17}}, r"render\.max_depth: must lie in \[0, 16\], got 17"),
+        # (it was ignored: shadow rays were cast instead of the shadow maps asked for)
+        ({"render": {"shadows": "map"}}, r'render\.shadows: is "map", the rasterizer\'s'),
         ({"render": {"shading": "gouraud"}}, r'render\.shading: is "gouraud"; the ray tracer'),
         ({"render": {"method": "path"}}, r'render\.method: must be one of "raster" \| "raytrace"'),
     ],
