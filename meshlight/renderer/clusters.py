@@ -37,6 +37,7 @@ from .materials import IdentityMemo
 from .planes import ONE
 
 CLUSTER = 64  # faces per cluster
+_USEFUL = 0.25  # the share of clusters with cones under 60 degrees that makes them useful
 _BUILD = 256  # clusters per block of ``_clusters`` (bounded temporaries)
 
 
@@ -47,7 +48,9 @@ class _Clusters:
     cone holding its unit normals (cos_a -1: none under 90 degrees, or a face of zero
     area), ``n_min`` the
     smallest |n| of its faces, ``edge`` its longest edge; ``reach`` the largest |coordinate|
-    of the mesh; ``faces`` the mesh's face count."""
+    of the mesh; ``faces`` the mesh's face count; ``useful``: at least ``_USEFUL`` of the
+    clusters have cones under 60 degrees (else the per-frame test is not worth its cost:
+    faces stored in no spatial order, or a mesh too rough for its clusters)."""
 
     centre: np.ndarray
     radius: np.ndarray
@@ -58,6 +61,7 @@ class _Clusters:
     edge: np.ndarray
     reach: float
     faces: int
+    useful: bool
 
 
 def _clusters(vertices: np.ndarray, faces: np.ndarray) -> _Clusters:
@@ -114,7 +118,8 @@ def _clusters(vertices: np.ndarray, faces: np.ndarray) -> _Clusters:
             centre[i, c0:c1], axis[i, c0:c1] = mid[i], mean[i]
     reach = float(np.abs(vertices).max()) if len(vertices) else 0.0
     sin_a = np.sqrt(np.maximum(0.0, 1.0 - cos_a * cos_a)) * (1.0 + 1e-9)
-    return _Clusters(centre, radius, axis, cos_a, sin_a, n_min, edge, reach, m)
+    useful = bool(np.count_nonzero(cos_a > 0.5) >= _USEFUL * c)
+    return _Clusters(centre, radius, axis, cos_a, sin_a, n_min, edge, reach, m, useful)
 
 
 def _back(cl: _Clusters, M: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -179,6 +184,8 @@ def front_candidates(
             return None
         seen.append(_clusters(vertices, faces))
     cl = seen[1]
+    if not cl.useful:
+        return None
     back = _back(cl, M, width, height)
     keep = np.flatnonzero(~back)
     if len(keep) == len(back):

@@ -87,3 +87,12 @@ def test_no_clusters_for_arrays_that_may_change():
     m = Mesh(vertices=V, faces=F).frozen()
     got = [front_candidates(m.vertices, m.faces, M, 64, 64) for _ in range(3)]
     assert got[0] is None and got[1] is None and got[2] is not None
+
+
+def test_no_per_frame_test_where_the_clusters_cannot_cull():
+    # faces whose clusters' normals spread widely (here a rough surface) are not tested
+    V, F = _meshes()[1]
+    m = Mesh(vertices=V, faces=F).frozen()
+    M = perspective(40.0, 1.0, 0.1, 100.0) @ look_at((0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0))
+    assert not _clusters(m.vertices, m.faces).useful
+    assert all(front_candidates(m.vertices, m.faces, M, 64, 64) is None for _ in range(4))
