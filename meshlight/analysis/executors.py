@@ -346,6 +346,16 @@ class DaskExecutor:
             self.client = Client(self.cluster)
             self.description = f"a local Dask cluster of {n} worker processes"
         elif "://" in address:
+            from urllib.parse import urlsplit
+
+            try:
+                port = urlsplit(address).port
+            except ValueError as exc:  # a port past 65535 waited 30 s for the connection
+                raise MeshlightError(
+                    f"--dask {address!r}: {exc}; give tcp://HOST:PORT, the port 1 to 65535"
+                ) from None
+            if port == 0:
+                raise MeshlightError(f"--dask {address!r}: port 0; give the scheduler's port")
             try:
                 self.client = Client(address, timeout=30)
             except ValueError as exc:  # distributed's word for an unknown scheme such as bogus://

@@ -123,6 +123,23 @@ def test_a_bad_address_leaves_nothing_behind(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []  # the folder the command made is gone too
 
 
+@pytest.mark.parametrize(
+    ("address", "match"),
+    [
+        ("tcp://127.0.0.1:99999", "Port out of range"),
+        ("tcp://127.0.0.1:x", "Port could not be cast"),
+        ("tcp://127.0.0.1:0", "port 0"),
+    ],
+)
+def test_a_bad_port_is_refused_at_once(tmp_path, address, match):
+    """A port past 65535 (or none a scheduler can have) waited 30 s for a connection, then
+    said it could not reach the scheduler; now the port is refused before connecting."""
+    spec = StudySpec.from_dict(SPEC, source="bad-port")
+    with pytest.raises(MeshlightError, match=match):
+        study(spec, tmp_path / "lib", dask=address)
+    assert not (tmp_path / "lib").exists()
+
+
 def test_rows_past_their_time_limit_are_recorded_on_dask_too(tmp_path, cluster):
     # Dask cannot stop a running task: the row checks its own deadline between stages
     spec = StudySpec.from_dict(
