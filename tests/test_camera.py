@@ -6,6 +6,7 @@ import pytest
 
 from meshlight.assembly import default_scene, fit_camera, render
 from meshlight.camera import CameraMatrices, perspective, transform_rows
+from meshlight.errors import MeshlightError
 from meshlight.geometry.sphere import sphere
 from meshlight.mesh import Mesh
 from meshlight.scene import Scene
@@ -71,3 +72,16 @@ def test_a_tiny_scene_keeps_its_depth_range():
         images.append(render(fit_camera(base, mesh), mesh))
     assert images[0].mask.sum() > 500
     assert np.array_equal(images[0].rgb, images[1].rgb)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_a_scene_too_small_for_float32_eye_space_says_so():
+    """Phong lights in float32 eye space: a scene 2^-140 (1e-42) across has no eye-space
+    points left there; the one-line error says it may be the scene's size. (NumPy's
+    warnings of the float32 weights before it, in fragments.py and phong.py, are not fixed.)"""
+    ball = sphere("icosahedron", level=2)
+    base = default_scene().with_overrides({"image": {"width": 16, "height": 16}})
+    mesh = Mesh(np.ldexp(ball.vertices, -140), ball.faces)
+    scene = fit_camera(base.with_overrides({"render.shading": "phong"}), mesh)
+    with pytest.raises(MeshlightError, match="eye space is float32: is the scene far smaller"):
+        render(scene, mesh)

@@ -128,7 +128,10 @@ def light(
     for block, pieces in blocks:
         # checked block by block: no (k, 3) boolean temporaries (fresh pages each call)
         if not (_finite(p[block]) and _finite(nrm[block])):
-            raise MeshlightError("light: points_eye / normals_eye contain NaN or inf")
+            raise MeshlightError(
+                "light: points_eye / normals_eye contain NaN or inf (eye space is float32: "
+                "is the scene far smaller than 1e-18 or larger than 1e15 units?)"
+            )
         part = Surface(p[block], nrm[block], None if jitter is None else jitter[block])
         _light_block(
             part,
