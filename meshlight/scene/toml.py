@@ -24,7 +24,8 @@ def read_toml(path: str | os.PathLike, what: str = "scene file") -> dict[str, An
     p = Path(path)
     try:
         with open(p, "rb") as fh:
-            return tomllib.load(fh)
+            # (a leading byte-order mark dropped, as editors on Windows write one)
+            return tomllib.loads(fh.read().decode("utf-8-sig"))
     except FileNotFoundError:
         raise MeshlightError(f"{p}: {what} not found") from None
     except tomllib.TOMLDecodeError as e:

@@ -27,6 +27,16 @@ def test_from_toml_names_the_file_in_errors(tmp_path):
         Scene.from_toml(tmp_path / "missing.toml")
 
 
+def test_a_scene_file_with_a_byte_order_mark_reads_as_without(tmp_path):
+    """Windows editors save UTF-8 with a BOM: it was 'not valid TOML: Invalid statement (at
+    line 1, column 1)'."""
+    text = "[image]\r\nwidth = 8\r\nheight = 6\r\n"
+    (tmp_path / "bom.toml").write_bytes(b"\xef\xbb\xbf" + text.encode())
+    (tmp_path / "plain.toml").write_bytes(text.encode())
+    bom, plain = (Scene.from_toml(tmp_path / f"{n}.toml") for n in ("bom", "plain"))
+    assert bom == plain and (bom.image.width, bom.image.height) == (8, 6)
+
+
 RICH = {
     "mesh": {
         "path": "/data/model.ply",
