@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import re
 import warnings
+from io import BytesIO
 from pathlib import Path
 
 import numpy as np
@@ -123,12 +124,18 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         raise MeshlightError(f"{path}: no such mesh file")
     if not path.is_file():
         raise MeshlightError(f"{path}: is not a file")
+    source, options = str(path), {}
     if ext == "obj":
-        _refuse_obj_index_zero(path)
+        data = read_bytes(path, "mesh file")
+        _refuse_obj_index_zero(path, data)
+        if data.startswith(_BOM):  # trimesh read the first line (a vertex) as junk
+            from trimesh.resolvers import FilePathResolver
+
+            source, options = BytesIO(data[len(_BOM) :]), {"resolver": FilePathResolver(source)}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            loaded = trimesh.load(str(path), file_type=ext, process=False)
+            loaded = trimesh.load(source, file_type=ext, process=False, **options)
     except Exception as exc:  # trimesh raises anything from its parsers
         raise MeshlightError(
             f"{path}: cannot read it as {ext.upper()} ({exc}); check or re-export the file"
@@ -164,10 +171,12 @@ def load_mesh(path, name: str | None = None) -> Mesh:
 _OBJ_INDEX_ZERO = re.compile(rb"(?m)^[ \t]*f[ \t][^\n]*?(?<=[ \t])0(?=[/ \t\r\n]|$)")
 
 
-def _refuse_obj_index_zero(path: Path) -> None:
-    """A MeshlightError naming the line of an OBJ face with vertex index 0, which trimesh
-    reads as some other vertex (a wrong mesh, silently)."""
-    data = read_bytes(path, "mesh file")
+_BOM = b"\xef\xbb\xbf"  # UTF-8's byte-order mark, which editors on Windows write
+
+
+def _refuse_obj_index_zero(path: Path, data: bytes) -> None:
+    """A MeshlightError naming the line of an OBJ face (in the file's bytes ``data``) with
+    vertex index 0, which trimesh reads as some other vertex (a wrong mesh, silently)."""
     found = _OBJ_INDEX_ZERO.search(data)
     if found is not None:
         line = data.count(b"\n", 0, found.start()) + 1

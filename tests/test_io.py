@@ -237,6 +237,17 @@ def test_an_obj_face_with_vertex_index_0_is_an_error_naming_its_line(tmp_path):
     assert load_mesh(tmp_path / "fine.obj").faces.tolist() == [[0, 1, 3], [0, 3, 2]]
 
 
+def test_an_obj_with_a_byte_order_mark_reads_as_without(tmp_path):
+    """trimesh read the BOM and the first vertex line as junk: the first vertex was lost
+    ('index 2 is out of bounds for axis 0 with size 2', or every index off by one)."""
+    text = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\n"
+    (tmp_path / "bom.obj").write_bytes(b"\xef\xbb\xbf" + text)
+    (tmp_path / "plain.obj").write_bytes(text)
+    bom, plain = (load_mesh(tmp_path / f"{n}.obj") for n in ("bom", "plain"))
+    assert np.array_equal(bom.vertices, plain.vertices) and np.array_equal(bom.faces, plain.faces)
+    assert np.array_equal(bom.normals, plain.normals) and bom.n_vertices == 3
+
+
 # ---- vertex colours ----------------------------------------------------------------------
 
 
