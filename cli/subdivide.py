@@ -58,8 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _reject(args, names: tuple[str, ...], why: str) -> None:
     given = [f"--{n.replace('_', '-')}" for n in names if getattr(args, n) is not None]
-    if given:
-        raise UsageError(f"subdivide: {', '.join(given)} {why}")
+    if given:  # ("--level only applies", "--stacks, --slices only apply")
+        verb = why if len(given) > 1 else why.replace("only apply", "only applies", 1)
+        raise UsageError(f"subdivide: {', '.join(given)} {verb}")
 
 
 def _build(args):

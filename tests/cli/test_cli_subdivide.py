@@ -66,9 +66,10 @@ def test_mesh_file_round_trip(tmp_path, capsys, scheme):
         (["icosahedron", "--level", "11"], "--max-faces", 1),  # a request past a limit
         (["icosahedron", "--level", "3", "--max-faces", "100"], "1,280 faces", 1),
         (["dodecahedron"], "invalid choice: 'dodecahedron'", 2),  # the command line is wrong
-        (["icosahedron", "--stacks", "4"], "--stacks only apply to the uv base", 2),
-        (["icosahedron", "--levels", "2"], "--levels only apply to --mesh", 2),
-        (["uv", "--level", "2"], "--level only apply to the polyhedra", 2),
+        (["icosahedron", "--stacks", "4"], "--stacks only applies to the uv base", 2),
+        (["icosahedron", "--levels", "2"], "--levels only applies to --mesh", 2),
+        (["uv", "--level", "2"], "--level only applies to the polyhedra", 2),
+        (["icosahedron", "--stacks", "4", "--slices", "8"], "--stacks, --slices only apply", 2),
         ([], "exactly one", 2),
         (["icosahedron", "--mesh", "x.ply"], "exactly one", 2),
         (["icosahedron", "--level", "10000"], "more than 2**62", 1),  # issue 10, item 3
@@ -99,7 +100,7 @@ def test_mesh_options_reject_sphere_arguments(tmp_path, capsys):
     src = tmp_path / "in.ply"
     io.save_mesh(sphere("tetrahedron"), src)
     code, _, err = run(capsys, "--mesh", str(src), "--radius", "2", "-o", str(tmp_path / "o.ply"))
-    assert code == 2 and "--radius only apply to BASE" in err
+    assert code == 2 and "--radius only applies to BASE" in err
 
 
 def test_a_100_gb_sphere_is_refused_with_its_prediction(tmp_path, capsys):
