@@ -168,7 +168,11 @@ def load_mesh(path, name: str | None = None) -> Mesh:
 
 
 # a face line's vertex index 0 (a token "0" or "0/..."): OBJ counts from 1 (or back from -1)
-_OBJ_INDEX_ZERO = re.compile(rb"(?m)^[ \t]*f[ \t][^\n]*?(?<=[ \t])0(?=[/ \t\r\n]|$)")
+_OBJ_INDEX_ZERO = re.compile(rb"(?m)^[ \t]*f[ \t][^\n#]*?(?<=[ \t])0(?=[/ \t\r\n]|$)")
+# a face line with a bare corner ("2") beside one with slashes ("1/1/1"): trimesh misreads it
+_OBJ_MIXED = re.compile(
+    rb"(?m)^[ \t]*f[ \t](?=[^\n#]*[ \t]-?\d+(?=[ \t\r]*$|[ \t#]))(?=[^\n#]*\d/)"
+)
 
 
 _BOM = b"\xef\xbb\xbf"  # UTF-8's byte-order mark, which editors on Windows write
@@ -176,13 +180,21 @@ _BOM = b"\xef\xbb\xbf"  # UTF-8's byte-order mark, which editors on Windows writ
 
 def _refuse_obj_index_zero(path: Path, data: bytes) -> None:
     """A MeshlightError naming the line of an OBJ face (in the file's bytes ``data``) with
-    vertex index 0, which trimesh reads as some other vertex (a wrong mesh, silently)."""
+    vertex index 0, or with bare corners beside slashed ones, which trimesh reads as some
+    other vertices (a wrong mesh, silently)."""
     found = _OBJ_INDEX_ZERO.search(data)
     if found is not None:
         line = data.count(b"\n", 0, found.start()) + 1
         raise MeshlightError(
             f"{path}: line {line}: a face with vertex index 0 (OBJ numbers vertices from 1, "
             "or from -1 backwards); fix the file"
+        )
+    found = _OBJ_MIXED.search(data)
+    if found is not None:
+        line = data.count(b"\n", 0, found.start()) + 1
+        raise MeshlightError(
+            f"{path}: line {line}: a face mixes corners written v and v/vt/vn (trimesh "
+            "reads it as other vertices); write every corner of a face the same way"
         )
 
 

@@ -237,6 +237,19 @@ def test_an_obj_face_with_vertex_index_0_is_an_error_naming_its_line(tmp_path):
     assert load_mesh(tmp_path / "fine.obj").faces.tolist() == [[0, 1, 3], [0, 3, 2]]
 
 
+def test_an_obj_face_mixing_bare_and_slashed_corners_is_an_error_naming_its_line(tmp_path):
+    """trimesh read 'f 1/1/1 2 3' as [0, 0, 0], 'f 1 2/1 3' as [0, 1, 0]: degenerate faces,
+    silently. Faces written one way each (whatever way) are read as before."""
+    head = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n"
+    for face in (b"f 1/1/1 2 3", b"f 1 2/1 3", b"f 1//1 2 3\r"):
+        (tmp_path / "mixed.obj").write_bytes(head + b"f 1 2 3\n" + face + b"\n")
+        with pytest.raises(MeshlightError, match=r"mixed\.obj: line 7: a face mixes corners"):
+            load_mesh(tmp_path / "mixed.obj")
+    ways = b"f 1 2 3\nf 1/1 2/1 3/1\nf 1//1 2//1 3//1\nf 1/1/1 2/1/1 3/1/1 \nf -1 -2 -3\n"
+    (tmp_path / "ways.obj").write_bytes(head + ways)
+    assert load_mesh(tmp_path / "ways.obj").faces.tolist() == [[0, 1, 2]] * 4 + [[2, 1, 0]]
+
+
 def test_an_obj_with_a_byte_order_mark_reads_as_without(tmp_path):
     """trimesh read the BOM and the first vertex line as junk: the first vertex was lost
     ('index 2 is out of bounds for axis 0 with size 2', or every index off by one)."""
