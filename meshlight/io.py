@@ -164,7 +164,11 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         if len(welded) < len(V) and same_colour:
             V, F, NF = welded, index[F], (None if N is None else F)
             C = None if C is None else C[first]
-    return Mesh(V, F, normals=N, normal_faces=NF, name=name, colors=C)
+    try:
+        return Mesh(V, F, normals=N, normal_faces=NF, name=name, colors=C)
+    except MeshlightError as exc:  # (a face index past the vertices, say): name the file
+        problem = str(exc).removeprefix(f"{name}: ")
+        raise MeshlightError(f"{path}: {problem}; check or re-export the file") from None
 
 
 # a face line's vertex index 0 (a token "0" or "0/..."): OBJ counts from 1 (or back from -1)

@@ -209,6 +209,10 @@ def test_malformed_files_are_errors_that_name_the_file(tmp_path):
         "index.obj": b"v 0 0 0\nv 1 0 0\nf 1 2 7\n",  # a face index past the vertices
         "short.off": b"OFF\n3 1 0\n0 0 0\n1 0 0\n",  # fewer vertices than announced
         "junk.glb": b"junk",
+        # a face index past the vertices (it was named by the stem alone: "range: face ...")
+        "range.ply": b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty "
+        b"float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+        b"end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
         "cut.ply": b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty "
         b"float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
         b"end_header\n0 0 0\n1 0 0\n",  # truncated
