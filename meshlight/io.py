@@ -186,20 +186,22 @@ def _refuse_obj_index_zero(path: Path, data: bytes) -> None:
     """A MeshlightError naming the line of an OBJ face (in the file's bytes ``data``) with
     vertex index 0, or with bare corners beside slashed ones, which trimesh reads as some
     other vertices (a wrong mesh, silently)."""
-    found = _OBJ_INDEX_ZERO.search(data)
-    if found is not None:
-        line = data.count(b"\n", 0, found.start()) + 1
-        raise MeshlightError(
-            f"{path}: line {line}: a face with vertex index 0 (OBJ numbers vertices from 1, "
-            "or from -1 backwards); fix the file"
-        )
-    found = _OBJ_MIXED.search(data)
-    if found is not None:
-        line = data.count(b"\n", 0, found.start()) + 1
-        raise MeshlightError(
-            f"{path}: line {line}: a face mixes corners written v and v/vt/vn (trimesh "
-            "reads it as other vertices); write every corner of a face the same way"
-        )
+    for pattern, what in (
+        (
+            _OBJ_INDEX_ZERO,
+            "a face with vertex index 0 (OBJ numbers vertices from 1, or from -1 "
+            "backwards); fix the file",
+        ),
+        (
+            _OBJ_MIXED,
+            "a face mixes corners written v and v/vt/vn (trimesh reads it as other "
+            "vertices); write every corner of a face the same way",
+        ),
+    ):
+        found = pattern.search(data)
+        if found is not None:
+            line = data.count(b"\n", 0, found.start()) + 1
+            raise MeshlightError(f"{path}: line {line}: {what}")
 
 
 def _first_of(index: np.ndarray) -> np.ndarray:

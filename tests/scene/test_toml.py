@@ -58,7 +58,7 @@ RICH = {
 }
 
 
-@pytest.mark.parametrize(
+SOME_SCENES = pytest.mark.parametrize(
     "scene",
     [
         Scene(),
@@ -69,6 +69,9 @@ RICH = {
     ],
     ids=["default", "rich", "no-lights-uv", "frequency", "simplify-faces"],
 )
+
+
+@SOME_SCENES
 def test_to_dict_and_to_toml_round_trip(scene, tmp_path):
     assert Scene.from_dict(scene.to_dict()) == scene
     text = scene.to_toml()
@@ -79,17 +82,7 @@ def test_to_dict_and_to_toml_round_trip(scene, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["out.toml"]  # no temp file left behind
 
 
-@pytest.mark.parametrize(
-    "scene",
-    [
-        Scene(),
-        Scene.from_dict(RICH),
-        Scene.from_dict({"lights": [], "mesh": {"sphere": {"base": "uv", "slices": 7}}}),
-        Scene.from_dict({"mesh": {"sphere": {"base": "octahedron", "frequency": 7, "radius": 2}}}),
-        Scene.from_dict({"mesh": {"sphere": {}, "simplify": {"faces": 500}}}),
-    ],
-    ids=["default", "rich", "no-lights-uv", "frequency", "simplify-faces"],
-)
+@SOME_SCENES
 def test_identity_is_the_keys_off_their_defaults_and_reads_back(scene):
     assert Scene().identity() == {}
     assert Scene.from_dict(scene.identity()) == scene
