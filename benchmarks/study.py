@@ -95,19 +95,34 @@ def run_once(checkout: Path, out: Path, jobs: int, full: bool) -> dict:
 
 
 def same_study(a: Path, b: Path) -> str:
-    """'identical', or what differs between two study folders' rows and row images."""
+    """'identical', or what differs between two study folders' rows and row images.
 
-    def rows(folder: Path) -> dict:
+    Rows are matched by their index in the study (with their parameters among the values
+    compared), not by their ids: a row's id hashes its scene, and the hash changed once
+    (Scene.identity instead of Scene.to_dict), so the baseline's ids are not this
+    checkout's. A row image is named by its row's id: it is matched by the row's index too."""
+
+    def rows(folder: Path) -> tuple[dict, dict]:
         table = json.loads((folder / "results.json").read_text())["rows"]
-        drop = ("wall_s", "host", "pid")
-        return {
-            r["id"]: {k: v for k, v in r.items() if not k.startswith("time_") and k not in drop}
+        drop = ("wall_s", "host", "pid", "id")
+        values = {
+            r["index"]: {k: v for k, v in r.items() if not k.startswith("time_") and k not in drop}
             for r in table
         }
+        return values, {r["id"]: r["index"] for r in table}
 
-    ra, rb = rows(a), rows(b)
+    def images(folder: Path, index_of: dict) -> dict:
+        """{(row index, the name after the id): PNG bytes} of the folder's row images
+        (<id>.png, <id>-<name>.png; an id is hexadecimal, without a '-')."""
+        found = {}
+        for path in (folder / "images").glob("*.png"):
+            rid, dash, rest = path.stem.partition("-")
+            found[index_of.get(rid, rid), dash + rest] = path.read_bytes()
+        return found
+
+    (ra, ida), (rb, idb) = rows(a), rows(b)
     if ra.keys() != rb.keys():
-        return f"different row ids ({len(ra.keys() ^ rb.keys())} not in both)"
+        return f"different row indices ({len(ra.keys() ^ rb.keys())} not in both)"
     # the SBC filterings are sums in another order since the FFT (sbc.dog_filter): their
     # floats may differ in the last digits, so floats count as the same within CLOSE
     close, far, worst = 0, set(), 0.0
@@ -124,17 +139,17 @@ def same_study(a: Path, b: Path) -> str:
             far.add(k)
     if far:
         return f"rows differ (columns {sorted(far)[:6]})"
-    images = sorted(p.name for p in (a / "images").glob("*.png"))
-    if images != sorted(p.name for p in (b / "images").glob("*.png")):
+    ia, ib = images(a, ida), images(b, idb)
+    if ia.keys() != ib.keys():
         return "different row image files"
-    bad = [n for n in images if (a / "images" / n).read_bytes() != (b / "images" / n).read_bytes()]
+    bad = [k for k in ia if ia[k] != ib[k]]
     values = (
         f"{close} values within {worst:.1e} (relative), the others identical"
         if close
         else "identical"
     )
     return f"values: {values}; row images: " + (
-        f"{len(bad)} of {len(images)} differ" if bad else f"all {len(images)} identical"
+        f"{len(bad)} of {len(ia)} differ" if bad else f"all {len(ia)} identical"
     )
 
 
