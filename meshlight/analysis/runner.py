@@ -397,9 +397,10 @@ def adopt_rows(out: Path, tasks, records: list[RowRecord]) -> list[RowRecord]:
         for old in [images / f"{r.id}.png", *images.glob(f"{r.id}-*.png")]:
             if old.exists():
                 os.replace(old, images / (t.id + old.name[len(r.id) :]))
-        write_row(out, dataclasses.replace(r, id=t.id))  # (then the old record goes)
+        renamed = dataclasses.replace(r, id=t.id)
+        write_row(out, renamed)  # (then the old record goes)
         (out / "rows" / f"{r.id}.json").unlink(missing_ok=True)
-        kept.append(dataclasses.replace(r, id=t.id))
+        kept.append(renamed)
         adopted += 1
     if adopted:
         warnings.warn(

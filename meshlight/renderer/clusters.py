@@ -11,12 +11,13 @@ fixed-point window area (``raster._kept``) is <= 0.
 
 Why the test is safe. Let Q, t be the rows x, y, w of the clip matrix M (columns 0-2 and 3),
 e = -Q^-1 t the eye (where x = y = w = 0). The real window coordinates X = sx x / w + ox,
-Y = -sy y / w + oy (sx = W 2^7, sy = H 2^7 in fixed point) give the area the rasterizer
-computes, before snapping, as A = sx sy det[r_0, r_1, r_2] / (w_0 w_1 w_2), r_i = Q (p_i - e),
-that is A = sx sy det(Q) n . (p_0 - e) / (w_0 w_1 w_2). With sigma = -sign(det Q),
-n . sigma (p_0 - e) >= |n|_min (|v| cos(theta + alpha) - r) for v = sigma (c - e), the cone
-of half angle alpha about its axis at angle theta from v (theta, alpha < 90 degrees), the
-corners within r of c. If that is positive, A <= -|det Q| |n|_min (...) sx sy / w_max^3.
+Y = -sy y / w + oy (sx = W ONE / 2, sy = H ONE / 2 in fixed point) give the area the
+rasterizer computes, before snapping, as A = sx sy det[r_0, r_1, r_2] / (w_0 w_1 w_2),
+r_i = Q (p_i - e), that is A = sx sy det(Q) n . (p_0 - e) / (w_0 w_1 w_2). With
+sigma = -sign(det Q), n . sigma (p_0 - e) >= |n|_min (|v| cos(theta + alpha) - r) for v =
+sigma (c - e), the cone of half angle alpha about its axis at angle theta from v (theta,
+alpha < 90 degrees), the corners within r of c. If that is positive, A <= -|det Q| |n|_min
+(...) sx sy / w_max^3.
 Snapping moves each coordinate by at most 1/2 + eta (eta: the rounding of the clip and
 window arithmetic, bounded per cluster), which changes the area by at most
 (1 + 2 eta)(|e_1|_1 + |e_2|_1) + 2 (1 + 2 eta)^2 for the edges e_1, e_2 from corner 0;
@@ -45,12 +46,12 @@ _BUILD = 256  # clusters per block of ``_clusters`` (bounded temporaries)
 class _Clusters:
     """Per cluster (c,): ``centre`` (3, c) and ``radius`` of a sphere holding its corners,
     ``axis`` (3, c) unit and ``cos_a``, ``sin_a`` the cosine and sine of the half angle of a
-    cone holding its unit normals (cos_a -1: none under 90 degrees, or a face of zero
-    area), ``n_min`` the
-    smallest |n| of its faces, ``edge`` its longest edge; ``reach`` the largest |coordinate|
-    of the mesh; ``faces`` the mesh's face count; ``useful``: at least ``_USEFUL`` of the
-    clusters have cones under 60 degrees (else the per-frame test is not worth its cost:
-    faces stored in no spatial order, or a mesh too rough for its clusters)."""
+    cone holding its unit normals (cos_a <= 0: a cone of 90 degrees or wider; -1 for a
+    cluster with a face of zero area), ``n_min`` the smallest |n| of its faces, ``edge``
+    its longest edge; ``reach`` the largest |coordinate| of the mesh; ``faces`` the mesh's
+    face count; ``useful``: at least ``_USEFUL`` of the clusters have cones under 60
+    degrees (else the per-frame test is not worth its cost: faces stored in no spatial
+    order, or a mesh too rough for its clusters)."""
 
     centre: np.ndarray
     radius: np.ndarray
@@ -194,7 +195,9 @@ def front_candidates(
     return rows[: np.searchsorted(rows, cl.faces)]  # (the last cluster may be partial)
 
 
-_SEEN = IdentityMemo(weak=True)  # frozen (vertices, faces) -> [frames seen, _Clusters]
+# (size 256: a memo forgets all once full, and with more than 16 meshes rendered in turn
+# each one's frame count and clusters would be forgotten before they were used)
+_SEEN = IdentityMemo(size=256, weak=True)  # frozen (vertices, faces) -> [frames seen, _Clusters]
 # frames of a mesh rendered before its clusters are made (at 1.3 M faces they take ~0.14 s
 # once and save ~5 ms a frame: a mesh rendered once or twice, as a study's, does not pay)
 _FRAMES_BEFORE = 2

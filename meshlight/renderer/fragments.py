@@ -154,7 +154,9 @@ class Fragments:
         ``big``, by default when the pixels are at least ``Tuning.threaded_pixels``: NumPy
         releases the GIL; each pixel's value is the same bits either way). Up to
         ``_AT_ONCE`` pixels, every plane's coefficients come in one gather and each step is
-        one call for all the planes (``_evaluate_at_once``).
+        one call for all the planes (``_evaluate_at_once``). Where the pixels are few runs of
+        one triangle and row (``_span_runs``; in a threaded frame only long runs:
+        ``PLAIN_RUN_SHARE``), run by run instead (``_evaluate_by_spans``): the same bits.
         """
         planes = np.asarray(planes)
         lead = planes.shape[:-2]
@@ -165,7 +167,7 @@ class Fragments:
         if P <= _AT_ONCE:
             return self._evaluate_at_once(flat, denominator, dtype).reshape(*lead, P)
         big = P >= rd.tuning.threaded_pixels if big is None else big
-        runs = self._run_count()  # (without making the runs: checked first)
+        runs = self._run_count  # (without making the runs: checked first)
         share = RUN_SHARE if denominator is not None and not big else PLAIN_RUN_SHARE
         if runs is not None and runs * share <= P and self._run_columns is not None:
             out = self._evaluate_by_spans(flat, denominator, dtype, big, self._run_columns)
@@ -220,7 +222,7 @@ class Fragments:
         pixels; tri (S,) int64 their triangle; row (S,) float64 and column (S,) int64 their
         first pixel's), or None without ``span_counts`` or where the runs are more than 1 /
         ``RUN_SHARE`` of the pixels (then a run's work costs more than it saves)."""
-        S = self._run_count()
+        S = self._run_count
         if S is None or S * RUN_SHARE > len(self.pixels):
             return None
         h = int(self.span_bounds[0])
@@ -240,6 +242,7 @@ class Fragments:
         tri = self.pixel_tri.take(start, out=empty(S, np.int64), mode="clip")
         return offsets, counts, tri, row, column
 
+    @cached_property
     def _run_count(self) -> int | None:
         """The runs of ``_span_runs`` (S), or None without ``span_counts`` or where they do
         not add up to the pixels after span_bounds[0] (counts of other bounds: a replaced
@@ -270,15 +273,14 @@ class Fragments:
         rd, P, k = self.renderer, len(self.pixels), len(flat)
         every = flat if denominator is None else (*flat, denominator)
         m, E, S = len(every), len(tri), len(tri_of)
-        # the tables as rows of m: column i plane i's q0 + c q1 (``column_table``'s
-        # operations), the row terms r q2 (pooled, as the runs)
+        # the tables as rows of m: column i plane i's q0 + c q1 (``column_table``), the
+        # row terms r q2 (pooled, as the runs)
         table, row_terms = rd.empty((E, m)), rd.empty((S, m))
         scratch = rd.empty(max(E, S))
         for i, q in enumerate(every):
-            entry, gathered, part = table[:, i], scratch[:E], scratch[:S]
-            np.multiply(q[1].take(tri, out=gathered, mode="clip"), col, out=entry)
-            np.add(q[0].take(tri, out=gathered, mode="clip"), entry, out=entry)
-            np.multiply(q[2].take(tri_of, out=part, mode="clip"), row_of, out=row_terms[:, i])
+            column_table(q, tri, col, out=table[:, i], scratch=scratch[:E])
+            part = q[2].take(tri_of, out=scratch[:S], mode="clip")
+            np.multiply(part, row_of, out=row_terms[:, i])
         # each run's first entry, less its first pixel's place (exact integers)
         base = at.take(tri_of, out=scratch[:S], mode="clip").astype(np.int64)
         base += column_of

@@ -110,12 +110,13 @@ def plane_at(q, rows, c, r, out, scratch) -> np.ndarray:
     return out
 
 
-def column_table(q, tri, col) -> np.ndarray:
+def column_table(q, tri, col, out=None, scratch=None) -> np.ndarray:
     """The part q0 + c q1 of planes q (3, T) tabulated: (E,) float64, entry e for triangle
     ``tri[e]`` (E,) at column ``col[e]`` (E,) float64; the same operations as ``plane_at``'s
-    first two steps, so ``plane_from_table`` gives its bits."""
-    out = np.multiply(q[1].take(tri, mode="clip"), col)
-    return np.add(q[0].take(tri, mode="clip"), out, out=out)
+    first two steps, so ``plane_from_table`` gives its bits. out, scratch: (E,) float64
+    arrays to write it into and to gather in (each a fresh one if None)."""
+    out = np.multiply(q[1].take(tri, out=scratch, mode="clip"), col, out=out)
+    return np.add(q[0].take(tri, out=scratch, mode="clip"), out, out=out)
 
 
 def plane_from_table(table, at, q2, rows, r, out, scratch) -> np.ndarray:

@@ -258,7 +258,9 @@ def corner_rows(faces: np.ndarray) -> np.ndarray:
     return rows
 
 
-_CORNER_ROWS = IdentityMemo(weak=True)  # frozen faces -> their ``corner_rows``
+# (size 256: a memo forgets all once full, and more than 16 meshes rendered in turn would
+# copy their corner rows every frame; weak, so a freed mesh's entry goes with it)
+_CORNER_ROWS = IdentityMemo(size=256, weak=True)  # frozen faces -> their ``corner_rows``
 
 
 def _corners(
@@ -769,7 +771,7 @@ def _raster_range(
         back = np.zeros(len(tri), dtype=bool)
     else:
         back = A < 0
-    if not cull_backfaces and back.any():  # every kept triangle counter-clockwise: swap 1, 2
+    if back.any():  # every kept triangle counter-clockwise: swap 1, 2
         Z = XY.view(np.complex128)[..., 0]  # (x, y pairs as one: 1-D masks are fast)
         _swap_where(Z[1], Z[2], back)
         A = np.abs(A)

@@ -96,3 +96,16 @@ def test_no_per_frame_test_where_the_clusters_cannot_cull():
     M = perspective(40.0, 1.0, 0.1, 100.0) @ look_at((0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0))
     assert not _clusters(m.vertices, m.faces).useful
     assert all(front_candidates(m.vertices, m.faces, M, 64, 64) is None for _ in range(4))
+
+
+def test_clusters_are_kept_for_more_meshes_than_a_small_memo_holds():
+    """Twenty frozen meshes rendered in turn: each one's clusters are made at its third frame
+    and used from then on (a memo that forgot everything once it held 16 entries lost the
+    frame counts, and no mesh reached its clusters)."""
+    base = sphere("icosahedron", level=3)
+    F = np.asarray(base.faces, dtype=np.int64)
+    meshes = [Mesh(vertices=base.vertices * (1.0 + 0.01 * i), faces=F).frozen() for i in range(20)]
+    M = perspective(40.0, 1.0, 0.1, 100.0) @ look_at((0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0))
+    got = [[front_candidates(m.vertices, m.faces, M, 64, 64) for m in meshes] for _ in range(3)]
+    assert all(c is None for c in got[0] + got[1])
+    assert all(c is not None and 0 < len(c) < len(base.faces) for c in got[2])
