@@ -129,7 +129,7 @@ def same_study(a: Path, b: Path) -> str:
     for i in ra:
         for k, v in ra[i].items():
             w = rb[i].get(k)
-            if v == w:
+            if v == w or (v != v and w != w):  # (the same, or NaN in both)
                 continue
             if isinstance(v, float) and isinstance(w, float):
                 rel = abs(v - w) / max(abs(v), abs(w))

@@ -11,17 +11,16 @@ from meshlight.errors import MeshlightError, UsageError
 
 def mesh_output(path: Path) -> Path:
     """``path`` as a mesh output (.obj .ply .stl .off .glb) that can be written."""
+    from meshlight.errors import MeshlightError
     from meshlight.files import check_writable
-    from meshlight.io import MESH_FORMATS
+    from meshlight.io import mesh_format
 
     if path.is_dir():  # the system's answer before the extension's
         check_writable(path)
-    if path.suffix.lower().lstrip(".") not in MESH_FORMATS:
-        shown = path.suffix or "(no extension)"
-        raise UsageError(
-            f"{path}: unknown mesh format {shown}; use one of "
-            + ", ".join(f".{e}" for e in MESH_FORMATS)
-        )
+    try:
+        mesh_format(path)
+    except MeshlightError as exc:  # (a wrong flag value: a usage error)
+        raise UsageError(str(exc)) from None
     return check_writable(path)
 
 

@@ -34,7 +34,6 @@ printed recommendation only (the report keeps the study's own).
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
 COMMAND = "study"
@@ -207,9 +206,7 @@ def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hin
     run = run or study
     made = not Path(out).exists()
     check_writable_folder(out)  # a file in the way or a read-only folder: before any row runs
-    previous = signal.getsignal(signal.SIGTERM)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    try:
+    try:  # (Ctrl-C and SIGTERM raise KeyboardInterrupt: main's _InterruptWatch)
         with ProgressBar(label) as bar:
             return run(
                 spec, out, jobs=args.jobs, dask=args.dask, resume=resume, progress=bar.update
@@ -227,12 +224,6 @@ def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hin
             file=sys.stderr,
         )
         raise SystemExit(130) from None
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
 
 
 def summary(result, args) -> dict:

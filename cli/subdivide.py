@@ -56,11 +56,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_json_argument(p)
 
 
-def _reject(args, names: tuple[str, ...], why: str) -> None:
+def _reject(args, names: tuple[str, ...], where: str) -> None:
+    """A UsageError if any of the flags ``names`` is given: "--level only applies to
+    WHERE", "--stacks, --slices only apply to WHERE"."""
     given = [f"--{n.replace('_', '-')}" for n in names if getattr(args, n) is not None]
-    if given:  # ("--level only applies", "--stacks, --slices only apply")
-        verb = why if len(given) > 1 else why.replace("only apply", "only applies", 1)
-        raise UsageError(f"subdivide: {', '.join(given)} {verb}")
+    if given:
+        verb = "only applies" if len(given) == 1 else "only apply"
+        raise UsageError(f"subdivide: {', '.join(given)} {verb} to {where}")
 
 
 def _build(args):
@@ -70,7 +72,7 @@ def _build(args):
         from meshlight.geometry.subdivide import subdivide_loop, subdivide_midpoint
         from meshlight.io import load_mesh
 
-        _reject(args, ("level", "frequency", "stacks", "slices", "radius"), "only apply to BASE")
+        _reject(args, ("level", "frequency", "stacks", "slices", "radius"), "BASE")
         mesh = load_mesh(args.mesh)
         levels = 1 if args.levels is None else args.levels
         if args.scheme == "loop":
@@ -79,11 +81,11 @@ def _build(args):
 
     from meshlight.geometry.sphere import sphere
 
-    _reject(args, ("levels", "scheme"), "only apply to --mesh (use --level for a sphere)")
+    _reject(args, ("levels", "scheme"), "--mesh (use --level for a sphere)")
     if args.base != "uv":
-        _reject(args, ("stacks", "slices"), f"only apply to the uv base, not {args.base!r}")
+        _reject(args, ("stacks", "slices"), f"the uv base, not {args.base!r}")
     else:
-        _reject(args, ("level", "frequency"), "only apply to the polyhedra, not the uv base")
+        _reject(args, ("level", "frequency"), "the polyhedra, not the uv base")
     return sphere(
         args.base,
         level=args.level,

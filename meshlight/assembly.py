@@ -29,7 +29,7 @@ from .geometry.sphere import sphere
 from .geometry.surfaces import surface
 from .io import load_mesh
 from .memory import DEFAULT_MAX_SAMPLES, check_image
-from .mesh import Mesh, as_mesh
+from .mesh import Mesh, as_array, as_mesh
 from .renderer.aovs import check_aovs
 from .renderer.context import Renderer
 from .renderer.image import Image
@@ -281,7 +281,7 @@ def fit_camera(scene: Scene, mesh) -> Scene:
     if isinstance(mesh, np.ndarray):
         if mesh.ndim != 2 or mesh.shape[1] != 3:
             raise MeshlightError(f"fit camera: vertices must have shape (n, 3), got {mesh.shape}")
-        V = np.asarray(mesh, dtype=np.float64)
+        V = as_array(mesh, False, "fit camera: vertices")  # (text, booleans: refused)
     else:
         m = as_mesh(mesh)
         V = m.vertices[np.unique(m.faces)] if m.n_faces else m.vertices

@@ -49,7 +49,9 @@ MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
 # ------------------------------------------------------------------------------- reading
 
 
-def _format(path: Path) -> str:
+def mesh_format(path: Path) -> str:
+    """The mesh format of ``path`` by its extension (one of ``MESH_FORMATS``), or a
+    MeshlightError naming the path and the formats there are."""
     ext = path.suffix.lower().lstrip(".")
     if ext not in MESH_FORMATS:
         shown = path.suffix or "(no extension)"
@@ -119,7 +121,7 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     import trimesh
 
     path = Path(path)
-    ext = _format(path)
+    ext = mesh_format(path)
     if not path.exists():
         raise MeshlightError(f"{path}: no such mesh file")
     if not path.is_file():
@@ -127,11 +129,13 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     source, options = str(path), {}
     if ext == "obj":
         data = read_bytes(path, "mesh file")
-        _refuse_obj_index_zero(path, data)
-        if data.startswith(_BOM):  # trimesh read the first line (a vertex) as junk
-            from trimesh.resolvers import FilePathResolver
+        _refuse_misread_obj_faces(path, data)
+        from trimesh.resolvers import FilePathResolver
 
-            source, options = BytesIO(data[len(_BOM) :]), {"resolver": FilePathResolver(source)}
+        # the bytes read once, for the checks and for trimesh (its materials found beside
+        # the file), without a leading byte-order mark: trimesh read it and the first line
+        # (a vertex) as junk
+        source, options = BytesIO(data.removeprefix(_BOM)), {"resolver": FilePathResolver(source)}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -182,7 +186,7 @@ _OBJ_MIXED = re.compile(
 _BOM = b"\xef\xbb\xbf"  # UTF-8's byte-order mark, which editors on Windows write
 
 
-def _refuse_obj_index_zero(path: Path, data: bytes) -> None:
+def _refuse_misread_obj_faces(path: Path, data: bytes) -> None:
     """A MeshlightError naming the line of an OBJ face (in the file's bytes ``data``) with
     vertex index 0, or with bare corners beside slashed ones, which trimesh reads as some
     other vertices (a wrong mesh, silently)."""
@@ -328,7 +332,7 @@ def save_mesh(mesh: Mesh, path) -> Path:
     """
     mesh = as_mesh(mesh)
     path = Path(path)
-    ext = _format(path)
+    ext = mesh_format(path)
     check_parent(path)
     if ext == "obj":
         return atomic_write_text(path, _obj_text(mesh))

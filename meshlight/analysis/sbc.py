@@ -81,7 +81,7 @@ def dog_filter(d: np.ndarray, sigma_c_px: float) -> np.ndarray:
     transform, a product with the DoG's transfer function, one inverse. The surround of the
     widest default size has 171 taps, and the eight direct blurs of the four sizes were
     about 55 ms of a 256 x 256 study row; the transforms take a few. The rounding differs
-    from the direct sums by ~1e-16 of max |d| (tests/analysis/test_sbc.py)."""
+    from the direct sums: within 1e-14 of max |d| (tests/analysis/test_sbc.py)."""
     s = as_positive(sigma_c_px, "sigma_c_px")
     d = np.asarray(d, dtype=np.float64)
     if d.ndim != 2:
@@ -137,7 +137,7 @@ FILTER_THREADS = min(4, available_cores())
 
 
 def dog_filters(d: np.ndarray, sigmas_px: list[float]) -> list[np.ndarray]:
-    """[:func:`dog_filter` (d, s) for s in sigmas_px], the blurs in up to ``FILTER_THREADS``
+    """[:func:`dog_filter` (d, s) for s in sigmas_px], the filterings in up to ``FILTER_THREADS``
     threads (:func:`start_dog_filters`). Bit for bit the filterings one by one."""
     return start_dog_filters(d, sigmas_px)()
 

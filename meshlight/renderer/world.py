@@ -231,7 +231,10 @@ class World:
         C = None  # vertex colours when every object has them
         if all(m.colors is not None for m in meshes):
             C = np.concatenate([m.colors for m in meshes])
-        mesh = Mesh(V, F, N, NF, name="world", colors=C).frozen()  # (its own arrays)
+        for a in (V, F, N, NF, C):  # (the world's own new arrays: frozen in place, not
+            if a is not None:  # copied again by Mesh.frozen, and checked once)
+                a.flags.writeable = False
+        mesh = Mesh(V, F, N, NF, name="world", colors=C).frozen()
         objects = np.arange(len(meshes))
         rows = (np.repeat(objects, counts), face_offset, np.repeat(objects, vertex_counts))
         for a in rows:  # (read-only: frozen rows are checked once, not every frame)

@@ -140,6 +140,7 @@ def test_aovs_only_when_asked_and_the_colours_unchanged():
         (lambda s: meshlight.Renderer(pool=3), "pool must be a BufferPool or None"),
         (lambda s: meshlight.fit_camera(s, np.zeros((3, 2))), r"shape \(n, 3\), got \(3, 2\)"),
         (lambda s: meshlight.fit_camera(s, np.array([[np.nan, 0, 0], [1, 1, 1.0]])), "NaN"),
+        (lambda s: meshlight.fit_camera(s, np.array([["a", "b", "c"]])), "real numbers"),
     ],
 )
 def test_wrong_arguments_to_render_are_one_line_errors(call, match):
