@@ -1,11 +1,12 @@
-"""Back faces culled a cluster of faces at a time, before any per-face work.
+"""Back faces culled a cluster of faces at a time, before any per-face work (and the
+vertices' clipping test made once for the whole mesh).
 
 A prepared mesh's arrays are frozen, so what depends on them alone is made once: its faces
 cut into clusters of ``CLUSTER`` consecutive faces (a fine mesh's faces are stored near
 their neighbours: an icosphere's 64-face clusters have normal cones of 2.3 degrees), each
 with a bounding sphere of its corners, a cone holding its unit normals, its smallest
 |n| = |(p1 - p0) x (p2 - p0)| and its longest edge (``_Clusters``). Per frame
-(``front_candidates``) a cluster is left out of the rasterizer's per-face culling when
+(``cluster_frame``) a cluster is left out of the rasterizer's per-face culling when
 every one of its faces surely faces away, exactly as the rasterizer decides: its
 fixed-point window area (``raster._kept``) is <= 0.
 
@@ -24,10 +25,19 @@ window arithmetic, bounded per cluster), which changes the area by at most
 |X_1 - X_0| <= sx (|Q_x| + U |Q_w|) L / w_min for edges of length <= L and |x / w| <= U.
 A cluster is culled when the first bound exceeds twice the second (a factor of 2 to
 spare). w_min, w_max, U come from the bounding sphere (w_min > 0 required).
+
+A sphere holding the whole mesh tells, per frame, whether every vertex surely lies where
+the rasterizer needs no clipping (``_inside``: |z| <= w, |x|, |y| <= G w,
+``raster._window``'s test): a linear function f = a . p + b of the clip coordinates (such
+as w - z) varies by at most r |a| over a sphere of radius r, and its computed value differs
+from the exact one by at most the rounding of the clip coordinates (eta_i = 1e-15 S_i,
+S_i = |M_i|_1 reach + |t_i|, as above), at the vertices as at the centre; the test is then
+not made per vertex.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,7 +61,8 @@ class _Clusters:
     its longest edge; ``reach`` the largest |coordinate| of the mesh; ``faces`` the mesh's
     face count; ``useful``: at least ``_USEFUL`` of the clusters have cones under 60
     degrees (else the per-frame test is not worth its cost: faces stored in no spatial
-    order, or a mesh too rough for its clusters)."""
+    order, or a mesh too rough for its clusters); ``covers``: every vertex is a corner of
+    a face; ``around``: ((x, y, z), r) a sphere holding every vertex."""
 
     centre: np.ndarray
     radius: np.ndarray
@@ -63,6 +74,8 @@ class _Clusters:
     reach: float
     faces: int
     useful: bool
+    covers: bool
+    around: tuple[tuple[float, float, float], float]
 
 
 def _clusters(vertices: np.ndarray, faces: np.ndarray) -> _Clusters:
@@ -120,7 +133,14 @@ def _clusters(vertices: np.ndarray, faces: np.ndarray) -> _Clusters:
     reach = float(np.abs(vertices).max()) if len(vertices) else 0.0
     sin_a = np.sqrt(np.maximum(0.0, 1.0 - cos_a * cos_a)) * (1.0 + 1e-9)
     useful = bool(np.count_nonzero(cos_a > 0.5) >= _USEFUL * c)
-    return _Clusters(centre, radius, axis, cos_a, sin_a, n_min, edge, reach, m, useful)
+    used = np.zeros(len(vertices), dtype=bool)
+    used[faces] = True
+    mid = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    far = float(np.sqrt((np.square(vertices - mid)).sum(axis=1).max())) * (1.0 + 1e-9)
+    around = (tuple(float(q) for q in mid), far)
+    return _Clusters(
+        centre, radius, axis, cos_a, sin_a, n_min, edge, reach, m, useful, bool(used.all()), around
+    )
 
 
 def _back(cl: _Clusters, M: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -165,14 +185,56 @@ def _back(cl: _Clusters, M: np.ndarray, width: int, height: int) -> np.ndarray:
         return (cl.cos_a > 0.0) & (dot > 0.0) & (vl > 0.0) & (w_min > 0.0) & (area > 2.0 * snap)
 
 
-def front_candidates(
-    vertices: np.ndarray, faces: np.ndarray, M: np.ndarray, width: int, height: int
-) -> np.ndarray | None:
-    """The faces (k,) intp, ascending, that may face the viewer under the clip matrix M
-    (4, 4) in a width x height raster: every other face's fixed-point window area is <= 0
-    (``raster.rasterize``'s maybe_front). None: no cluster culled, or the mesh's arrays are
-    not ``frozen``, or among its first ``_FRAMES_BEFORE`` frames (the clusters are made at
-    the next)."""
+def _inside(cl: _Clusters, M: np.ndarray, width: int, height: int) -> bool:
+    """Whether every vertex's clip coordinates under M (4, 4), as ``transform_rows``
+    computes them, surely pass ``raster._window``'s test for a width x height raster
+    (|z| <= w, |x|, |y| <= G w < inf; see the module's docstring), the mesh's sphere
+    ``around`` tested (in Python floats: about 10 us, where the per-vertex test is 5 of the
+    window's 14 passes over the vertices: icosphere level 7 at 512 x 512 0.5 of its 1.2 ms,
+    level 8 2.5 of 7 ms); False where the mesh has a vertex no face uses or M is not
+    finite."""
+    if not cl.covers:
+        return False
+    G = guard_band(width, height)
+    x, y, z, w = M.tolist()
+    S = [(abs(q[0]) + abs(q[1]) + abs(q[2])) * cl.reach + abs(q[3]) for q in (x, y, z, w)]
+    if not (all(math.isfinite(e) for e in S) and S[3] * G * 2.0 < math.inf):  # (G w finite)
+        return False
+    (c0, c1, c2), r = cl.around
+    # the six sides as linear functions k w + s q >= 0 at every vertex (w -+ z, G w -+ x,
+    # G w -+ y: one function each, not bounds of z and of w apart, which lose that z and w
+    # are nearly the same function); spare: the computed coordinates' rounding (eta_q + k
+    # eta_w) with a factor of 4 for that of these sums
+    for k, q, e in ((1.0, z, S[2]), (G, x, S[0]), (G, y, S[1])):
+        for sign in (1.0, -1.0):
+            a = [k * w[j] + sign * q[j] for j in range(4)]
+            at = a[0] * c0 + a[1] * c1 + a[2] * c2 + a[3]
+            if not at - r * math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) >= 4e-15 * (
+                e + k * S[3]
+            ):
+                return False
+    return True
+
+
+@dataclass(frozen=True, eq=False)
+class ClusterFrame:
+    """What a mesh's clusters tell of one frame: ``maybe_front`` the faces (k,) intp,
+    ascending, that may face the viewer (every other face's fixed-point window area is
+    <= 0: ``raster.rasterize``'s maybe_front), or None (no cluster culled, or culling not
+    asked); ``inside``: every vertex surely needs no clipping (``_inside``,
+    ``raster.rasterize``'s inside)."""
+
+    maybe_front: np.ndarray | None
+    inside: bool
+
+
+def cluster_frame(
+    vertices: np.ndarray, faces: np.ndarray, M: np.ndarray, width: int, height: int, cull: bool
+) -> ClusterFrame | None:
+    """The ``ClusterFrame`` of the mesh (vertices (n, 3), faces (m, 3)) under the clip
+    matrix M (4, 4) in a width x height raster, back faces culled if ``cull``. None: the
+    mesh's arrays are not ``frozen``, it has fewer than 2 ``CLUSTER`` faces, or this is
+    among its first ``_FRAMES_BEFORE`` frames (the clusters are made at the next)."""
     if len(faces) < 2 * CLUSTER or not (frozen(vertices) and frozen(faces)):
         return None
     seen = _SEEN.get(vertices, faces)
@@ -185,14 +247,16 @@ def front_candidates(
             return None
         seen.append(_clusters(vertices, faces))
     cl = seen[1]
-    if not cl.useful:
-        return None
+    inside = _inside(cl, M, width, height)
+    if not (cull and cl.useful):
+        return ClusterFrame(None, inside)
     back = _back(cl, M, width, height)
     keep = np.flatnonzero(~back)
     if len(keep) == len(back):
-        return None
+        return ClusterFrame(None, inside)
     rows = (keep[:, None] * CLUSTER + np.arange(CLUSTER)).reshape(-1)
-    return rows[: np.searchsorted(rows, cl.faces)]  # (the last cluster may be partial)
+    # (the last cluster may be partial)
+    return ClusterFrame(rows[: np.searchsorted(rows, cl.faces)], inside)
 
 
 # (size 256: a memo forgets all once full, and with more than 16 meshes rendered in turn

@@ -27,7 +27,7 @@ from ..errors import MeshlightError
 from ..mesh import Mesh
 from ..scene import Material, Scene
 from .aovs import check_aovs, render_aovs
-from .clusters import front_candidates
+from .clusters import cluster_frame
 from .context import Renderer, default_renderer
 from .fog import apply_fog
 from .image import Image
@@ -100,9 +100,9 @@ def render_mesh(
     xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
     clip_matrix = cam.projection @ cam.view
     cull = scene.render.cull_backfaces and not two_side
-    maybe_front = None
-    if cull:  # whole clusters of back faces left out (a prepared mesh's, from its 2nd frame)
-        maybe_front = front_candidates(mesh.vertices, mesh.faces, clip_matrix, W * s, H * s)
+    # a prepared mesh's clusters (from its 3rd frame): whole clusters of back faces left
+    # out, and no per-vertex clipping test where their spheres show none is needed
+    frame = cluster_frame(mesh.vertices, mesh.faces, clip_matrix, W * s, H * s, cull)
     frags = rasterize(  # (the clip coordinates are the rasterizer's only: freed with it;
         # pooled: fresh pages of a frame's vertices are faulted in again in many frames)
         transform_rows(  # (finite: mesh.check)
@@ -114,7 +114,8 @@ def render_mesh(
         cull_backfaces=cull,
         renderer=rd,
         faces_checked=True,  # (mesh.check)
-        maybe_front=maybe_front,
+        maybe_front=None if frame is None else frame.maybe_front,
+        inside=frame is not None and frame.inside,
     )
     rd.trim(W * s * H * s)  # (a big frame: the scan's freed temporaries go back to the OS)
     t1 = time.perf_counter()

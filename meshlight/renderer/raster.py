@@ -264,19 +264,20 @@ _CORNER_ROWS = IdentityMemo(size=256, weak=True)  # frozen faces -> their ``corn
 
 
 def _corners(
-    clip: np.ndarray, faces: np.ndarray, width: int, height: int, empty=np.empty
+    clip: np.ndarray, faces: np.ndarray, width: int, height: int, empty=np.empty, inside=False
 ) -> _Corners:
     """Reject triangles outside the view volume, clip those crossing the near plane or the
     guard band, and snap all corners to fixed point; a MeshlightError if a clip coordinate
     is not finite. clip: (n, 4); empty: where the window coordinates of an unclipped frame
-    come from (e.g. ``Renderer.empty``)."""
+    come from (e.g. ``Renderer.empty``); inside: the caller vouches that nothing needs
+    clipping (``rasterize``'s)."""
     g = guard_band(width, height)
     n = len(clip)
     rows = np.ascontiguousarray(clip.T)  # (4, n): x, y, z, w rows
     w = rows[3]
     FT = corner_rows(faces)  # (3, m) contiguous: 1-D gathers of a triangle range's corners
     no_rows = np.zeros(0, dtype=np.int64)
-    window = _window(rows, width, height, g, empty)
+    window = _window(rows, width, height, None if inside else g, empty)
     if window is not None:
         # nothing to cut; triangles off the sides are dropped by their empty pixel boxes
         XY, Z, IW = window
@@ -328,6 +329,7 @@ def rasterize(
     *,
     faces_checked: bool = False,
     maybe_front: np.ndarray | None = None,
+    inside: bool = False,
 ) -> Fragments:
     """Rasterize triangles given by clip coordinates (n, 4) float64 and faces (m, 3) int64.
 
@@ -338,14 +340,16 @@ def rasterize(
     clip (a mesh's, ``Mesh.check``): not checked again. maybe_front: None, or the faces
     (k,) intp ascending that may face the viewer, when culling back faces: the caller
     vouches that every other face's fixed-point window area is <= 0
-    (``clusters.front_candidates``), so only these are culled face by face (where no
-    triangle needs clipping; else all are). Returns the ``Fragments`` of the nearest
-    (GL_LESS) triangle at every pixel centre.
+    (``clusters.cluster_frame``), so only these are culled face by face (where no
+    triangle needs clipping; else all are). inside: the caller vouches that every clip
+    coordinate is finite and needs no clipping (|z| <= w, |x|, |y| <= G w,
+    ``clip.guard_band``; ``clusters.cluster_frame``): not tested per vertex. Returns the
+    ``Fragments`` of the nearest (GL_LESS) triangle at every pixel centre.
     """
     rd = default_renderer() if renderer is None else renderer
     maybe_front = maybe_front if cull_backfaces else None
     faces, W, H, cs, done = _scanned(
-        clip, faces, width, height, cull_backfaces, rd, faces_checked, maybe_front
+        clip, faces, width, height, cull_backfaces, rd, faces_checked, maybe_front, inside
     )
     # kept triangles of all ranges, ascending in face order (their index is the GL_LESS rank)
     tri, A, back = (_joined_ranges([getattr(d, k) for d in done]) for k in ("tri", "A", "back"))
@@ -416,10 +420,12 @@ def _scanned(
     rd: Renderer,
     faces_checked=False,
     maybe_front=None,
+    inside=False,
 ):
     """Check the arguments of ``rasterize`` and scan them: (faces (m, 3) int64, W, H, the
-    ``_Corners``, one ``_RangeScan`` per range of triangles). faces_checked, maybe_front: as
-    ``rasterize``'s. (That the clip coordinates are finite ``_corners`` finds out.)"""
+    ``_Corners``, one ``_RangeScan`` per range of triangles). faces_checked, maybe_front,
+    inside: as ``rasterize``'s. (That the clip coordinates are finite ``_corners`` finds
+    out.)"""
     clip = np.asarray(clip, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
     if faces.ndim != 2 or faces.shape[1] != 3:  # (else the caller's array: corner_rows' key)
@@ -436,7 +442,7 @@ def _scanned(
     if not faces_checked and faces.size and faces.view(np.uint64).max() >= len(clip):
         raise MeshlightError(f"face indices must lie in [0, {len(clip) - 1}]")
 
-    cs = _corners(clip, faces, W, H, rd.empty)
+    cs = _corners(clip, faces, W, H, rd.empty, inside)
     t = cs.tris.shape[1]
     big = t >= rd.tuning.threaded_triangles
     # (the faces are the triangles where nothing is clipped: cs.face is None)

@@ -1,5 +1,6 @@
 """Back faces culled a cluster at a time (renderer/clusters.py): never a face the
-rasterizer's own face-by-face culling keeps, and renders bit for bit the same."""
+rasterizer's own face-by-face culling keeps, and renders bit for bit the same; the
+vertices' clipping test passed for the whole mesh only where each vertex passes it."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ from meshlight.camera import CameraMatrices, look_at, perspective, transform_row
 from meshlight.geometry.sphere import sphere
 from meshlight.mesh import Mesh
 from meshlight.renderer import raster
-from meshlight.renderer.clusters import CLUSTER, _back, _clusters, front_candidates
+from meshlight.renderer.clip import guard_band
+from meshlight.renderer.clusters import CLUSTER, _back, _clusters, _inside, cluster_frame
 from meshlight.renderer.context import Renderer
 from meshlight.scene import Scene
 
@@ -24,6 +26,12 @@ def _meshes():
     jitter = base.vertices + rng.normal(scale=0.02, size=base.vertices.shape)
     flat = base.vertices * np.array([1.0, 1.0, 0.02])
     return [(v, np.asarray(base.faces, dtype=np.int64)) for v in (base.vertices, jitter, flat)]
+
+
+def front_candidates(V, F, M, W, H):
+    """``cluster_frame``'s maybe_front with culling (None where it gives no frame)."""
+    frame = cluster_frame(V, F, M, W, H, True)
+    return None if frame is None else frame.maybe_front
 
 
 def _kept_faces(V, F, M, W, H):
@@ -109,3 +117,35 @@ def test_clusters_are_kept_for_more_meshes_than_a_small_memo_holds():
     got = [[front_candidates(m.vertices, m.faces, M, 64, 64) for m in meshes] for _ in range(3)]
     assert all(c is None for c in got[0] + got[1])
     assert all(c is not None and 0 < len(c) < len(base.faces) for c in got[2])
+
+
+@pytest.mark.parametrize("which", [0, 1, 2])
+def test_inside_only_where_every_vertex_passes_the_clipping_test(which):
+    """Random views, from far off to across the mesh and beyond the far plane: where the
+    spheres say nothing needs clipping, every vertex passes ``raster._window``'s test."""
+    V, F = _meshes()[which]
+    cl = _clusters(V, F)
+    rng = np.random.default_rng(5 + which)
+    said = failed = 0
+    for _ in range(80):
+        d = rng.normal(size=3)
+        eye = d / np.linalg.norm(d) * rng.uniform(0.5, 12.0)
+        W, H = (int(s) for s in rng.integers(1, 4096, size=2))
+        view = look_at(eye, rng.normal(scale=0.5, size=3), (0.0, 1.0, 0.0))
+        near = float(rng.uniform(0.01, 2.0))
+        M = perspective(float(rng.uniform(5.0, 170.0)), W / H, near, near * 10.0) @ view
+        clip = transform_rows(M, V.T, 4, finite=True)
+        passes = raster._window(clip, W, H, guard_band(W, H)) is not None
+        if _inside(cl, M, W, H):
+            assert passes
+            said += 1
+        failed += not passes
+    assert said >= 10 and failed >= 10
+
+
+def test_no_inside_with_a_vertex_no_face_uses():
+    V, F = _meshes()[0]
+    M = perspective(40.0, 1.0, 0.1, 100.0) @ look_at((0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0))
+    assert _inside(_clusters(V, F), M, 64, 64)
+    lone = np.concatenate([V, [[0.0, 0.0, 50.0]]])  # behind the eye: needs clipping
+    assert not _inside(_clusters(lone, F), M, 64, 64)
