@@ -43,7 +43,11 @@ Conventions:
   a power of two, which changes no bit of its answers, so any scale traces as unit size.
 - Rays start at t_min by moving the origin forward (the embreex binding starts every ray at
   t = 0), so a ray leaving a surface needs a t_min (or an origin offset) a little above the
-  float32 resolution of the scene's coordinates, as in any ray tracer.
+  float32 resolution of the scene's coordinates, as in any ray tracer. A ray from farther
+  than ``FAR_ORIGIN`` (64) scene sizes starts where it comes within one scene size of the
+  scene's box (computed in float64): in float32 a unit mesh seen from 1e8 away was hit on
+  the wrong face, from 1e20 not at all. Along an axis that start is exact at any distance;
+  an oblique ray's line is as exact there as float64 holds it (1e-16 of the distance).
 
 Large batches are cut into chunks traced in threads (Embree runs without the GIL), as the
 scene's renderer's tuning says (``Tuning.threads``, ``threaded_rays``, ``ray_chunk``).
@@ -167,6 +171,7 @@ class RayScene:
             [m.faces + k for m, k in zip(meshes, vertex_offset, strict=False)]
             or [np.empty((0, 3), np.int64)]
         )
+        self._box = _box(self._vertices if len(self._faces) else None)
         if geometry_object:  # build the BVH now (embreex commits the scene on its first query)
             self._scene.run(np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32))
 
@@ -223,14 +228,14 @@ class RayScene:
         if rays.n and self.n_faces:
 
             def chunk(sl: slice) -> None:
-                o32, d32, far32 = rays.float32(sl, self._exponent)
+                o32, d32, far32, _ = rays.float32(sl, self._exponent, self._box)
                 out[sl] = self._scene.run(o32, d32, dists=far32, query="OCCLUDED") >= 0
 
             self._chunked(rays.n, chunk)
         return out.reshape(rays.shape)
 
     def _intersect_chunk(self, rays: _Rays, sl: slice, out: Hits, precise: bool) -> None:
-        o32, d32, far32 = rays.float32(sl, self._exponent)
+        o32, d32, far32, start = rays.float32(sl, self._exponent, self._box)
         r = self._scene.run(o32, d32, dists=far32, query="INTERSECT", output=True)
         prim, u, v = r["primID"], r["u"], r["v"]
         missed = prim < 0
@@ -240,7 +245,7 @@ class RayScene:
         tfar = r["tfar"]
         if self._exponent:
             tfar = np.ldexp(tfar.astype(np.float64), -self._exponent)
-        np.add(tfar, rays.t0[sl], out=distance)
+        np.add(tfar, start, out=distance)
         distance[missed] = np.inf
         w = out.barycentric[sl]
         np.subtract(1.0, u, out=w[:, 0])
@@ -388,21 +393,97 @@ class _Rays:
         the chunk that needs them (on its thread), not all at once."""
         return self._d[rows] / self._length[rows, None]
 
-    def float32(self, sl: slice, exponent: int = 0):
-        """Embree's rays for rows sl: origins moved forward by t_min, unit directions and the
-        remaining length t_max - t_min, float32 (k, 3), (k, 3), (k,); origins and lengths
-        times 2^exponent (the scene's ``_exponent``)."""
+    def float32(self, sl: slice, exponent: int = 0, box=None):
+        """Embree's rays for rows sl: origins moved forward to the start of each ray, unit
+        directions and the remaining length, float32 (k, 3), (k, 3), (k,), origins and
+        lengths times 2^exponent (the scene's ``_exponent``); and the starts (k,) float64
+        (the distances Embree's count from).
+
+        A ray starts at t_min, or where it comes within one scene size of the scene's box
+        ``box`` (``_box``; None: no box) when its origin lies more than ``FAR_ORIGIN``
+        scene sizes away from it (``_approach``): in float32, a unit mesh seen from 1e8
+        away was hit on the wrong face and from 1e20 not at all. A ray that misses the box
+        from so far gets a negative length (Embree then reports no hit)."""
         o, d, t0 = self.o[sl], self.unit(sl), self.t0[sl]
-        if self._shifted:
-            o = o + d * t0[:, None]
         far = self.t1[sl] - t0
+        start = t0
+        moved = None if box is None else _approach(o, d, t0, box)
+        if moved is not None:
+            o, start, miss = moved
+            far = self.t1[sl] - start
+            far[miss] = -1.0
+        elif self._shifted:
+            o = o + d * t0[:, None]
         if exponent:
             o, far = np.ldexp(o, exponent), np.ldexp(far, exponent)
         far = far.astype(np.float32)
         d32 = np.ascontiguousarray(d, np.float32)  # rows of 3 from any layout
         if len(o) > 1 and o.strides[0] == 0:  # one origin for all (a camera's): one row,
-            return np.broadcast_to(o[:1].astype(np.float32), o.shape), d32, far  # read k times
-        return np.ascontiguousarray(o, np.float32), d32, far
+            o32 = np.broadcast_to(o[:1].astype(np.float32), o.shape)  # read k times
+            return o32, d32, far, start
+        return np.ascontiguousarray(o, np.float32), d32, far, start
+
+
+FAR_ORIGIN = 64.0
+"""Rays from origins farther than this many scene sizes from the scene's box start near it."""
+
+
+def _box(vertices: np.ndarray | None):
+    """(lo (3,), hi (3,), size) of the scene's vertices (k, 3) (all of them: a vertex no
+    face uses only widens the box), size its largest extent (at least the smallest normal
+    float), or None for a scene of no faces."""
+    if vertices is None or not len(vertices):
+        return None
+    lo = np.array([vertices[:, i].min() for i in range(3)])  # (a column at a time: fast)
+    hi = np.array([vertices[:, i].max() for i in range(3)])
+    return lo, hi, max(float((hi - lo).max()), np.finfo(float).tiny)
+
+
+def _approach(o: np.ndarray, d: np.ndarray, t0: np.ndarray, box):
+    """None, unless some of the rays o + t d (k, 3 each, d unit) from t0 (k,) start more
+    than ``FAR_ORIGIN`` scene sizes outside ``box``; then (origins (k, 3), starts (k,),
+    miss (k,) bool): every ray's start point and distance, for those rays where they enter
+    the box widened by one scene size (a slab test in float64; t0 if greater), and ``miss``
+    where they never reach it (their origins are the box's corner then).
+
+    On the face of the widened box that a far ray enters through, its start point takes
+    the face's coordinate itself: computed as o + t d it cancels (1e20 - 1e20), which put
+    the start inside the scene. (The other two are o + t d: as exact as the ray's own
+    direction defines its line there.)"""
+    lo, hi, size = box
+    reach = FAR_ORIGIN * size
+    # (the whole chunk against the widened box by two reductions first: rays from near the
+    # scene, all of a render's, skip the per-ray test)
+    one = o[:1] if len(o) > 1 and o.strides[0] == 0 else o  # (one origin for all: a camera's)
+    if o.size == 0 or (one.min() >= lo.min() - reach and one.max() <= hi.max() + reach):
+        return None
+    away = np.maximum(np.maximum(lo - reach - o, o - hi - reach), 0.0).max(axis=1) > 0.0
+    rows = np.flatnonzero(away)
+    if not len(rows):
+        return None
+    t0 = np.broadcast_to(t0, len(o))
+    start = np.array(t0, dtype=np.float64)
+    q, v, t = o[rows], d[rows], t0[rows]
+    wide = (lo - size, hi + size)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        a, b = (wide[0] - q) / v, (wide[1] - q) / v  # (a 0 component: +-inf, or NaN)
+        near = np.fmin(a, b)
+        enter = np.fmax.reduce(near, axis=1)
+        leave = np.fmin.reduce(np.fmax(a, b), axis=1)
+        gone = ~(enter <= leave) | ~(leave >= t)
+        late = t >= enter  # (a t_min past the box's face: the ray starts there)
+        at = np.where(late | gone, t, enter)
+        p = q + v * at[:, None]
+    face = np.argmax(np.where(np.isnan(near), -np.inf, near), axis=1)
+    k = np.flatnonzero(~late & ~gone)
+    p[k, face[k]] = np.where(v[k, face[k]] > 0.0, wide[0][face[k]], wide[1][face[k]])
+    p[gone] = lo
+    start[rows] = at
+    out = o + d * t0[:, None] if np.any(t0) else np.array(o)
+    out[rows] = p
+    miss = np.zeros(len(o), dtype=bool)
+    miss[rows] = gone
+    return out, start, miss
 
 
 def _exponent(meshes) -> int:

@@ -388,6 +388,52 @@ def test_a_scene_scaled_by_a_power_of_two_has_the_hits_scaled(k):
     assert np.array_equal(blocked, want.distance <= 2.9)
 
 
+@pytest.mark.parametrize("far", [1e3, 1e8, 1e20, 1e300])
+def test_rays_from_far_away_along_an_axis_hit_what_they_hit_from_near(far):
+    """Embree's float32 rays from 1e8 away hit a unit ball on the wrong face, from 1e20 not
+    at all: a ray from beyond ``FAR_ORIGIN`` scene sizes starts where it enters the box
+    widened by one scene size, and along an axis that start is exact at any distance."""
+    ball = sphere("icosahedron", level=3)
+    scene = RayScene(ball)
+    rng = np.random.default_rng(8)
+    yz = rng.uniform(-1.2, 1.2, (400, 2))
+    for axis, sign in ((0, 1.0), (1, -1.0), (2, 1.0)):
+        other = [i for i in range(3) if i != axis]
+        near, d = np.zeros((400, 3)), np.zeros((400, 3))
+        near[:, other] = yz
+        near[:, axis] = 4.0 * sign
+        d[:, axis] = -sign
+        origins = near.copy()
+        origins[:, axis] = far * sign
+        want = scene.intersect(near, d, precise=True)
+        got = scene.intersect(origins, d, precise=True)
+        assert want.hit.sum() > 150 and np.array_equal(got.face, want.face)
+        hit = want.hit
+        expected = want.distance[hit] - 4.0 + far
+        assert np.allclose(got.distance[hit], expected, rtol=1e-15, atol=1e-6)
+        assert np.array_equal(scene.occluded(origins, d), hit)
+        assert np.array_equal(scene.occluded(origins, d, t_max=far - 2.0), np.zeros(400, bool))
+
+
+def test_oblique_rays_from_far_away_hit_what_they_hit_from_near():
+    ball = sphere("icosahedron", level=3)
+    scene = RayScene(ball)
+    rng = np.random.default_rng(9)
+    d = unit(rng.normal(size=(2000, 3)))
+    points = rng.uniform(-1.2, 1.2, (2000, 3))
+    want = scene.intersect(points - 4.0 * d, d, precise=True)
+    for far in (1e3, 1e6, 1e9):
+        got = scene.intersect(points - far * d, d, precise=True)
+        assert np.mean(got.face == want.face) > 0.999  # (the far lines: within 1e-16 far)
+        both = got.hit & want.hit
+        assert np.allclose(
+            got.distance[both], want.distance[both] - 4.0 + far, rtol=1e-13, atol=1e-9
+        )
+    # the t_min of a far ray past the box's face still starts it there
+    got = scene.intersect(points - 1e6 * d, d, t_min=1e6 - 0.5)
+    assert np.all(got.distance[got.hit] >= 1e6 - 0.5)
+
+
 def test_bad_limits_and_meshes_are_refused():
     scene = RayScene(quad())
     with pytest.raises(MeshlightError, match="t_min must be >= 0"):
