@@ -249,7 +249,10 @@ def light_matrices(light: EyeLight, points: np.ndarray) -> tuple[LightView, ...]
         centre = 0.5 * (lo + hi)
         q = transform_rows(_view(frame, centre), points.T, 3)  # (3, n) light view
         lo, hi = q.min(axis=1), q.max(axis=1)
-        pad = 0.01 * np.maximum(hi - lo, (hi - lo).max()) + 1e-12 * (1.0 + np.abs(centre).max())
+        extent = (hi - lo).max()
+        # (the box's own size, not 1: a map of a scene 1e-12 across was all margin)
+        tiny = 1e-12 * (extent + np.abs(centre).max()) + np.finfo(float).tiny
+        pad = 0.01 * np.maximum(hi - lo, extent) + tiny
         return (LightView(_ortho(lo - pad, hi + pad) @ _view(frame, centre), f),)
     origin = light.position[:3] / light.position[3]
     cutoff = np.degrees(np.arccos(np.clip(light.spot_cos_cutoff, -1.0, 1.0)))

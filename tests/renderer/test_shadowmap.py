@@ -250,3 +250,23 @@ def test_pixels_facing_away_from_the_lights_are_not_looked_up_and_keep_their_col
     # the sphere's far side, and under two-sided lighting the floor's back too (the last
     # test: the whole frame's, after its estimate on a sample)
     assert skipped[-1] > (PX * PX // 2 if two_side else 100)
+
+
+@pytest.mark.parametrize("scale", [1e-14, 1e-11, 1e9])
+def test_a_scene_scaled_casts_the_same_shadows(scale):
+    """The directional light's box is padded by its own size, not by an absolute 1e-12
+    (which made a scene 1e-14 across all margin: 120 of 96 x 96 pixels changed)."""
+    sc = scene()
+    small = Mesh(MESH.vertices * scale, MESH.faces, MESH.normals)
+    scaled = sc.with_overrides(
+        {
+            "camera.eye": [0.0, 2.5 * scale, 4.0 * scale],
+            "camera.target": [0.0, 0.3 * scale, 0.0],
+            "camera.near": 0.1 * scale,
+            "camera.far": 100.0 * scale,
+        }
+    )
+    unit = sc.with_overrides({"camera.near": 0.1, "camera.far": 100.0})
+    want, got = render_mesh(unit, MESH).rgb, render_mesh(scaled, small).rgb
+    assert shadowed(render_mesh, unit).sum() > 200
+    assert np.abs(got - want).max() < 1e-6
