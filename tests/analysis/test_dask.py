@@ -164,6 +164,8 @@ def test_local_cluster_workers_leave_ctrl_c_to_the_driver():
 
     from meshlight.analysis.executors import DaskExecutor
 
+    # (the handler before: Python's default, or SIG_IGN in a shell's background job)
+    before = signal.getsignal(signal.SIGINT)
     ex = DaskExecutor("local:1")
     try:
         [pid] = ex.client.run(os.getpid).values()
@@ -172,4 +174,4 @@ def test_local_cluster_workers_leave_ctrl_c_to_the_driver():
         assert list(ex.client.run(os.getpid).values()) == [pid]  # the same process, alive
     finally:
         ex.close()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert signal.getsignal(signal.SIGINT) is before  # restored
