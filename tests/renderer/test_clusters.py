@@ -85,6 +85,26 @@ def test_renders_use_the_clusters_from_the_third_frame_the_same_bits():
     assert maybe is not None and 0 < len(maybe) < len(mesh.faces)  # (in use, culling)
     kept = _kept_faces(mesh.vertices, mesh.faces, c.projection @ c.view, 96, 80)
     assert np.isin(kept, maybe).all()
+    # (and the vertices' clipping test skipped)
+    assert cluster_frame(mesh.vertices, mesh.faces, c.projection @ c.view, 96, 80, True).inside
+
+
+def test_unculled_renders_skip_the_clipping_test_from_the_third_frame_the_same_bits():
+    scene = Scene.from_dict(
+        {
+            "mesh": {"sphere": {"base": "icosahedron", "level": 4}},
+            "image": {"width": 64, "height": 48},
+            "light_model": {"two_side": True},  # (no culling)
+        }
+    )
+    mesh = prepare_mesh(scene)
+    first = render(scene, mesh)
+    for _ in range(3):
+        image = render(scene, mesh)
+        assert np.array_equal(image.rgb, first.rgb) and np.array_equal(image.mask, first.mask)
+    c = CameraMatrices.from_camera(scene.camera, 64, 48)
+    frame = cluster_frame(mesh.vertices, mesh.faces, c.projection @ c.view, 64, 48, False)
+    assert frame.inside and frame.maybe_front is None
 
 
 def test_no_clusters_for_arrays_that_may_change():
