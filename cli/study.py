@@ -120,7 +120,9 @@ def flag_changes(args) -> dict:
     from meshlight.analysis.axes import AXES
 
     axes = {
-        a.name: a.values.parse(getattr(args, a.name), a.flag) for a in AXES if getattr(args, a.name)
+        a.name: a.values.parse(getattr(args, a.name), a.flag)
+        for a in AXES
+        if getattr(args, a.name) is not None  # ("" is an empty list: parse refuses it)
     }
     changes: dict = {}
     if axes:
@@ -284,8 +286,8 @@ def print_summary(result, args, **extra) -> None:
 
         flat = [r.flat() for r in result.rows]
         thresholds = {**result.spec.thresholds, **thresholds_from(args)}
-        for rec in recommend(flat, thresholds):
-            print(rec.describe())
+        answers = [rec.describe() for rec in recommend(flat, thresholds)]
+        print("\n".join(answers) or "No successful rows to recommend from.")
         print(noise_words(flat))
 
 
@@ -304,7 +306,9 @@ def build_mesh_spec(args):
     from meshlight.scene.toml import read_toml
     from meshlight.vocabulary import SIMPLIFY_METHODS
 
-    others = [a.flag for a in AXES if a.name not in _MESH_AXES and getattr(args, a.name)]
+    others = [
+        a.flag for a in AXES if a.name not in _MESH_AXES and getattr(args, a.name) is not None
+    ]
     if args.spec or others:
         given = f"--{others[0]}" if others else "a study file"
         raise UsageError(
@@ -312,7 +316,7 @@ def build_mesh_spec(args):
             "(--mesh takes --scene, --simplify, --refine-silhouette, --size, --methods, --fit)"
         )
     axes = {a.name: a.values.parse(getattr(args, a.name), a.flag) for a in AXES
-            if a.name in _MESH_AXES and getattr(args, a.name)}  # fmt: skip
+            if a.name in _MESH_AXES and getattr(args, a.name) is not None}  # fmt: skip
     scene = read_toml(args.scene) if args.scene else None
     if "size" in axes:
         if len(axes["size"]) != 1:
@@ -408,10 +412,33 @@ def _shadow_study(args, out) -> int:
 
 def print_mesh_summary(result, args) -> None:
     """Where everything is (stdout), failures, and the fewest faces within the thresholds
-    if asked."""
+    if asked; with ``args.json`` one JSON object instead (the recommended row as its flat
+    dict, or null, and its words)."""
     from meshlight.analysis.mesh_report import recommend_mesh, row_words
 
     failures = result.failures
+    best = None
+    if getattr(args, "recommend", False):
+        thresholds = {**result.spec.thresholds, **thresholds_from(args)}
+        best = recommend_mesh([r.flat() for r in result.rows], thresholds)
+    words = "no row meets the thresholds" if best is None else row_words(best)
+    if getattr(args, "json", False):
+        from meshlight_cli._report import emit
+
+        out = {
+            "rows": len(result.rows),
+            "ok": len(result.rows) - len(failures),
+            "failed": len(failures),
+            "failures": [{"id": r.id, "status": r.status, "error": r.error} for r in failures],
+            "table": result.csv_path,
+            "json": result.json_path,
+            "charts": dict(result.charts),
+            "report": result.report_path,
+        }
+        if getattr(args, "recommend", False):
+            out.update(recommendation=best, recommendation_words=words)
+        emit(out, as_json=True)
+        return
     print(f"rows: {len(result.rows) - len(failures)} ok, {len(failures)} failed")
     for r in failures[:_SHOW_FAILURES]:
         print(f"  failed {r.id}: {r.status}: {r.error}")
@@ -421,10 +448,4 @@ def print_mesh_summary(result, args) -> None:
         print(f"chart:  {path}")
     print(f"report: {result.report_path}")
     if getattr(args, "recommend", False):
-        thresholds = {**result.spec.thresholds, **thresholds_from(args)}
-        best = recommend_mesh([r.flat() for r in result.rows], thresholds)
-        print(
-            "no row meets the thresholds"
-            if best is None
-            else f"fewest faces within the thresholds: {row_words(best)}"
-        )
+        print(words if best is None else f"fewest faces within the thresholds: {words}")

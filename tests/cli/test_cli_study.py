@@ -161,6 +161,10 @@ def test_a_study_from_flags_alone_sweeps_the_default_scene_of_shade():
         (["study", "--resume", "{tmp}", "--sbc", "1"], "no study.json", 1),
         (["study", "--resume", "{tmp}"], "no study.json", 1),
         (["study", "{tmp}/missing.toml", "--out", "{tmp}/o"], "missing.toml: study file not", 1),
+        # an empty list was silently the default ("" is falsy), not an error
+        (["study", "--out", "{tmp}/o", "--level", ""], "--level: give at least one value", 2),
+        (["study", "--out", "{tmp}/o", "--shading", " "], "--shading: give at least one", 2),
+        (["study", "--mesh", "{spec}", "--out", "{tmp}/o", "--simplify", ""], "give at least", 2),
     ],
 )
 def test_user_errors_are_one_line_with_status_2_for_usage_1_at_run_time(
@@ -314,3 +318,14 @@ def test_refined_silhouettes_and_simplified_meshes_are_swept_end_to_end(tmp_path
     assert "Refining rounds the outline" in report
     assert f"80 -> {refined['n_faces']} faces, silhouette {plain[sil]:.2f} -> " in report
     assert "simplified to 50 % of its faces" in report
+
+
+def test_recommend_says_so_when_no_row_succeeded(tmp_path, capsys):
+    """Every row failed (here: past its time limit): --recommend printed the rule and no
+    answer at all."""
+    argv = ["study", "--level", "0", "--size", "16", "--repeats", "1", "--no-images",
+            "--timeout", "1e-9", "--out", str(tmp_path / "s"), "--recommend"]  # fmt: skip
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "rows: 0 ok, 1 failed" in out
+    assert "No successful rows to recommend from." in out

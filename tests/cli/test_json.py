@@ -76,3 +76,18 @@ def test_study(tmp_path, capsys):
     assert Path(report["table"]).is_file() and Path(report["report"]).is_file()
     assert report["recommendation"] and "best" in report["recommendation"][0]
     assert "a tie goes to the configuration with fewer faces" in report["rule"]
+
+
+def test_mesh_study(tmp_path, capsys):
+    """``study --mesh`` took --json and printed its text lines anyway."""
+    pytest.importorskip("fast_simplification")
+    ball = tmp_path / "b.ply"
+    meshlight.save_mesh(meshlight.sphere("icosahedron", level=2), ball)
+    argv = ["study", "--mesh", str(ball), "--size", "32", "--simplify", "0.5", "--no-images",
+            "--refine-silhouette", "none", "--methods", "fast", "--repeats", "1", "--out",
+            str(tmp_path / "m"), "--recommend", "--rms", "1000", "--sbc", "100"]  # fmt: skip
+    report = run_json(argv, capsys)
+    assert (report["rows"], report["ok"], report["failed"], report["failures"]) == (2, 2, 0, [])
+    assert Path(report["table"]).is_file() and Path(report["report"]).is_file()
+    assert report["recommendation"]["n_faces"] == 160 and report["recommendation"]["method"]
+    assert report["recommendation_words"] == "fast at 50 % of the faces (160 faces)"
