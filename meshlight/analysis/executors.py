@@ -79,11 +79,20 @@ def _watch_parent(parent: int) -> None:
             os._exit(3)
 
 
+def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
+    """A worker's warnings as the command line shows its own: ``warning: <message>``, one
+    line on stderr (not Python's file path, line number and source line)."""
+    print(f"warning: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
+
+
 def worker_main(fd: int, fn_name: str, parent: int, *preload: str) -> None:
     """A worker process's loop (started by LocalExecutor): import ``fn_name`` and the
     functions named in ``preload``, say so (``"ready"``), then receive ``(key, task)`` on
-    the connection ``fd`` and send back ``(key, ("ok", result) | ("error", message))``."""
+    the connection ``fd`` and send back ``(key, ("ok", result) | ("error", message))``.
+    What a row prints goes to stderr: the driver's stdout is the command's data."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+    warnings.showwarning = _warning_line
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     conn = Connection(fd)
     fn = resolve(fn_name)

@@ -119,3 +119,16 @@ def test_a_worker_takes_its_own_affinity_first_then_a_free_one_then_any():
     assert not pending
     plain = deque([("x", 1.0), ("y", 2.0)])  # tasks without an affinity: in order
     assert [_take(plain, None, set())[0] for _ in range(2)] == ["x", "y"]
+
+
+def test_a_workers_warnings_are_one_line_on_stderr_and_its_prints_never_reach_stdout(capfd):
+    """A row's warning was printed in Python's default form (the worker's file path, line
+    number and source line: three lines); a row that printed wrote into the driver's
+    stdout, which is the command's data (``--json``)."""
+    ex = LocalExecutor(1)
+    got = dict(ex.run("warnings:warn", [("w", "two\nlines")], timeout_s=30))
+    assert got == {"w": None}
+    assert dict(ex.run("builtins:print", [("p", "chatter")], timeout_s=30)) == {"p": None}
+    out, err = capfd.readouterr()
+    assert out == ""
+    assert err.splitlines() == ["warning: two lines", "chatter"]
