@@ -113,7 +113,8 @@ def _errors_chart(ok, thresholds):
         ax.grid(True, which="both", alpha=0.3)
         if ax.has_data():
             log_axes(ax)
-    panels[0].legend(fontsize=7)
+    if panels[0].get_legend_handles_labels()[0]:  # (every error 0: nothing on log axes)
+        panels[0].legend(fontsize=7)
     fig.suptitle("Errors against the original rendered Phong and supersampled (grey: threshold)")
     fig.tight_layout()
     return fig

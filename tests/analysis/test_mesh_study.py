@@ -104,3 +104,20 @@ def test_cli_mesh_study_runs_resumes_and_refuses_tessellation_flags(scan, tmp_pa
     assert main(["study", "--mesh", str(scan), "--methods", "", "--out", str(tmp_path / "y")]) == 2
     assert "--methods: name at least one of fast, meshlab, igl" in capsys.readouterr().err
     assert not (tmp_path / "y").exists()
+
+
+def test_the_errors_chart_of_rows_without_any_error_draws_no_empty_legend():
+    """A mesh every simplification leaves as it is (one triangle) has no error above 0 to
+    plot: matplotlib's 'No artists with labels found to put in legend' reached stderr."""
+    import warnings
+
+    pytest.importorskip("matplotlib")
+    from meshlight.analysis.mesh_report import _errors_chart
+    from meshlight.analysis.rows import DEFAULT_THRESHOLDS, THRESHOLDS
+
+    zero = {METRICS[t.metric]: 0.0 for t in THRESHOLDS}
+    rows = [{"method": m, "refine_silhouette": None, "n_faces": 1, **zero} for m in (None, "fast")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fig = _errors_chart(rows, DEFAULT_THRESHOLDS)
+    assert fig is not None and fig.axes[0].get_legend() is None
