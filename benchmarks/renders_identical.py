@@ -2,6 +2,9 @@
 Mesa conformance suite (``tests/renderer/test_against_mesa.py``) and shadow-mapped scenes
 (``render.shadows = "map"``: every light kind, filtering, biases, map sizes, supersampling),
 rendered with ``meshlight.render`` and saved, or compared with what an earlier checkout saved.
+Each scene is also rendered ``FRAMES`` times from one built world, whose prepared meshes reach
+what only later frames of a mesh use (``renderer/clusters.py``: from the 3rd frame), and
+every such frame must be the first one's bits.
 
     python benchmarks/renders_identical.py save DIR      # before the change
     python benchmarks/renders_identical.py compare DIR   # after it: counts identical scenes
@@ -103,12 +106,21 @@ def main(argv: list[str]) -> int:
         print(__doc__, file=sys.stderr)
         return 2
     from meshlight import render
+    from meshlight.assembly import build_world
 
     mode, folder = argv[0], Path(argv[1])
     folder.mkdir(parents=True, exist_ok=True)
-    same, differ, new = 0, [], []
+    same, differ, new, unsteady = 0, [], [], []
     for name, scene in scenes():
         image = render(scene)
+        world = build_world(scene)
+        for k in range(1, FRAMES + 1):
+            again = render(scene, world)
+            if not (
+                np.array_equal(again.rgb, image.rgb) and np.array_equal(again.mask, image.mask)
+            ):
+                unsteady.append(f"{name}: frame {k} of one world differs from a fresh render")
+                break
         path = folder / f"{name}.npz"
         if mode == "save":
             np.savez(path, rgb=image.rgb, mask=image.mask)
@@ -122,15 +134,22 @@ def main(argv: list[str]) -> int:
         else:
             d = float(np.abs(before["rgb"] - image.rgb).max())
             differ.append(f"{name}: max |rgb change| {d:.3g} ({d * 255:.3g}/255)")
+    for line in unsteady:
+        print("  " + line)
     if mode == "save":
         print(f"saved {len(list(folder.glob('*.npz')))} scenes to {folder}")
-        return 0
+        return 1 if unsteady else 0
     print(f"{same} scenes bit-identical, {len(differ)} differ")
     if new:
         print(f"{len(new)} scenes new since the baseline (not compared): {', '.join(new)}")
     for line in differ:
         print("  " + line)
-    return 1 if differ else 0
+    print(f"every scene's {FRAMES} frames of one world: {len(unsteady)} differ from the first")
+    return 1 if differ or unsteady else 0
+
+
+FRAMES = 4
+"""Frames of each scene rendered from one world (the clusters start at a mesh's 3rd)."""
 
 
 if __name__ == "__main__":
