@@ -328,11 +328,17 @@ def save_mesh(mesh: Mesh, path) -> Path:
     """Write ``mesh`` to ``path`` in the format of its extension, atomically.
 
     Normals are written where the format can hold them (OBJ, PLY, GLB; see the module
-    docstring). mesh: a Mesh or ``trimesh.Trimesh``. Returns the path.
+    docstring). mesh: a Mesh or ``trimesh.Trimesh``, with at least one face (``load_mesh``
+    refuses a file without triangles). Returns the path.
     """
     mesh = as_mesh(mesh)
     path = Path(path)
     ext = mesh_format(path)
+    if mesh.n_faces == 0:
+        raise MeshlightError(
+            f"{path}: the mesh {mesh.name!r} has no faces; a mesh file needs at least one "
+            "triangle (load_mesh refuses one without)"
+        )
     check_parent(path)
     if ext == "obj":
         return atomic_write_text(path, _obj_text(mesh))

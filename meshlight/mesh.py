@@ -29,7 +29,17 @@ import numpy as np
 from .errors import MeshlightError
 from .shapes import Ellipsoid, Sphere, Torus
 
-__all__ = ["Ellipsoid", "Mesh", "Sphere", "Torus", "as_array", "as_mesh", "frozen", "is_mesh"]
+__all__ = [
+    "Ellipsoid",
+    "Mesh",
+    "Sphere",
+    "Torus",
+    "as_array",
+    "as_mesh",
+    "frozen",
+    "is_mesh",
+    "unsigned_max",
+]
 
 
 def frozen(a: np.ndarray) -> bool:
@@ -52,6 +62,18 @@ def _frozen_array(a: np.ndarray | None) -> np.ndarray | None:
     a = a.copy()
     a.flags.writeable = False
     return a
+
+
+def unsigned_max(indices: np.ndarray) -> int:
+    """The largest of the integer array ``indices`` read as unsigned, in one pass: a negative
+    index is then huge, so ``unsigned_max(a) < n`` says that every index lies in [0, n).
+    -1 for an empty array (within any range)."""
+    if indices.size == 0:
+        return -1
+    return int(indices.view(_UNSIGNED[indices.dtype.itemsize]).max())
+
+
+_UNSIGNED = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}  # by the item's bytes
 
 
 def as_array(value, integer: bool, what: str) -> np.ndarray:
@@ -98,25 +120,15 @@ class Mesh:
             raise MeshlightError(f"{self.name}: vertices must have shape (n, 3), got {V.shape}")
         if F.ndim != 2 or F.shape[1] != 3:
             raise MeshlightError(f"{self.name}: faces must have shape (m, 3), got {F.shape}")
-        if F.size and (F.min() < 0 or F.max() >= len(V)):
-            raise MeshlightError(
-                f"{self.name}: face indices must lie in [0, {len(V) - 1}], "
-                f"found [{F.min()}, {F.max()}]"
-            )
-        if not np.isfinite(V).all():
-            bad = int((~np.isfinite(V)).any(axis=1).sum())
-            raise MeshlightError(
-                f"{self.name}: {bad} vertices have NaN or infinite coordinates; "
-                "repair or drop them before use"
-            )
-        object.__setattr__(self, "vertices", V)
-        object.__setattr__(self, "faces", F)
+        N = None
         if self.normals is not None:
             N = as_array(self.normals, False, f"{self.name}: normals")
             if N.ndim != 2 or N.shape[1] != 3:
                 raise MeshlightError(f"{self.name}: normals must have shape (k, 3), got {N.shape}")
-            if not np.isfinite(N).all():
-                raise MeshlightError(f"{self.name}: normals contain NaN or infinite values")
+        _check_values(self.name, V, F, N)
+        object.__setattr__(self, "vertices", V)
+        object.__setattr__(self, "faces", F)
+        if N is not None:
             object.__setattr__(self, "normals", N)
             if self.normal_faces is None:
                 if len(N) != len(V):
@@ -125,7 +137,7 @@ class Mesh:
                     )
             else:
                 NF = as_array(self.normal_faces, True, f"{self.name}: normal_faces")
-                if NF.shape != F.shape or (NF.size and (NF.min() < 0 or NF.max() >= len(N))):
+                if NF.shape != F.shape or unsigned_max(NF) >= len(N):
                     raise MeshlightError(
                         f"{self.name}: normal_faces must be (m, 3) indices into the normals"
                     )
@@ -156,15 +168,8 @@ class Mesh:
         if known is not None and all(a is b for a, b in zip(arrays, known, strict=True)):
             if all(a is None or frozen(a) for a in arrays):
                 return
-        for what, a in (("vertex positions", self.vertices), ("normals", self.normals)):
-            if a is not None and not np.isfinite(a).all():
-                raise MeshlightError(f"{self.name}: {what} contain NaN or infinite values")
-        # (one pass: negative indices are huge as unsigned)
         F = np.asarray(self.faces, dtype=np.int64)
-        if F.size and F.view(np.uint64).max() >= len(self.vertices):
-            raise MeshlightError(
-                f"{self.name}: face indices must lie in [0, {len(self.vertices) - 1}]"
-            )
+        _check_values(self.name, self.vertices, F, self.normals)
         self._remember_checked()
 
     def frozen(self) -> Mesh:
@@ -261,6 +266,24 @@ class Mesh:
 
     def __repr__(self) -> str:
         return f"Mesh({self.name!r}, V={self.n_vertices}, F={self.n_faces})"
+
+
+def _check_values(name: str, V: np.ndarray, F: np.ndarray, N: np.ndarray | None) -> None:
+    """A MeshlightError naming the mesh ``name`` unless the faces F (m, 3) int64 index the
+    vertices V (n, 3) and V and the normals N (k, 3) (or None) are finite: what
+    construction checks, and ``Mesh.check`` again."""
+    if unsigned_max(F) >= len(V):
+        raise MeshlightError(
+            f"{name}: face indices must lie in [0, {len(V) - 1}], found [{F.min()}, {F.max()}]"
+        )
+    if not np.isfinite(V).all():
+        bad = int((~np.isfinite(V)).any(axis=1).sum())
+        raise MeshlightError(
+            f"{name}: {bad} vertices have NaN or infinite coordinates; "
+            "repair or drop them before use"
+        )
+    if N is not None and not np.isfinite(N).all():
+        raise MeshlightError(f"{name}: normals contain NaN or infinite values")
 
 
 def _is_trimesh(obj, kind: str) -> bool:

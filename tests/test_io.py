@@ -1,6 +1,7 @@
 """Mesh files in and out (round trips per format, normals, errors) and atomic writes."""
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -150,6 +151,20 @@ def test_save_errors(tmp_path):
         save_mesh(m, tmp_path / "m.vtk")
     with pytest.raises(MeshlightError, match="does not exist"):
         save_mesh(m, tmp_path / "no" / "such" / "m.obj")
+
+
+@pytest.mark.parametrize("ext", sorted(FORMATS))
+@pytest.mark.parametrize("n_vertices", [0, 3])
+def test_a_mesh_without_faces_is_refused_by_save_as_by_load(tmp_path, ext, n_vertices):
+    """(save_mesh wrote it, and load_mesh refused the file: "contains no triangles".)"""
+    empty = Mesh(np.eye(3)[:n_vertices], np.empty((0, 3), dtype=np.int64), name="none")
+    target = tmp_path / f"m.{ext}"
+    target.write_bytes(b"old")
+    words = rf"^{re.escape(str(target))}: the mesh 'none' has no faces; a mesh file needs"
+    with pytest.raises(MeshlightError, match=words):
+        save_mesh(empty, target)
+    assert os.listdir(tmp_path) == [f"m.{ext}"] and target.read_bytes() == b"old"
+    assert load_mesh(save_mesh(Mesh(np.eye(3), [[0, 1, 2]]), target)).n_faces == 1  # one face
 
 
 def test_failed_save_leaves_nothing_and_keeps_the_old_file(tmp_path, monkeypatch):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from meshlight.errors import MeshlightError
-from meshlight.mesh import Mesh, Sphere
+from meshlight.mesh import Mesh, Sphere, unsigned_max
 from meshlight.mesh import frozen as is_frozen
 
 V = np.eye(3)
@@ -115,7 +115,7 @@ def test_a_frozen_mesh_is_read_only_and_checked_once():
     frozen.check()
     # but an array made writeable (and changed), or another one put in its place, is
     frozen.vertices.flags.writeable = True
-    with pytest.raises(MeshlightError, match="mesh: vertex positions contain NaN"):
+    with pytest.raises(MeshlightError, match="mesh: 1 vertices have NaN or infinite"):
         frozen.check()
     other = _square().frozen()
     object.__setattr__(other, "faces", np.array([[0, 1, 2], [2, 1, 4]]))
@@ -133,6 +133,39 @@ def test_a_writeable_mesh_is_checked_every_time():
     mesh.faces[0, 0] = -1
     with pytest.raises(MeshlightError, match="face indices"):
         mesh.check()
+
+
+@pytest.mark.parametrize(
+    "field, row, column, value",
+    [
+        ("vertices", 1, 0, np.nan),
+        ("vertices", 3, 2, -np.inf),
+        ("normals", 2, 1, np.inf),
+        ("faces", 1, 2, -1),
+        ("faces", 0, 0, 4),
+    ],
+)
+def test_check_refuses_what_construction_refuses_in_the_same_words(field, row, column, value):
+    """(check had its own copies of the checks, in other words: "vertex positions contain
+    NaN", "face indices must lie in [0, 3]" without what was found.)"""
+    arrays = {k: getattr(_square(), k).copy() for k in ("vertices", "faces", "normals")}
+    arrays[field][row, column] = value
+    with pytest.raises(MeshlightError) as built:
+        Mesh(**arrays)
+    mesh = _square()
+    getattr(mesh, field)[row, column] = value
+    with pytest.raises(MeshlightError) as checked:
+        mesh.check()
+    assert str(checked.value) == str(built.value)
+    assert str(built.value).startswith("mesh: ") and "\n" not in str(built.value)
+
+
+def test_unsigned_max_takes_negative_indices_as_huge():
+    assert unsigned_max(np.array([[0, 5], [2, 1]])) == 5
+    assert unsigned_max(np.array([3, -1])) == 2**64 - 1
+    assert unsigned_max(np.array([3, -2], dtype=np.int32)) == 2**32 - 2
+    assert unsigned_max(np.arange(6)[::2]) == 4  # (a strided view)
+    assert unsigned_max(np.empty((0, 3), dtype=np.int64)) == -1  # within every range
 
 
 def test_frozen_needs_every_base_read_only():
@@ -173,7 +206,7 @@ def test_arrays_over_a_memory_map_are_never_taken_as_frozen(tmp_path):
     mesh.check()
     theirs[0, 0] = np.nan
     theirs.flush()
-    with pytest.raises(MeshlightError, match="vertex positions contain NaN"):
+    with pytest.raises(MeshlightError, match="1 vertices have NaN or infinite"):
         mesh.check()
     prepared.check()  # (its own copy, made before)
     assert np.isfinite(prepared.vertices).all()

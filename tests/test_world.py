@@ -119,6 +119,9 @@ def test_palettes_are_the_same_tuples_for_the_same_materials():
     other = w.palettes(blue, back_material=red)
     assert other == ((red, blue), (red, red)) and other is not first
     assert w.palettes(Material()) == first  # equal, not the same: made again
+    # (kept by identity for more than the last call: a world rendered in turn with two
+    # materials kept making its palettes anew)
+    assert w.palettes(scene_material) is first and w.palettes(blue, back_material=red) is other
 
 
 def test_merged_rows_are_read_only():

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import MeshlightError
+from ..mesh import unsigned_max
 from ..scene import Material
 
 TERMS = ("ambient", "diffuse", "specular", "emission")
@@ -161,8 +162,7 @@ class MaterialRuns:
                 f"MaterialRuns: {len(counts)} runs of {int(counts.sum())} points in "
                 f"{len(rows)} rows of materials do not cover the {k} points"
             )
-        # (one pass: negative rows are huge as unsigned)
-        if len(rows) and rows.view(np.uintp).max() >= d:
+        if unsigned_max(rows) >= d:
             raise MeshlightError(f"MaterialRuns: run rows must lie in [0, {d - 1}]")
         surfaces = _SURFACES.get(self.materials)
         if surfaces is None:

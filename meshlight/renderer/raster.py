@@ -50,7 +50,7 @@ from itertools import accumulate
 import numpy as np
 
 from ..errors import MeshlightError
-from ..mesh import frozen
+from ..mesh import frozen, unsigned_max
 from .clip import FRUSTUM, NEEDS_CLIP, clip_triangles, cutting_planes, guard_band, outcodes
 from .context import Renderer, default_renderer
 from .fragments import RUN_SHARE, Fragments
@@ -438,8 +438,7 @@ def _scanned(
         )
     if clip.ndim != 2 or clip.shape[1] != 4:
         raise MeshlightError(f"clip coordinates must have shape (n, 4), got {clip.shape}")
-    # (one pass: negative indices are huge as unsigned)
-    if not faces_checked and faces.size and faces.view(np.uint64).max() >= len(clip):
+    if not faces_checked and unsigned_max(faces) >= len(clip):
         raise MeshlightError(f"face indices must lie in [0, {len(clip) - 1}]")
 
     cs = _corners(clip, faces, W, H, rd.empty, inside)

@@ -25,6 +25,7 @@ from ..errors import MeshlightError
 from ..mesh import Mesh, as_mesh, is_mesh
 from ..scene import Material
 from ..transforms import singular
+from .materials import IdentityMemo
 from .raycast import RayScene
 
 IDENTITY = np.eye(4)
@@ -153,7 +154,7 @@ class World:
     """The objects of a scene, in drawing order (``World.of(mesh)``: one object)."""
 
     objects: tuple[WorldObject, ...]
-    _palettes: list = field(default_factory=lambda: [None], init=False, repr=False)
+    _palettes: IdentityMemo = field(default_factory=IdentityMemo, init=False, repr=False)
 
     def __post_init__(self) -> None:
         objects = tuple(self.objects)
@@ -175,16 +176,15 @@ class World:
         self, material: Material, back_material: Material | None = None
     ) -> tuple[tuple[Material, ...], tuple[Material, ...]]:
         """(front, back) materials, one row per object (rows of ``merged.face_object``):
-        ``material_palettes`` of the objects' own materials. The same tuples again for the
-        last call's ``material`` and ``back_material`` (the very objects): a world rendered
-        frame after frame hands the shaders the same palettes, which their caches find by
-        identity."""
-        last = self._palettes[0]  # ((material, back_material), palettes) or None
-        if last is not None and last[0][0] is material and last[0][1] is back_material:
-            return last[1]
-        own = [(o.material, o.back_material) for o in self.objects]
-        palettes = material_palettes(own, material, back_material)
-        self._palettes[0] = ((material, back_material), palettes)
+        ``material_palettes`` of the objects' own materials. The same tuples again for a
+        ``material`` and ``back_material`` given before (the very objects, kept by an
+        ``IdentityMemo``): a world rendered frame after frame hands the shaders the same
+        palettes, which their caches find by identity."""
+        palettes = self._palettes.get(material, back_material)
+        if palettes is None:
+            own = [(o.material, o.back_material) for o in self.objects]
+            palettes = material_palettes(own, material, back_material)
+            self._palettes.put(material, back_material, palettes)
         return palettes
 
     @property

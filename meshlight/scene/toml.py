@@ -1,9 +1,9 @@
 """The file form of a table: reading a TOML file, tables as plain data, and writing TOML.
 
 ``read_toml`` turns every way reading can fail into a one-line ``MeshlightError`` naming the
-file. ``plain`` turns tables (dataclasses) into dicts of lists, floats and strings, and
-``to_toml`` writes such a dict: a minimal emitter, since ``tomllib`` only reads, for
-scalars, lists of scalars, tables and arrays of tables.
+file (``files.read_text``'s, and invalid TOML). ``plain`` turns tables (dataclasses) into
+dicts of lists, floats and strings, and ``to_toml`` writes such a dict: a minimal emitter,
+since ``tomllib`` only reads, for scalars, lists of scalars, tables and arrays of tables.
 """
 
 from __future__ import annotations
@@ -17,25 +17,17 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import MeshlightError
+from ..files import read_text
 
 
 def read_toml(path: str | os.PathLike, what: str = "scene file") -> dict[str, Any]:
-    """The TOML file at ``path`` as a dict; ``what`` names it in messages."""
-    p = Path(path)
+    """The TOML file at ``path`` as a dict; ``what`` names it in messages (read through
+    ``files.read_text``: its errors for a missing, unreadable or non-UTF-8 file)."""
+    text = read_text(path, what)
     try:
-        with open(p, "rb") as fh:
-            # (a leading byte-order mark dropped, as editors on Windows write one)
-            return tomllib.loads(fh.read().decode("utf-8-sig"))
-    except FileNotFoundError:
-        raise MeshlightError(f"{p}: {what} not found") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise MeshlightError(f"{p}: not valid TOML: {e}") from None
-    except UnicodeDecodeError as e:
-        raise MeshlightError(
-            f"{p}: not UTF-8 text (byte {e.start} cannot be decoded); TOML files are UTF-8"
-        ) from None
-    except OSError as e:
-        raise MeshlightError(f"{p}: cannot read the {what}: {e.strerror}") from None
+        raise MeshlightError(f"{Path(path)}: not valid TOML: {e}") from None
 
 
 def plain(obj: Any, defaults: bool = True) -> Any:

@@ -23,8 +23,12 @@ def test_from_toml_names_the_file_in_errors(tmp_path):
     p.write_text("[image\nwidth = 3\n")
     with pytest.raises(MeshlightError, match=r"bad\.toml: not valid TOML"):
         Scene.from_toml(p)
-    with pytest.raises(MeshlightError, match=r"missing\.toml: scene file not found"):
+    # (files.read_text's words, as for every file meshlight reads)
+    with pytest.raises(MeshlightError, match=r"missing\.toml: no such scene file$"):
         Scene.from_toml(tmp_path / "missing.toml")
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(MeshlightError, match=r"folder\.toml: is a folder, not a scene file$"):
+        Scene.from_toml(tmp_path / "folder.toml")
 
 
 def test_a_scene_file_with_a_byte_order_mark_reads_as_without(tmp_path):
@@ -128,5 +132,6 @@ def test_a_file_that_is_not_utf8_is_a_one_line_error(tmp_path):
     p = tmp_path / "latin1.toml"
     # "[material]\n# Glanz f" is 20 bytes; the 21st, latin-1 "ü", is no UTF-8
     p.write_bytes("[material]\n# Glanz f\xfcr die Kugel\nshininess = 8.0\n".encode("latin-1"))
-    with pytest.raises(MeshlightError, match=r"latin1\.toml: not UTF-8 text \(byte 20 "):
+    words = r"latin1\.toml: the scene file is not UTF-8 text \(byte 20 is 0xfc\); save it as UTF-8$"
+    with pytest.raises(MeshlightError, match=words):
         Scene.from_toml(p)

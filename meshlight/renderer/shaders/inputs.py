@@ -33,7 +33,7 @@ import numpy as np
 
 from ...camera import transform_rows
 from ...errors import MeshlightError
-from ...mesh import frozen
+from ...mesh import frozen, unsigned_max
 from ...scene import ColorMaterial, LightModel, Material, RenderSpec
 from ..fragments import Fragments
 from ..interpolate import at_pixels
@@ -462,11 +462,11 @@ _PALETTES = IdentityMemo()  # (front, back) palettes -> their ``_palette``
 
 
 def _top_row(rows: np.ndarray) -> int:
-    """The largest of ``rows`` (k,) int64 as unsigned (negative rows are huge: one pass),
-    kept for ``frozen`` rows (a world's face objects: the same array every frame)."""
+    """``unsigned_max`` of ``rows`` (k,) int64 (negative rows are huge), kept for ``frozen``
+    rows (a world's face objects: the same array every frame)."""
     top = _TOP_ROWS.get(rows)
     if top is None or not frozen(rows):
-        top = int(rows.view(np.uint64).max())
+        top = unsigned_max(rows)
         if frozen(rows):
             _TOP_ROWS.put(rows, top)
     return top
