@@ -160,7 +160,11 @@ def test_a_study_from_flags_alone_sweeps_the_default_scene_of_shade():
         (["study", "--resume", "{tmp}", "--level", "1"], "--resume takes the study", 2),
         (["study", "--resume", "{tmp}", "--sbc", "1"], "no study.json", 1),
         (["study", "--resume", "{tmp}"], "no study.json", 1),
-        (["study", "{tmp}/missing.toml", "--out", "{tmp}/o"], "missing.toml: study file not", 1),
+        (
+            ["study", "{tmp}/missing.toml", "--out", "{tmp}/o"],
+            "missing.toml: no such study file",
+            1,
+        ),
         # an empty list was silently the default ("" is falsy), not an error
         (["study", "--out", "{tmp}/o", "--level", ""], "--level: give at least one value", 2),
         (["study", "--out", "{tmp}/o", "--shading", " "], "--shading: give at least one", 2),
