@@ -98,7 +98,7 @@ def test_nan_in_positions_or_normals_is_an_error():
         render(small(), sneak(square(-1, 1), normals=bad_n))
     bad_v = square(-1, 1).vertices.copy()
     bad_v[0, 0] = np.inf
-    with pytest.raises(MeshlightError, match="positions contain NaN"):
+    with pytest.raises(MeshlightError, match="1 vertices have NaN or infinite coordinates"):
         render(small(), sneak(square(-1, 1), vertices=bad_v))
     # a mesh without normals is given the scene's (mesh.normals weighting)
     bare = Mesh(square(-1, 1).vertices, square(-1, 1).faces)
