@@ -138,9 +138,10 @@ def test_documented_defaults_are_the_defaults(name, row):
 
 
 def _number(text: str) -> float | None:
-    """A number written as digits, ^ and + - (``2^31 - 1``); None for anything else."""
+    """A number written as digits, ^ and + - (``2^31 - 1``) or e (``1e15``); None for
+    anything else."""
     text = text.replace("^", "**").replace(" ", "")
-    if not re.fullmatch(r"[-+*\d.]+", text):
+    if not re.fullmatch(r"[-+*\d.e]+", text):
         return None
     return float(eval(text))  # digits, + - * and . only (checked above)
 

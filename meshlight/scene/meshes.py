@@ -46,7 +46,7 @@ class SphereSpec:
         frequency = c.integer("frequency", 1, 4096, optional=True)
         c.integer("stacks", 2, 4096)
         c.integer("slices", 3, 8192)
-        c.number("radius", 0.0, None, lo_open=True)
+        c.number("radius", 0.0, MAX_SIZE, lo_open=True)
         if base == "uv":
             for name, v in (("level", level), ("frequency", frequency)):
                 if v is not None:
@@ -99,8 +99,8 @@ class SurfaceSpec:
             if self.axes is None:
                 raise c.fail("axes", "an ellipsoid needs its semi-axes, axes = [a, b, c]")
             axes = c.vector("axes", (3,))
-            if min(axes) <= 0.0:
-                raise c.fail("axes", f"semi-axes must be > 0, got {list(axes)}")
+            if min(axes) <= 0.0 or max(axes) > MAX_SIZE:
+                raise c.fail("axes", f"semi-axes must lie in (0, {MAX_SIZE:g}], got {list(axes)}")
             if self.base is None:
                 c.set("base", "icosahedron")
             base = c.choice("base", SPHERE_BASES)
@@ -120,7 +120,7 @@ class SurfaceSpec:
         for name, default in (("major", 1.0), ("minor", 0.25)):
             if c.get(name) is None:
                 c.set(name, default)
-            c.number(name, 0.0, None, lo_open=True)
+            c.number(name, 0.0, MAX_SIZE, lo_open=True)
         if self.minor >= self.major and not self.allow_self_intersection:
             raise c.fail(
                 "minor",
@@ -204,8 +204,9 @@ class BoxSpec:
 
 
 MAX_SIZE = 1e15
-"""The largest side of a plane or a box (scene coordinates stay within float32's range
-squared, as the camera's and the lights' do)."""
+"""The largest side of a plane or a box, radius of a sphere or semi-axis or radius of a
+surface (scene coordinates stay within float32's range squared, as the camera's and the
+lights' do)."""
 
 FLAT_SOURCES = ("plane", "box")
 """The sources made of flat faces: their "exact" normals are the faces' own (per corner on

@@ -85,7 +85,7 @@ def test_the_surface_flag_reads_as_the_study_file_does(octahedron):
          "ellipsoid:A:B:C (three semi-axes), torus:R:r (major and minor radius), loop:PATH"),
         ({"surface": ["torus:1"]}, "axes.surface: 'torus:1': write torus:R:r"),
         ({"surface": [3]}, "axes.surface: entries are sphere, ellipsoid:A:B:C"),
-        ({"surface": ["ellipsoid:1:0:1"]}, "axes.surface.axes: semi-axes must be > 0"),
+        ({"surface": ["ellipsoid:1:0:1"]}, "axes.surface.axes: semi-axes must lie in (0, 1e+15]"),
         ({"surface": ["torus:1:1.5"], "base": ["uv"]},
          "axes.surface.minor: minor 1.5 >= major 1 makes a self-intersecting torus"),
         ({"surface": ["loop:nothing.obj"]}, "axes.surface: loop:nothing.obj:"),

@@ -30,9 +30,15 @@ def test_surface_tables_validate_fill_defaults_and_round_trip(tmp_path):
 @pytest.mark.parametrize(
     ("table", "message"),
     [
-        ({"kind": "ellipsoid", "axes": [1, 0, 1]}, r"axes: semi-axes must be > 0"),
-        ({"kind": "ellipsoid", "axes": [1, -2, 1]}, r"axes: semi-axes must be > 0"),
+        ({"kind": "ellipsoid", "axes": [1, 0, 1]}, r"axes: semi-axes must lie in \(0, "),
+        ({"kind": "ellipsoid", "axes": [1, -2, 1]}, r"axes: semi-axes must lie in \(0, "),
         ({"kind": "ellipsoid"}, r"axes: an ellipsoid needs its semi-axes"),
+        (
+            {"kind": "ellipsoid", "axes": [1e308, 1, 1]},
+            r"axes: semi-axes must lie in \(0, 1e\+15\]",
+        ),
+        ({"kind": "torus", "major": 1e308}, r"major: must lie in \(0, 1e\+15\]"),
+        ({"kind": "torus", "minor": 0}, r"minor: must lie in \(0, 1e\+15\]"),
         ({"kind": "torus", "major": 1.0, "minor": 1.0}, r"minor: .*self-intersecting.*allow_s"),
         ({"kind": "torus", "axes": [1, 1, 1]}, r"axes: not used with kind = \"torus\""),
         ({"kind": "ellipsoid", "axes": [1, 1, 1], "major": 2.0}, r"major: not used"),

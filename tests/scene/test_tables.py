@@ -137,7 +137,9 @@ BAD = [
     ({"mesh": {"sphere": {"frequency": 0}}}, "mesh.sphere.frequency", "[1, 4096]"),
     ({"mesh": {"sphere": {"base": "uv", "level": 2}}}, "mesh.sphere.level", "uv"),
     ({"mesh": {"sphere": {"base": "uv", "stacks": 1}}}, "mesh.sphere.stacks", "[2, 4096]"),
-    ({"mesh": {"sphere": {"radius": 0}}}, "mesh.sphere.radius", "(0, inf)"),
+    ({"mesh": {"sphere": {"radius": 0}}}, "mesh.sphere.radius", "(0, 1e+15]"),
+    # (1e308 overflowed to inf in the build: 'vertex positions contain NaN', no key named)
+    ({"mesh": {"sphere": {"radius": 1e308}}}, "mesh.sphere.radius", "(0, 1e+15]"),
     ({"mesh": {"sphere": {}, "path": "a.ply"}}, "mesh.path", "not both"),
     ({"mesh": {"path": 3}}, "mesh.path", "file name"),
     ({"mesh": {"normals": "smooth"}}, "mesh.normals", '"angle"'),
