@@ -24,6 +24,7 @@ import textwrap
 from pathlib import Path
 from typing import Any
 
+from ..files import make_folder
 from ..vocabulary import SHADINGS
 from .convergence import series_order, theoretical_silhouette_px
 from .figures import Chart, draw_charts, plain_log_ticks
@@ -74,7 +75,7 @@ def _surface_charts(rows, charts_dir: Path, images_dir: Path, prefix: str) -> li
     rows = primary_rows(rows)
     if not rows:
         return []
-    charts_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(charts_dir)
     conditions = ", ".join(f"{k} {rows[0].get(k)}" for k in condition_keys(rows))
 
     def chart(draw):

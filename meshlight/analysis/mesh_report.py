@@ -16,7 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..files import atomic_write_bytes
+from ..files import atomic_write_bytes, make_folder
 from ..vocabulary import SIMPLIFY_METHODS
 from .figures import figure, log_axes, save_png
 from .recommend import meets
@@ -69,7 +69,7 @@ def make_charts(rows, charts_dir: Path, images_dir: Path, thresholds) -> dict[st
     ok = ok_rows(rows)
     if not ok:
         return {}
-    charts_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(charts_dir)
     out = {}
     fig = _errors_chart(ok, thresholds)
     if fig is not None:

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MeshlightError, MeshlightWarning
-from ..files import atomic_write_bytes
+from ..files import atomic_write_bytes, make_folder
 from . import behind
 from .executors import RowFailure, make_executor, resolve
 from .rows import RowRecord
@@ -294,7 +294,7 @@ def _open_folder(kind: StudyType, spec, out: Path, resume: bool):
 
 def _start_folder(kind: StudyType, spec, out: Path) -> None:
     """A new study's folder: rows/ and study.json (the record ``--resume`` reads)."""
-    (out / "rows").mkdir(parents=True, exist_ok=True)
+    make_folder(out / "rows")
     stored = {"study": kind.name, **spec.to_dict()}
     atomic_write_bytes(out / "study.json", json.dumps(stored, indent=2).encode())
 
@@ -370,11 +370,11 @@ def png_bytes(pixels: np.ndarray) -> bytes:
 def write_row(out: Path, record: RowRecord) -> None:
     """Write one row record (and its images, as PNG) atomically into the study folder."""
     if record.images:
-        (out / "images").mkdir(exist_ok=True)
+        make_folder(out / "images")
         for name, pixels in record.images.items():
             suffix = "" if name == "image" else f"-{name}"
             atomic_write_bytes(out / "images" / f"{record.id}{suffix}.png", png_bytes(pixels))
-    (out / "rows").mkdir(exist_ok=True)
+    make_folder(out / "rows")
     atomic_write_bytes(out / "rows" / f"{record.id}.json", dumps(record.to_dict()).encode())
 
 

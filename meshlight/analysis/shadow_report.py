@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..files import atomic_write_bytes
+from ..files import atomic_write_bytes, make_folder
 from .figures import figure, log_axes, save_png
 from .report import appendix
 from .shadow_rows import BASE, TASK_KEYS, THRESHOLDS
@@ -52,7 +52,7 @@ def make_charts(rows: list[dict[str, Any]], charts_dir: Path) -> dict[str, Path]
     ok = _ok(rows)
     if not ok:
         return {}
-    charts_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(charts_dir)
     fig = figure(11, 4.4)
     panels = (
         (wrong_pct, "wrongly shadowed + wrongly lit (% of pixels)", FLOOR_PCT),

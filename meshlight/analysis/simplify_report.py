@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..files import atomic_write_bytes
+from ..files import atomic_write_bytes, make_folder
 from ..vocabulary import SIMPLIFY_METHODS as METHODS
 from .figures import figure, log_axes, save_png
 from .report import appendix
@@ -53,7 +53,7 @@ def _methods(rows) -> list[str]:
 
 def make_charts(rows: list[dict[str, Any]], charts_dir: Path) -> dict[str, Path]:
     """Draw the charts the rows allow; returns name -> PNG path."""
-    charts_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(charts_dir)
     out = {}
     for name, draw in (
         ("simplify_tradeoff", _tradeoff),

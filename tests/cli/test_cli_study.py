@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -333,3 +334,22 @@ def test_recommend_says_so_when_no_row_succeeded(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "rows: 0 ok, 1 failed" in out
     assert "No successful rows to recommend from." in out
+
+
+def test_a_file_in_place_of_a_study_subfolder_is_named_in_one_line(tmp_path, capsys):
+    """rows/, images/ or charts/ taken by a file: the runner's and the charts' own mkdir
+    gave main's fallback 'x/charts: cannot use it (File exists)'."""
+    out = tmp_path / "s"
+    argv = ["study", "--level", "0", "--size", "16", "--repeats", "1", "--shading", "flat"]
+    assert main([*argv, "--out", str(out)]) == 0
+    for sub in ("charts", "rows"):
+        shutil.rmtree(out / sub)
+        (out / sub).write_text("")
+        capsys.readouterr()
+        assert main(["study", "--resume", str(out)]) == 1
+        err = capsys.readouterr().err
+        words = "a file of that name is in the way; give a folder for the output"
+        assert [x for x in err.splitlines() if not x.startswith("study: ")] == [
+            f"error: {out / sub}: {words}"
+        ]
+        (out / sub).unlink()
