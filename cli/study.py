@@ -144,14 +144,19 @@ def measuring(args) -> dict:
 
 
 def thresholds_from(args) -> dict:
-    """The thresholds given by flags (in the flags' units: SBC in %)."""
+    """The thresholds given by flags (given in the flags' units, SBC in %; returned as the
+    rows' fractions), checked as a study file's ``[thresholds]`` (finite, > 0)."""
     from meshlight.analysis.rows import THRESHOLDS
+    from meshlight.analysis.study_spec import Thresholds
+    from meshlight.scene import build_table
 
-    return {
+    given = {
         t.key: getattr(args, t.key) / t.scale
         for t in THRESHOLDS
         if getattr(args, t.key, None) is not None
     }
+    build_table(Thresholds, given, origin="the command line")
+    return given
 
 
 def build_spec(args):
@@ -358,6 +363,7 @@ def run(args) -> int:
     if bool(args.out) == bool(args.resume):
         raise UsageError("give exactly one of --out DIR (a new study) or --resume DIR")
     out = args.resume or args.out
+    thresholds_from(args)  # (checked before any row runs; --resume only re-recommends)
     if args.shadows:
         return _shadow_study(args, out)
     if args.full:

@@ -105,7 +105,8 @@ class MeshStudySpec:
     source: str = "the mesh study"
 
     def __post_init__(self):
-        from ..scene import check_value
+        from ..scene import build_table, check_value
+        from .study_spec import Thresholds
 
         fail = self.source
         methods = self.methods or installed_methods()
@@ -129,6 +130,7 @@ class MeshStudySpec:
         missing = [k for k in DEFAULT_THRESHOLDS if k not in self.thresholds]
         if missing:
             raise MeshlightError(f"{fail}: thresholds lack {', '.join(missing)}")
+        build_table(Thresholds, self.thresholds, origin=fail)  # finite, > 0, no other key
 
     @classmethod
     def for_mesh(

@@ -57,6 +57,11 @@ def test_bad_mesh_study_input_is_one_line_naming_it(scan, tmp_path):
         _spec(scan, methods=("qem",))
     with pytest.raises(MeshlightError, match="nothing.ply"):
         MeshStudySpec.for_mesh(tmp_path / "nothing.ply")
+    # a NaN threshold was taken: every row then 'met' it
+    with pytest.raises(MeshlightError, match="thresholds.sbc: must be finite, got nan"):
+        _spec(scan, thresholds={"sbc": float("nan"), "silhouette_px": 0.5, "rms": 1.0})
+    with pytest.raises(MeshlightError, match="thresholds.rms: must lie in"):
+        _spec(scan, thresholds={"sbc": 0.005, "silhouette_px": 0.5, "rms": 0})
 
 
 def test_a_mesh_study_recommends_the_fewest_faces_within_the_thresholds(scan, tmp_path):

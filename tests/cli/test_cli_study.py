@@ -160,6 +160,10 @@ def test_a_study_from_flags_alone_sweeps_the_default_scene_of_shade():
         (["study", "{spec}", "--out", "{tmp}/o", "--uv", "16by32"], "--uv '16by32'", 2),
         (["study", "--resume", "{tmp}", "--level", "1"], "--resume takes the study", 2),
         (["study", "--resume", "{tmp}", "--sbc", "1"], "no study.json", 1),
+        # with --resume the threshold flags went unchecked: "none ... meets SBC < nan %"
+        (["study", "--resume", "{tmp}", "--sbc", "nan"], "thresholds.sbc: must be finite", 1),
+        (["study", "--resume", "{tmp}", "--rms", "-1"], "thresholds.rms: must lie in (0,", 1),
+        (["study", "--mesh", "{spec}", "--out", "{tmp}/o", "--rms", "inf"], "thresholds.rms", 1),
         (["study", "--resume", "{tmp}"], "no study.json", 1),
         (
             ["study", "{tmp}/missing.toml", "--out", "{tmp}/o"],
