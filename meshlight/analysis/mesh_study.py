@@ -124,9 +124,9 @@ class MeshStudySpec:
         check_value("image.samples", self.reference_samples, origin=fail, label="reference samples")
         object.__setattr__(self, "ratios", tuple(float(r) for r in self.ratios))
         object.__setattr__(self, "bounds_px", tuple(self.bounds_px))
-        for key, v in (("repeats", self.repeats), ("timeout", self.timeout_s)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-                raise MeshlightError(f"{fail}: {key} must be > 0, got {v!r}")
+        for key, v in (("repeats", self.repeats), ("timeout", self.timeout_s), ("ppd", self.ppd)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < math.inf:
+                raise MeshlightError(f"{fail}: {key} must be a finite number > 0, got {v!r}")
         missing = [k for k in DEFAULT_THRESHOLDS if k not in self.thresholds]
         if missing:
             raise MeshlightError(f"{fail}: thresholds lack {', '.join(missing)}")

@@ -282,7 +282,13 @@ class StudySpec:
 
     @classmethod
     def from_stored(cls, data: dict[str, Any], source: str) -> StudySpec:
-        """Rebuild a spec from ``to_dict`` output (the study folder's study.json)."""
+        """Rebuild a spec from ``to_dict`` output (the study folder's study.json), its
+        top-level values checked as a study file's (an edited record is refused as the
+        file would be)."""
+        if not isinstance(data, dict):
+            raise MeshlightError(f"{source}: not a meshlight study record")
+        top = ("name", "kind", "repeats", "timeout", "images", "thresholds")
+        build_table(StudyFile, {k: data[k] for k in top if k in data}, "", origin=source)
         try:
             return cls(
                 name=data["name"],

@@ -57,6 +57,11 @@ def test_bad_mesh_study_input_is_one_line_naming_it(scan, tmp_path):
         _spec(scan, methods=("qem",))
     with pytest.raises(MeshlightError, match="nothing.ply"):
         MeshStudySpec.for_mesh(tmp_path / "nothing.ply")
+    # a NaN ppd (an edited study.json) failed every row instead
+    with pytest.raises(MeshlightError, match="ppd must be a finite number > 0, got nan"):
+        _spec(scan, ppd=float("nan"))
+    with pytest.raises(MeshlightError, match="timeout must be a finite number > 0, got inf"):
+        _spec(scan, timeout_s=float("inf"))
     # a NaN threshold was taken: every row then 'met' it
     with pytest.raises(MeshlightError, match="thresholds.sbc: must be finite, got nan"):
         _spec(scan, thresholds={"sbc": float("nan"), "silhouette_px": 0.5, "rms": 1.0})

@@ -513,3 +513,21 @@ def test_rows_share_preparations_and_comparisons_and_keep_their_values(tmp_path,
     for t in tasks[:4]:  # one mesh's rows: prepared (twice, timed) for the first only
         run_task(t)
     assert len(calls) == 2
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "words"),
+    [
+        ("repeats", -1, "repeats: must lie in [1, inf), got -1"),  # (rows: UnboundLocalError)
+        ("repeats", 1.5, "repeats: must be an integer"),
+        ("timeout", float("nan"), "timeout: must be finite"),
+        ("images", "no", "images: must be true or false"),
+        ("thresholds", {"sbc": -1.0, "silhouette_px": 0.5, "rms": 1.0}, "thresholds.sbc"),
+    ],
+)
+def test_a_study_json_edited_out_of_range_is_refused_as_its_file_would_be(key, value, words):
+    spec = StudySpec.from_dict({"version": 1, "kind": "synthetic", "axes": {"level": [0]}})
+    data = {**spec.to_dict(), key: value}
+    with pytest.raises(MeshlightError) as err:
+        StudySpec.from_stored(data, "out/study.json")
+    assert str(err.value).startswith("out/study.json: ") and words in str(err.value)
