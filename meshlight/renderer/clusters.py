@@ -38,6 +38,7 @@ not made per vertex.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -234,19 +235,13 @@ def cluster_frame(
     """The ``ClusterFrame`` of the mesh (vertices (n, 3), faces (m, 3)) under the clip
     matrix M (4, 4) in a width x height raster, back faces culled if ``cull``. None: the
     mesh's arrays are not ``frozen``, it has fewer than 2 ``CLUSTER`` faces, or this is
-    among its first ``_FRAMES_BEFORE`` frames (the clusters are made at the next)."""
+    among its first ``_FRAMES_BEFORE`` frames (the clusters are made at the next; until
+    they are, in another thread, None too)."""
     if len(faces) < 2 * CLUSTER or not (frozen(vertices) and frozen(faces)):
         return None
-    seen = _SEEN.get(vertices, faces)
-    if seen is None:
-        _SEEN.put(vertices, faces, [0])
+    cl = _seen_clusters(vertices, faces)
+    if cl is None:
         return None
-    if seen[0] < _FRAMES_BEFORE:
-        seen[0] += 1
-        if seen[0] < _FRAMES_BEFORE:
-            return None
-        seen.append(_clusters(vertices, faces))
-    cl = seen[1]
     inside = _inside(cl, M, width, height)
     if not (cull and cl.useful):
         return ClusterFrame(None, inside)
@@ -259,9 +254,33 @@ def cluster_frame(
     return ClusterFrame(rows[: np.searchsorted(rows, cl.faces)], inside)
 
 
+def _seen_clusters(vertices: np.ndarray, faces: np.ndarray) -> _Clusters | None:
+    """The ``_Clusters`` of a frozen mesh from its frame ``_FRAMES_BEFORE`` + 1 on (its
+    frames counted in ``_SEEN``), or None. The count is taken under ``_COUNTING``, so the
+    one thread whose frame reaches it makes the clusters (outside the lock: a render of
+    another mesh does not wait) and frames in other threads meanwhile get None; once made,
+    they are read without the lock. (Unlocked, two threads at a mesh's third frame could
+    both make them, or one read them before the other had kept them: an IndexError.)"""
+    seen = _SEEN.get(vertices, faces)  # [frames seen] or [frames seen, _Clusters]
+    if seen is not None and len(seen) == 2:
+        return seen[1]
+    with _COUNTING:
+        seen = _SEEN.get(vertices, faces)
+        if seen is None:
+            _SEEN.put(vertices, faces, [0])
+            return None
+        seen[0] += 1
+        if seen[0] != _FRAMES_BEFORE:  # (before it; or after, the clusters being made)
+            return None
+    cl = _clusters(vertices, faces)
+    seen.append(cl)
+    return cl
+
+
 # (size 256: a memo forgets all once full, and with more than 16 meshes rendered in turn
 # each one's frame count and clusters would be forgotten before they were used)
 _SEEN = IdentityMemo(size=256, weak=True)  # frozen (vertices, faces) -> [frames seen, _Clusters]
 # frames of a mesh rendered before its clusters are made (at 1.3 M faces they take ~0.14 s
 # once and save ~5 ms a frame: a mesh rendered once or twice, as a study's, does not pay)
 _FRAMES_BEFORE = 2
+_COUNTING = threading.Lock()  # held while a mesh's frame is counted in ``_SEEN``

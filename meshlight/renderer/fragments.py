@@ -341,13 +341,26 @@ class Fragments:
         return self._column_layout(len(self.pixels))
 
     def _column_layout(self, most: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """``_columns``' tables, or None where they would hold more than 1 / ``_TABLE_SHARE``
-        as many entries as there are covered pixels or more than ``most``."""
-        lo, hi = self._column_ranges()
-        widths = hi - lo + 1
-        E = int(widths.sum())
+        """``_columns``' tables (``_column_tables``), or None where they would hold more than
+        1 / ``_TABLE_SHARE`` as many entries as there are covered pixels or more than
+        ``most``."""
+        E = int(self._column_widths.sum())
         if E * _TABLE_SHARE > len(self.pixels) or E > most:
             return None
+        return self._column_tables
+
+    @cached_property
+    def _column_widths(self) -> np.ndarray:
+        """(T,) int64 how many columns each triangle's ``_column_ranges`` span."""
+        lo, hi = self._column_ranges
+        return hi - lo + 1
+
+    @cached_property
+    def _column_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The tables of ``_columns`` (at, tri, col) over every triangle's
+        ``_column_ranges``, made once for ``_columns`` and ``_run_columns`` alike."""
+        lo, widths = self._column_ranges[0], self._column_widths
+        E = int(widths.sum())
         first = np.cumsum(widths) - widths  # each triangle's first entry
         at = first - lo
         # each entry's triangle: ones where the triangles start, summed (in pooled memory,
@@ -362,6 +375,7 @@ class Fragments:
         )
         return at.astype(np.float64), tri, col
 
+    @cached_property
     def _column_ranges(self) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) (T,) int64: columns 0 <= lo <= hi < width between which each triangle's
         covered pixels lie. Its corners' columns, each where the other two corners' lines

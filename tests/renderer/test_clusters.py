@@ -139,6 +139,43 @@ def test_clusters_are_kept_for_more_meshes_than_a_small_memo_holds():
     assert all(c is not None and 0 < len(c) < len(base.faces) for c in got[2])
 
 
+def test_one_thread_makes_a_meshs_clusters_the_others_get_none_meanwhile(monkeypatch):
+    """A thread at a mesh's third frame makes its clusters; a frame in another thread
+    meanwhile gets no clusters (the frame counts were unlocked: it read the clusters before
+    they were kept, an IndexError, or made them a second time), later frames get them."""
+    import threading
+
+    from meshlight.renderer import clusters
+
+    m = Mesh(*_meshes()[0]).frozen()
+    M = perspective(40.0, 1.0, 0.1, 100.0) @ look_at((0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0))
+    entered, release, made = threading.Event(), threading.Event(), []
+
+    def slow_clusters(V, F):
+        made.append(1)
+        entered.set()
+        assert release.wait(60)
+        return _clusters(V, F)
+
+    monkeypatch.setattr(clusters, "_clusters", slow_clusters)
+    for _ in range(2):
+        assert cluster_frame(m.vertices, m.faces, M, 64, 64, True) is None
+    third = []
+    worker = threading.Thread(
+        target=lambda: third.append(cluster_frame(m.vertices, m.faces, M, 64, 64, True))
+    )
+    worker.start()
+    try:
+        assert entered.wait(60)
+        assert cluster_frame(m.vertices, m.faces, M, 64, 64, True) is None  # (being made)
+    finally:
+        release.set()
+        worker.join(60)
+    later = cluster_frame(m.vertices, m.faces, M, 64, 64, True)
+    assert made == [1] and third[0] is not None and later is not None
+    assert np.array_equal(third[0].maybe_front, later.maybe_front)
+
+
 @pytest.mark.parametrize("which", [0, 1, 2])
 def test_inside_only_where_every_vertex_passes_the_clipping_test(which):
     """Random views, from far off to across the mesh and beyond the far plane: where the

@@ -538,7 +538,7 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
                 got, frags.evaluate(frags.tri_persp, frags.persp_denominator, np.float32)
             )
         r, c = pixel_rows_columns(frags.pixels, W, np.empty)
-        lo, hi = frags._column_ranges()
+        lo, hi = frags._column_ranges
         t = frags.pixel_tri
         assert (lo[t] <= c).all() and (c <= hi[t]).all()
         P = len(t)
@@ -555,5 +555,6 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
         assert np.array_equal(screen.view(np.uint64), want.view(np.uint64))
         if runs is not None:  # run by run without a denominator too (taken for long runs)
             columns = frags._run_columns
+            assert columns is frags._columns  # the tables made once for both (were twice)
             screen = frags._evaluate_by_spans(frags.tri_screen, None, np.float64, False, columns)
             assert np.array_equal(screen.view(np.uint64), want.view(np.uint64))

@@ -121,7 +121,7 @@ def test_slivers_pixels_lie_in_their_triangles_column_ranges():
         xy = np.stack([apex, far, off], 1).reshape(-1, 2)
         z, w = rng.uniform(0.1, 0.9, 3 * n), rng.uniform(0.5, 3, 3 * n)
         frags = rasterize(window_clip(xy, W, H, z, w), np.arange(3 * n).reshape(n, 3), W, H, False)
-        lo, hi = frags._column_ranges()
+        lo, hi = frags._column_ranges
         c = frags.pixels % W
         t = frags.pixel_tri
         assert len(t) > 100 and (lo[t] <= c).all() and (c <= hi[t]).all()

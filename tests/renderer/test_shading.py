@@ -345,3 +345,34 @@ def test_vertex_colours_asked_of_a_mesh_without_them_is_one_line_naming_the_key(
 
     with pytest.raises(MeshlightError, match=r"^color_material: needs vertex colours .*sphere"):
         render(scene(image={"width": 16, "height": 16}, color_material={}))
+
+
+@pytest.mark.parametrize("two_side", [False, True])
+@pytest.mark.parametrize("shadows", ["none", "map"])
+@pytest.mark.parametrize("model", ["sphere", "objects", "box"])
+@pytest.mark.parametrize("color_control", ["single_color", "separate_specular_color"])
+def test_a_gouraud_frame_with_nothing_in_view_is_the_background(
+    two_side, shadows, model, color_control
+):
+    """No visible triangle: Gouraud's colour table of no vertex (one material, the objects'
+    materials per vertex, crease normals per corner) comes from the same lighting as any
+    other table. (A box's under shadows was a ValueError: its split colours of no corner
+    were reshaped with an ambiguous -1.)"""
+    tables = {
+        "camera": {"eye": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 8.0]},  # looks away
+        "image": {"width": 8, "height": 8, "background": [0.1, 0.2, 0.3, 1.0]},
+        "render": {"shading": "gouraud", "cull_backfaces": False, "shadows": shadows},
+        "light_model": {"two_side": two_side, "color_control": color_control},
+        "lights": [{"position": [0.0, 1.0, 1.0, 0.0]}, {"position": [0, 2, 0, 1]}],
+    }
+    ball = {"sphere": {"level": 1}}
+    if model == "objects":
+        red, blue = ({"diffuse": c} for c in ([0.9, 0.1, 0.1], [0.1, 0.1, 0.9]))
+        tables["objects"] = [
+            {"mesh": ball, "material": red},
+            {"mesh": ball, "translate": [2.0, 0.0, 0.0], "material": blue},
+        ]
+    else:
+        tables["mesh"] = {"box": {"size": [1.0, 1.0, 1.0]}} if model == "box" else ball
+    image = render(Scene.from_dict(tables))
+    assert not image.mask.any() and (image.rgb == [0.1, 0.2, 0.3]).all()

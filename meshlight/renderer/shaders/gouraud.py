@@ -97,10 +97,8 @@ def _lit_vertices(inputs: ShadingInputs, vertex_rows) -> tuple[np.ndarray, np.nd
     slot[idx] = rd.iota(len(idx))
     rows = slot.take(code, out=rd.empty(code.shape, np.int64), mode="clip")
     front = int(np.searchsorted(idx, n)) if two else len(idx)
-    parts = []
-    for vertices, back in ((idx[:front], False), (idx[front:] - n, True)):
-        if len(vertices) == 0:
-            continue
+
+    def side(vertices: np.ndarray, back: bool) -> np.ndarray:
         nrm = mesh.normals_at(vertices)
         if back:
             nrm = -nrm
@@ -108,10 +106,11 @@ def _lit_vertices(inputs: ShadingInputs, vertex_rows) -> tuple[np.ndarray, np.nd
         if vertex_rows is not None:
             material = vertex_rows[vertices] + (len(inputs.materials) if back else 0)
         pts = mesh.points_at(vertices) if inputs.needs_points else None
-        parts.append(_lit(inputs, pts, nrm, material))
-    if not parts:  # no visible triangle
-        channels = 3 * (len(inputs.lights) + 1) if inputs.shadow is not None else 3
-        return np.zeros((channels * (2 if inputs.separate_specular else 1), 0)), rows
+        return _lit(inputs, pts, nrm, material)
+
+    sides = ((idx[:front], False), (idx[front:] - n, True))
+    # (no visible triangle: no vertex lit, the table's channels as ever)
+    parts = [side(v, back) for v, back in sides if len(v)] or [side(idx, False)]
     table = parts[0] if len(parts) == 1 else np.concatenate(parts)
     return table.astype(np.float64).T, rows
 
@@ -172,4 +171,5 @@ def _lit(inputs: ShadingInputs, points, normals, material=None) -> np.ndarray:
             points, normals, material=material, separate_specular=inputs.separate_specular
         )
     split = inputs.light_split(points, normals, material, inputs.separate_specular)
-    return split.transpose(1, 0, 2).reshape(len(normals), -1)
+    # (the channels counted: -1 is ambiguous for no point)
+    return split.transpose(1, 0, 2).reshape(len(normals), split.shape[0] * split.shape[2])
