@@ -248,7 +248,10 @@ def run(args) -> int:
     if "bands" in outputs:
         from meshlight.renderer.reference import reference_surface
 
-        reference_surface(scene)  # a mesh file has no exact reference: say so before the work
+        try:  # a mesh file has no exact reference: say so before the work
+            reference_surface(scene)
+        except MeshlightError as exc:
+            raise MeshlightError(f"--aov bands: {exc}") from None
     aovs = [n for n in outputs if n != "bands"]
     image = render(scene, mesh, timings, max_samples=args.max_samples, aovs=aovs)
     path = image.save(args.output, alpha=args.alpha, bits=args.bits)

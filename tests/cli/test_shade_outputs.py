@@ -95,5 +95,6 @@ def test_bands_need_an_exact_reference(tmp_path, capsys):
     meshlight.save_mesh(meshlight.sphere("octahedron", level=2), mesh)
     argv = ["shade", *SMALL, "--mesh", str(mesh), "--aov", "bands", "-o", str(tmp_path / "m.png")]
     assert main(argv) == 1
-    assert "exact reference" in capsys.readouterr().err
+    # (the error named mesh.path, not the flag that asked for a reference)
+    assert capsys.readouterr().err.startswith("error: --aov bands: the exact reference needs")
     assert not (tmp_path / "m.png").exists()  # refused before the work
