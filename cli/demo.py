@@ -72,6 +72,7 @@ def run(args) -> int:
         if not path.exists():
             raise MeshlightError(f"{path}: no such study file; pass --study FILE")
     specs = [StudySpec.from_toml(path) for path in paths]  # all checked before any row runs
+    _check_folders(paths, specs, Path(args.out))
     t0 = time.monotonic()
     results = []
     for i, spec in enumerate(specs):
@@ -101,6 +102,34 @@ def run(args) -> int:
         ]
         print(f"demo finished in {seconds:.1f} s; open {'; and '.join(pages)}")
     return 0
+
+
+#: what the first study keeps in the demo's folder, beside the other studies' folders
+_FIRST_STUDY_ENTRIES = ("rows", "images", "charts")
+
+
+def _check_folders(paths, specs, out) -> None:
+    """Each study after the first goes to ``out/<its name>``: refuse a name that is not a
+    plain folder name, one of the first study's own folders, or another study's (the later
+    one would clear the earlier one's rows)."""
+    from meshlight.errors import MeshlightError
+
+    seen: dict[str, object] = {}
+    for path, spec in zip(paths[1:], specs[1:], strict=True):
+        name, where = spec.name, f"{path}: name {spec.name!r}"
+        if name in (".", "..") or any(sep in name for sep in "/\\"):
+            problem = "is not a plain folder name"
+        elif name in _FIRST_STUDY_ENTRIES:
+            problem = "is one of the first study's own folders"
+        elif name in seen:
+            problem = f"is also {seen[name]}'s"
+        else:
+            seen[name] = path
+            continue
+        raise MeshlightError(
+            f"{where} {problem}; a study beside the first is written to {out / '<name>'}: "
+            'give it a name = "..." of its own'
+        )
 
 
 def shadowed_scene(path):

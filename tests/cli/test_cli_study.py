@@ -357,3 +357,28 @@ def test_a_file_in_place_of_a_study_subfolder_is_named_in_one_line(tmp_path, cap
             f"error: {out / sub}: {words}"
         ]
         (out / sub).unlink()
+
+
+@pytest.mark.parametrize(
+    ("names", "words"),
+    [
+        # two studies beside the first, both unnamed ("default"): the third cleared the
+        # second's folder and took it; the JSON's "beside" kept one of the two
+        (("a", "default", "default"), "'default' is also"),
+        (("a", "../escape"), "'../escape' is not a plain folder name"),
+        (("a", "rows"), "'rows' is one of the first study's own"),
+    ],
+)
+def test_demo_refuses_studies_beside_the_first_that_would_share_a_folder(
+    tmp_path, capsys, names, words
+):
+    base = _write(tmp_path).read_text()
+    paths = []
+    for i, name in enumerate(names):
+        paths.append(tmp_path / f"s{i}.toml")
+        paths[-1].write_text(base.replace('name = "cli"', f'name = "{name}"'))
+    argv = ["demo", "--out", str(tmp_path / "demo"), *(f"--study={p}" for p in paths)]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {paths[-1]}: name ") and words in err, err
+    assert not (tmp_path / "demo").exists()  # refused before any row ran
