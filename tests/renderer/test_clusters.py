@@ -45,6 +45,19 @@ def _kept_faces(V, F, M, W, H):
     return raster._kept(cs, True, rd, False)[0]
 
 
+def _random_view(rng, distance, sizes, fovy, near=None):
+    """(M (4, 4), W, H): a random camera at a distance in ``distance`` (low, high) from the
+    origin looking near it, a raster of sides in ``sizes``, a field of view in ``fovy``;
+    near and far planes 0.01 and 100, or near in ``near`` and far 10 x near."""
+    d = rng.normal(size=3)
+    eye = d / np.linalg.norm(d) * rng.uniform(*distance)
+    W, H = (int(s) for s in rng.integers(*sizes, size=2))
+    view = look_at(eye, rng.normal(scale=0.5, size=3), (0.0, 1.0, 0.0))
+    n = 0.01 if near is None else float(rng.uniform(*near))
+    far = 100.0 if near is None else 10.0 * n
+    return perspective(float(rng.uniform(*fovy)), W / H, n, far) @ view, W, H
+
+
 @pytest.mark.parametrize("which", [0, 1, 2])
 def test_culled_clusters_hold_no_face_the_rasterizer_keeps(which):
     V, F = _meshes()[which]
@@ -52,11 +65,7 @@ def test_culled_clusters_hold_no_face_the_rasterizer_keeps(which):
     rng = np.random.default_rng(11 + which)
     culled = checked = 0
     for _ in range(60):
-        d = rng.normal(size=3)
-        eye = d / np.linalg.norm(d) * rng.uniform(1.05, 30.0)
-        W, H = (int(s) for s in rng.integers(8, 2048, size=2))
-        view = look_at(eye, rng.normal(scale=0.5, size=3), (0.0, 1.0, 0.0))
-        M = perspective(float(rng.uniform(5.0, 150.0)), W / H, 0.01, 100.0) @ view
+        M, W, H = _random_view(rng, (1.05, 30.0), (8, 2048), (5.0, 150.0))
         kept = _kept_faces(V, F, M, W, H)
         if kept is None:
             continue
@@ -185,12 +194,7 @@ def test_inside_only_where_every_vertex_passes_the_clipping_test(which):
     rng = np.random.default_rng(5 + which)
     said = failed = 0
     for _ in range(80):
-        d = rng.normal(size=3)
-        eye = d / np.linalg.norm(d) * rng.uniform(0.5, 12.0)
-        W, H = (int(s) for s in rng.integers(1, 4096, size=2))
-        view = look_at(eye, rng.normal(scale=0.5, size=3), (0.0, 1.0, 0.0))
-        near = float(rng.uniform(0.01, 2.0))
-        M = perspective(float(rng.uniform(5.0, 170.0)), W / H, near, near * 10.0) @ view
+        M, W, H = _random_view(rng, (0.5, 12.0), (1, 4096), (5.0, 170.0), near=(0.01, 2.0))
         clip = transform_rows(M, V.T, 4, finite=True)
         passes = raster._window(clip, W, H, guard_band(W, H)) is not None
         if _inside(cl, M, W, H):
