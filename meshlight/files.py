@@ -205,9 +205,10 @@ def atomic_write_text(path, text: str, encoding: str = "utf-8") -> Path:
     return atomic_write(path, lambda tmp: tmp.write_text(text, encoding=encoding))
 
 
-def read_bytes(path, what: str = "file") -> bytes:
-    """The bytes of ``path`` (FileAccessError if it is missing, a folder or unreadable);
-    ``what`` names the kind of file in the message ("scene file", "mesh file")."""
+def check_file(path, what: str = "file") -> Path:
+    """``path`` as a Path, or a FileAccessError if it is missing or a folder; ``what`` names
+    the kind of file in the message ("scene file", "mesh file"). For readers that hand the
+    path itself on (trimesh): ``read_bytes`` reads it too."""
     path = Path(path)
     if not path.exists():
         raise FileAccessError(
@@ -220,6 +221,13 @@ def read_bytes(path, what: str = "file") -> bytes:
             reason="is a folder",
             errno=errno_codes.EISDIR,
         )
+    return path
+
+
+def read_bytes(path, what: str = "file") -> bytes:
+    """The bytes of ``path`` (FileAccessError if it is missing, a folder or unreadable:
+    ``check_file``)."""
+    path = check_file(path, what)
     try:
         return path.read_bytes()
     except OSError as exc:

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MeshlightError, MeshlightWarning
-from .files import atomic_write_bytes, atomic_write_text, check_parent, read_bytes
+from .files import atomic_write_bytes, atomic_write_text, check_file, check_parent, read_bytes
 from .mesh import Mesh, as_mesh
 
 MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
@@ -122,10 +122,7 @@ def load_mesh(path, name: str | None = None) -> Mesh:
 
     path = Path(path)
     ext = mesh_format(path)
-    if not path.exists():
-        raise MeshlightError(f"{path}: no such mesh file")
-    if not path.is_file():
-        raise MeshlightError(f"{path}: is not a file")
+    check_file(path, "mesh file")
     source, options = str(path), {}
     if ext == "obj":
         data = read_bytes(path, "mesh file")

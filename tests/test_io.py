@@ -129,7 +129,7 @@ def test_load_errors_name_the_path(tmp_path):
     with pytest.raises(MeshlightError, match=r"unknown mesh format \.xyz"):
         load_mesh(tmp_path / "points.xyz")
     (tmp_path / "dir.ply").mkdir()
-    with pytest.raises(MeshlightError, match="is not a file"):
+    with pytest.raises(MeshlightError, match=r"dir\.ply: is a folder, not a mesh file"):
         load_mesh(tmp_path / "dir.ply")
     bad = tmp_path / "garbage.ply"
     bad.write_bytes(b"this is not a ply file\n")
