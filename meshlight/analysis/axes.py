@@ -496,6 +496,7 @@ def read_axes(table: Any, scene: dict, source: str, base_dir=None) -> dict[str, 
     free = [k for k in table if k not in BY_NAME]
     base = _scene().Scene.from_dict(scene, source=f"{source} scene") if free else None
     for key in free:
+        _refuse_named_key(key, bool(scene.get("objects")), source)
         values = Values().items(table[key], f"axes.{key}", source)
         for v in values:  # the value must fit the base scene (the rows check it again)
             _scene().check_value(scene_key(key), v, base, origin=source, label=f"axes.{key}")
@@ -505,6 +506,29 @@ def read_axes(table: Any, scene: dict, source: str, base_dir=None) -> dict[str, 
         if len(set(texts)) != len(texts):
             raise MeshlightError(f"{source}: axes.{key}: repeats a value: {values}")
     return out
+
+
+#: the scene keys the surface axis sets (it has none of its own: it makes the mesh source),
+#: and whether the keys inside them are its too (a sphere's radius is not)
+_SURFACE_KEYS = (("mesh.sphere", False), ("mesh.surface", True), ("mesh.path", True))
+
+
+def _refuse_named_key(key: str, objects: bool, source: str) -> None:
+    """A free axis must not set a key a named axis sets (nor a table holding one, nor a key
+    inside one): the free axis, applied last, would override the named axis and the rows
+    would say the named axis's value. In a scene of objects the [mesh] axes set nothing."""
+    editing = _scene().editing
+    parts = editing.split_key(scene_key(key), "axes")
+    for a in AXES:
+        if objects and _sets_mesh(a):
+            continue
+        for named, inside in _SURFACE_KEYS if a.role == SURFACE else ((k, True) for k in a.scene):
+            other = editing.split_key(named, "axes")
+            if parts == other[: len(parts)] or (inside and parts[: len(other)] == other):
+                raise MeshlightError(
+                    f"{source}: axes.{key}: sets {named}, the {a.name} axis's; sweep "
+                    f"axes.{a.name} instead"
+                )
 
 
 def _sets_mesh(axis: Axis) -> bool:
@@ -649,12 +673,16 @@ def row_scene(scene: dict, params: dict[str, Any], free: list[str], source: str)
         leaves = _leaves(_tessellation_axes())
         source_value.update({k: v for k, v in old.items() if k not in leaves})
     objects = bool(out.get("objects"))  # no [mesh]: its objects' keys are free axes
+    sc = _scene()
+    for k in free:  # an entry of an array the table leaves to its default (OpenGL's light 0)
+        head, *rest = sc.editing.split_key(scene_key(k), "axes")
+        if rest and isinstance(rest[0], int) and head not in out:
+            out[head] = scene_value(out, head)
     overrides = {} if objects else {table_key: source_value}
     for a in AXES:
         if a.role not in (SURFACE, TESSELLATION) and not (objects and _sets_mesh(a)):
             overrides.update(a.overrides(params))
     overrides.update({scene_key(k): params[f"{FREE_PREFIX}{k}"] for k in free})
-    sc = _scene()
     return sc.editing.apply_overrides(out, overrides, sc.Scene, source)
 
 

@@ -163,3 +163,35 @@ def test_a_free_axis_names_a_key_of_one_object():
     # a source of one object replaces its other source (the [mesh] table's exclusive group)
     boxed = read_axes({"objects.1.mesh.box": [{"size": [1, 2, 1]}]}, scene, "s.toml")
     assert boxed["objects.1.mesh.box"] == [{"size": [1, 2, 1]}]
+
+
+def test_a_free_axis_may_index_an_array_the_base_scene_leaves_to_its_default():
+    """No [[lights]] in the base scene: OpenGL's light 0. The axis was checked against it,
+    and then every row failed: 'lights[0].diffuse: no such entry (there are 0)'."""
+    spec = StudySpec.from_dict({"axes": {"lights.0.diffuse": [[1, 0, 0], [0, 1, 0]]}})
+    rows = spec.rows()
+    assert [r.scene["lights"][0]["diffuse"][:3] for r in rows] == [[1, 0, 0], [0, 1, 0]]
+    assert rows[0].scene["lights"][0]["space"] == "eye"  # the rest of light 0 as it was
+
+
+@pytest.mark.parametrize(
+    ("key", "values", "axis"),
+    [  # a free axis that set a named axis's key overrode it: the rows said level 3 and
+        # held 80 and 320 faces; or said gouraud and were drawn flat
+        ("mesh.sphere.level", [1, 2], "level"),
+        ("render.shading", ["flat"], "shading"),
+        ("image.height", [16], "size"),
+        ("mesh.sphere", [{"level": 1}], "surface"),
+        ("mesh.surface", [{"kind": "torus"}], "surface"),
+    ],
+)
+def test_a_free_axis_cannot_set_a_named_axis_key(key, values, axis):
+    with pytest.raises(MeshlightError) as err:
+        StudySpec.from_dict({"axes": {key: values}}, source="s.toml")
+    assert str(err.value).startswith(f"s.toml: axes.{key}: sets ")
+    assert f"the {axis} axis's; sweep axes.{axis}" in str(err.value)
+
+
+def test_a_free_axis_beside_the_named_ones_is_still_free():
+    spec = StudySpec.from_dict({"axes": {"mesh.sphere.radius": [1.0, 2.0], "level": [1]}})
+    assert [r.scene["mesh"]["sphere"]["radius"] for r in spec.rows()] == [1.0, 2.0]
