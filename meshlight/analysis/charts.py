@@ -56,10 +56,25 @@ def make_charts(rows: list[dict[str, Any]], charts_dir: Path, images_dir: Path) 
     """Draw every chart the rows allow, for each surface (side by side: ``draw_charts``);
     returns name -> PNG path (charts without data are left out)."""
     charts: list[Chart] = []
-    for i, surface in enumerate(surfaces_in_order(ok_rows(rows))):
-        prefix = f"{surface_slug(surface)}-" if i else ""
+    surfaces = surfaces_in_order(ok_rows(rows))
+    for surface, prefix in zip(surfaces, chart_prefixes(surfaces), strict=True):
         charts += _surface_charts(on_surface(rows, surface), charts_dir, images_dir, prefix)
     return draw_charts(charts)
+
+
+def chart_prefixes(surfaces: list[str]) -> list[str]:
+    """Each surface's chart file-name prefix, in order: none for the first, its slug for the
+    others, with its place appended where a slug repeats (loop:a/cube.obj and
+    loop:b/cube.obj: 'loop-cube-', 'loop-cube-3-'), so no surface's charts replace
+    another's."""
+    out, seen = [], set()
+    for i, surface in enumerate(surfaces):
+        slug = surface_slug(surface)
+        if i and slug in seen:
+            slug = f"{slug}-{i + 1}"
+        seen.add(slug)
+        out.append(f"{slug}-" if i else "")
+    return out
 
 
 def surface_slug(surface: str) -> str:

@@ -531,3 +531,13 @@ def test_a_study_json_edited_out_of_range_is_refused_as_its_file_would_be(key, v
     with pytest.raises(MeshlightError) as err:
         StudySpec.from_stored(data, "out/study.json")
     assert str(err.value).startswith("out/study.json: ") and words in str(err.value)
+
+
+def test_two_loop_surfaces_of_one_file_name_keep_their_own_charts():
+    """loop:a/cube.obj and loop:b/cube.obj had one slug, 'loop-cube': the later surface's
+    charts replaced the earlier's (files and report entries alike)."""
+    from meshlight.analysis.charts import chart_prefixes
+
+    surfaces = ["sphere", "loop:a/cube.obj", "loop:b/cube.obj", "torus:1:0.25"]
+    assert chart_prefixes(surfaces) == ["", "loop-cube-", "loop-cube-3-", "torus-1-0.25-"]
+    assert chart_prefixes(["loop:a/cube.obj", "loop:b/cube.obj"]) == ["", "loop-cube-2-"]
