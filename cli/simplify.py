@@ -116,6 +116,7 @@ def _study(args) -> int:
         label="simplify study",
         run=simplify_study,
         hint=f"meshlight simplify --study {args.study} --resume",
+        start=f"meshlight simplify --study {args.study}",
     )
     for row in r.failures:  # also in the report's Failures section
         print(f"{row.id}: {row.status}: {row.error}", file=sys.stderr)

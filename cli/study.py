@@ -196,12 +196,14 @@ def build_spec(args):
     return StudySpec.from_dict(data, base_dir=base_dir, source=source)
 
 
-def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hint=None):
+def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hint=None, start=None):
     """Run ``run(spec, out, jobs=, dask=, resume=, progress=)`` (default: the tessellation
     study) with a progress bar; Ctrl-C / SIGTERM stop cleanly (exit 130) with ``hint``, the
-    command that resumes (default ``meshlight study --resume OUT``). The folder ``out`` is
-    checked writable (and made) first; one made here is removed again when the study
-    fails before writing anything into it (a bad --dask address, say)."""
+    command that resumes (default ``meshlight study --resume OUT``), also named when a new
+    study's folder holds one already; ``start`` is the command that starts one (default
+    ``meshlight study ... --out OUT``), named when there is none to resume. The folder
+    ``out`` is checked writable (and made) first; one made here is removed again when the
+    study fails before writing anything into it (a bad --dask address, say)."""
     from pathlib import Path
 
     from meshlight.analysis.study import study
@@ -211,9 +213,20 @@ def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hin
     from ._progress import ProgressBar
 
     run = run or study
+    hint = hint or f"meshlight study --resume {out}"
     made = not Path(out).exists()
     check_writable_folder(out)  # a file in the way or a read-only folder: before any row runs
     try:  # (Ctrl-C and SIGTERM raise KeyboardInterrupt: main's _InterruptWatch)
+        held = (Path(out) / "study.json").exists()  # (the runner's words are the API's)
+        if resume and not held:
+            raise MeshlightError(
+                f"{out}: no study.json there, so no study to resume; start one with "
+                f"{start or f'meshlight study ... --out {out}'}"
+            )
+        if not resume and held:
+            raise MeshlightError(
+                f"{out} already holds a study; continue it with {hint}, or choose another folder"
+            )
         with ProgressBar(label) as bar:
             return run(
                 spec, out, jobs=args.jobs, dask=args.dask, resume=resume, progress=bar.update
@@ -226,8 +239,7 @@ def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hin
         raise
     except KeyboardInterrupt:
         print(
-            f"interrupted: finished rows are kept in {out}; continue with "
-            f"{hint or f'meshlight study --resume {out}'}",
+            f"interrupted: finished rows are kept in {out}; continue with {hint}",
             file=sys.stderr,
         )
         raise SystemExit(130) from None
@@ -411,6 +423,7 @@ def _shadow_study(args, out) -> int:
         label="shadow study",
         run=shadow_study,
         hint=f"meshlight study --shadows --resume {out}",
+        start=f"meshlight study --shadows --out {out}",
     )
     print_summary(result, args)
     return 0

@@ -382,3 +382,29 @@ def test_demo_refuses_studies_beside_the_first_that_would_share_a_folder(
     err = capsys.readouterr().err
     assert err.startswith(f"error: {paths[-1]}: name ") and words in err, err
     assert not (tmp_path / "demo").exists()  # refused before any row ran
+
+
+def test_a_used_or_empty_folder_names_the_command_of_its_own_study(tmp_path, capsys):
+    """The runner's words were the tessellation study's: 'continue it with --resume s' for a
+    simplification study (that is 'meshlight simplify --study s --resume') or a shadow
+    study, and 'start the study with --out' for simplify, which has no --out."""
+    used = tmp_path / "used"
+    used.mkdir()
+    (used / "study.json").write_text("{}")
+    cases = [
+        (["simplify", "--study", str(used), "--quick"],
+         f"continue it with meshlight simplify --study {used} --resume,"),
+        (["study", "--shadows", "--out", str(used)],
+         f"continue it with meshlight study --shadows --resume {used},"),
+        (["study", "--level", "0", "--out", str(used)],
+         f"continue it with meshlight study --resume {used},"),
+        (["simplify", "--study", str(tmp_path / "none"), "--resume"],
+         f"start one with meshlight simplify --study {tmp_path / 'none'}"),
+        (["study", "--shadows", "--resume", str(tmp_path / "none")],
+         f"start one with meshlight study --shadows --out {tmp_path / 'none'}"),
+    ]  # fmt: skip
+    for argv, words in cases:
+        assert main(argv) == 1
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and words in err, err
+    assert not (tmp_path / "none").exists()

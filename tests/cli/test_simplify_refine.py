@@ -250,7 +250,7 @@ def test_simplify_study_keeps_its_rows_and_resumes(tmp_path, capsys, monkeypatch
     first = {r.id: r for r in load_rows(out)}
     assert sorted(first) == ["000-uniform_sphere", "001-uniform_sphere"]
     code, _, err = run(capsys, "simplify", "--study", out, "--quick")
-    assert code == 1 and f"--resume {out}" in err  # a used folder is not overwritten
+    assert code == 1 and f"meshlight simplify --study {out} --resume" in err  # not overwritten
     (out / "rows" / "001-uniform_sphere.json").unlink()
     code, printed, err = run(capsys, "simplify", "--study", out, "--resume")
     assert code == 0, err
