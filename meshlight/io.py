@@ -321,6 +321,11 @@ def _trimesh_bytes(mesh: Mesh, ext: str) -> bytes:
     return trimesh.exchange.off.export_off(tm, digits=17).encode()
 
 
+#: the formats whose positions are float32 (the others keep float64's digits)
+_FLOAT32_FORMATS = ("stl", "glb")
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def save_mesh(mesh: Mesh, path) -> Path:
     """Write ``mesh`` to ``path`` in the format of its extension, atomically.
 
@@ -336,6 +341,14 @@ def save_mesh(mesh: Mesh, path) -> Path:
             f"{path}: the mesh {mesh.name!r} has no faces; a mesh file needs at least one "
             "triangle (load_mesh refuses one without)"
         )
+    if ext in _FLOAT32_FORMATS:
+        biggest = float(np.abs(mesh.vertices).max(initial=0.0))
+        if biggest > _FLOAT32_MAX:
+            raise MeshlightError(
+                f"{path}: {ext.upper()} stores float32 coordinates (magnitude up to "
+                f"{_FLOAT32_MAX:.3g}), and this mesh reaches {biggest:.3g}; save "
+                "it as .ply, .obj or .off (float64), or scale it down"
+            )
     check_parent(path)
     if ext == "obj":
         return atomic_write_text(path, _obj_text(mesh))

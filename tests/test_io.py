@@ -310,3 +310,17 @@ def test_a_file_without_colours_has_none_and_pymeshlabs_airplane_has_them(tmp_pa
     (tmp_path / "v.obj").write_text("v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 0.5\nf 1 2 3\n")
     np.testing.assert_allclose(load_mesh(tmp_path / "v.obj").colors[:, :3],
                                [[1, 0, 0], [0, 1, 0], [0, 0, 128 / 255]])  # fmt: skip
+
+
+@pytest.mark.parametrize("ext", ["stl", "glb"])
+def test_float32_formats_refuse_coordinates_past_float32(tmp_path, ext):
+    """STL and GLB store float32: a radius-1e39 sphere was written as infinities (with
+    'overflow encountered in cast'), a file load_mesh then refused ('NaN or infinite')."""
+    big = Mesh(np.eye(3) * 1e39, [[0, 1, 2]])
+    target = tmp_path / f"m.{ext}"
+    words = rf"^{re.escape(str(target))}: {ext.upper()} stores float32 coordinates"
+    with pytest.raises(MeshlightError, match=words):
+        save_mesh(big, target)
+    assert os.listdir(tmp_path) == []
+    assert load_mesh(save_mesh(Mesh(np.eye(3) * 1e38, [[0, 1, 2]]), target)).n_faces == 1
+    save_mesh(big, tmp_path / "m.ply")  # float64 formats take it
