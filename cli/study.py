@@ -334,7 +334,17 @@ def build_mesh_spec(args):
         )
     axes = {a.name: a.values.parse(getattr(args, a.name), a.flag) for a in AXES
             if a.name in _MESH_AXES and getattr(args, a.name) is not None}  # fmt: skip
-    scene = read_toml(args.scene) if args.scene else None
+    scene = None
+    if args.scene:
+        from meshlight.scene import Scene
+
+        if Scene.from_toml(args.scene).objects:  # (its own problems, in its own name)
+            raise UsageError(
+                f"--scene {args.scene}: has [[objects]]; a mesh study draws the mesh alone, as "
+                "a scene's one [mesh]: give a scene without [[objects]] (its camera, image, "
+                "lights and material are used)"
+            )
+        scene = read_toml(args.scene)
     if "size" in axes:
         if len(axes["size"]) != 1:
             raise UsageError("--size: a mesh study renders at one size, e.g. --size 256")

@@ -116,6 +116,10 @@ class MeshStudySpec:
                 f"{fail}: methods must be among {', '.join(SIMPLIFY_METHODS)}, got {methods!r}"
             )
         object.__setattr__(self, "methods", tuple(methods))
+        for key in ("methods", "ratios", "bounds_px"):  # (each value makes rows of its own)
+            values = [repr(v) for v in getattr(self, key)]
+            if len(set(values)) != len(values):
+                raise MeshlightError(f"{fail}: {key} repeat a value: {list(getattr(self, key))}")
         for r in self.ratios:
             check_value("mesh.simplify.ratio", r, origin=fail, label="ratio")
         for b in self.bounds_px:

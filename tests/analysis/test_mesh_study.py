@@ -57,6 +57,12 @@ def test_bad_mesh_study_input_is_one_line_naming_it(scan, tmp_path):
         _spec(scan, methods=("qem",))
     with pytest.raises(MeshlightError, match="nothing.ply"):
         MeshStudySpec.for_mesh(tmp_path / "nothing.ply")
+    # repeated values made repeated rows (methods fast,fast: 21 rows for 11)
+    for options, key in [({"methods": ("fast", "fast")}, "methods"),
+                         ({"ratios": (0.5, 0.5)}, "ratios"),
+                         ({"bounds_px": ("none", "none")}, "bounds_px")]:  # fmt: skip
+        with pytest.raises(MeshlightError, match=rf"{key} repeat a value: "):
+            _spec(scan, **options)
     # a NaN ppd (an edited study.json) failed every row instead
     with pytest.raises(MeshlightError, match="ppd must be a finite number > 0, got nan"):
         _spec(scan, ppd=float("nan"))

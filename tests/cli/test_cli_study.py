@@ -160,6 +160,18 @@ def test_a_study_from_flags_alone_sweeps_the_default_scene_of_shade():
         (["study", "{spec}", "--out", "{tmp}/o", "--uv", "16by32"], "--uv '16by32'", 2),
         (["study", "--resume", "{tmp}", "--level", "1"], "--resume takes the study", 2),
         (["study", "--resume", "{tmp}", "--sbc", "1"], "no study.json", 1),
+        # a scene of objects (or a study file) as a mesh study's --scene: "the command
+        # line: objects: give [mesh] (one object) or [[objects]], not both"
+        (
+            ["study", "--mesh", "{spec}", "--scene", "{objects}", "--out", "{tmp}/o"],
+            "--scene {objects}: has [[objects]]; a mesh study",
+            2,
+        ),
+        (
+            ["study", "--mesh", "{spec}", "--scene", "{spec}", "--out", "{tmp}/o"],
+            "{spec}: name: unknown key",
+            1,
+        ),
         # with --resume the threshold flags went unchecked: "none ... meets SBC < nan %"
         (["study", "--resume", "{tmp}", "--sbc", "nan"], "thresholds.sbc: must be finite", 1),
         (["study", "--resume", "{tmp}", "--rms", "-1"], "thresholds.rms: must lie in (0,", 1),
@@ -180,7 +192,10 @@ def test_user_errors_are_one_line_with_status_2_for_usage_1_at_run_time(
     tmp_path, capsys, argv, words, status
 ):
     spec = _write(tmp_path)
-    argv = [a.format(spec=spec, tmp=tmp_path) for a in argv]
+    objects = tmp_path / "objects.toml"
+    objects.write_text("[[objects]]\nmesh = { sphere = {} }\n")
+    argv = [a.format(spec=spec, tmp=tmp_path, objects=objects) for a in argv]
+    words = words.format(spec=spec, objects=objects)
     assert main(argv) == status
     err = capsys.readouterr().err
     assert err.startswith("error: ") and words in err and "Traceback" not in err
