@@ -60,6 +60,15 @@ def run(args) -> int:
             fallbacks += w.message.count
         print_warning(w.message)
     save_mesh(result, args.output)
+    from meshlight.io import NORMAL_FORMATS, mesh_format
+
+    ext = mesh_format(args.output)
+    if ext not in NORMAL_FORMATS:  # (written as asked: positions and faces)
+        kept = ", ".join(f".{e}" for e in NORMAL_FORMATS[:-1]) + f" or .{NORMAL_FORMATS[-1]}"
+        print_warning(
+            f"{args.output}: {ext.upper()} holds no vertex normals, so the file has none of "
+            f"the {len(result.normals)} computed; write them to {kept}"
+        )
     per = "per vertex" if result.normal_faces is None else "split at creases"
     if args.json:
         from meshlight_cli._report import emit

@@ -321,6 +321,8 @@ def _trimesh_bytes(mesh: Mesh, ext: str) -> bytes:
     return trimesh.exchange.off.export_off(tm, digits=17).encode()
 
 
+#: the formats that hold vertex normals (STL has facet normals only, OFF positions only)
+NORMAL_FORMATS = ("obj", "ply", "glb")
 #: the formats whose positions are float32 (the others keep float64's digits)
 _FLOAT32_FORMATS = ("stl", "glb")
 _FLOAT32_MAX = float(np.finfo(np.float32).max)

@@ -75,6 +75,17 @@ def test_normals_writes_the_mesh_and_a_summary(tmp_path, capsys):
     np.testing.assert_allclose(m.normals, m.vertices, atol=1e-12)  # Max: exact on the sphere
 
 
+@pytest.mark.parametrize("ext", ["stl", "off"])
+def test_normals_warns_when_the_format_holds_no_normals(tmp_path, capsys, ext):
+    """'162 normals ... -> n.stl' was printed and the file held none of them, silently."""
+    out = tmp_path / f"n.{ext}"
+    assert main(["normals", "icosahedron:2", "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    words = "holds no vertex normals, so the file has none of the 162 computed; write them to"
+    assert err == f"warning: {out}: {ext.upper()} {words} .obj, .ply or .glb\n"
+    assert load_mesh(out).n_faces == 320
+
+
 def test_normals_with_crease_and_fallback_count(tmp_path, capsys):
     src = tmp_path / "fold.obj"  # vertex 1 shared by two opposite faces: the normals cancel
     src.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 3 2 1\nf 2 4 3\n")
