@@ -22,7 +22,7 @@ import re
 import sys
 from pathlib import Path
 
-from meshlight.errors import MeshlightError
+from meshlight.errors import MeshlightError, UsageError
 
 COMMAND = "sample"
 HELP = "write a sample scene, study or mesh (the Stanford bunny) to a file; no NAME: list them"
@@ -84,9 +84,7 @@ def _write(sample, output: Path) -> list[Path]:
 
         return [save_mesh(load_mesh(source), output)]
     if output.suffix.lower() != ".toml":
-        raise MeshlightError(
-            f"sample: a {sample.kind} is a TOML file; name it *.toml, not {output}"
-        )
+        raise UsageError(f"sample: a {sample.kind} is a TOML file; name it *.toml, not {output}")
     if sample.kind == "study":
         return _write_study(source, output)
     return [atomic_write_text(output, source.read_text())]
@@ -95,14 +93,14 @@ def _write(sample, output: Path) -> list[Path]:
 def run(args) -> int:
     if args.name is None:
         if args.output is not None:
-            raise MeshlightError("sample: -o needs a NAME; `meshlight sample` lists them")
+            raise UsageError("sample: -o needs a NAME; `meshlight sample` lists them")
         return _list()
     from meshlight.data import find_sample
 
     sample = find_sample(args.name)
     if args.output is None:
         if sample.kind != "scene":
-            raise MeshlightError(
+            raise UsageError(
                 f"sample {args.name}: a {sample.kind} is written to a file: give -o FILE"
                 + (" (the study and its scene beside it)" if sample.kind == "study" else "")
             )

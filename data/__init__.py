@@ -14,7 +14,7 @@ import difflib
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import MeshlightError
+from ..errors import MeshlightError, UsageError
 from ..extras import require
 
 ROOT = Path(__file__).resolve().parent
@@ -93,12 +93,12 @@ def find_sample(name: str) -> Sample:
         return bare[0]
     if len(bare) > 1:
         both = " or ".join(s.qualified for s in bare)
-        raise MeshlightError(f"sample {name!r} is ambiguous: say {both}")
+        raise UsageError(f"sample {name!r} is ambiguous: say {both}")
     names = sorted(by_qualified) + sorted({s.name for s in every})
     close = difflib.get_close_matches(name, names, n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     listed = ", ".join(sorted(by_qualified))
-    raise MeshlightError(f"no sample {name!r}{hint}; `meshlight sample` lists them: {listed}")
+    raise UsageError(f"no sample {name!r}{hint}; `meshlight sample` lists them: {listed}")
 
 
 def sample_path(name: str) -> Path:

@@ -59,8 +59,10 @@ def test_a_study_is_written_with_its_scene_beside_it_and_works_from_another_fold
     ],
 )
 def test_refusals_are_one_error_line_and_write_nothing(cli, tmp_path, argv, words):
+    """Each is a usage error (exit 2, as the README says of an unknown value or a missing
+    flag; they were 1)."""
     code, out, err = cli(*[a.format(tmp=tmp_path) for a in argv])
-    assert code == 1, err
+    assert code == 2, err
     assert out == ""
     assert err.count("\n") == 1 and words in err
     assert list(tmp_path.iterdir()) == []
