@@ -104,23 +104,23 @@ def run(args) -> int:
     return 0
 
 
-#: what the first study keeps in the demo's folder, beside the other studies' folders
-_FIRST_STUDY_ENTRIES = ("rows", "images", "charts")
-
-
 def _check_folders(paths, specs, out) -> None:
     """Each study after the first goes to ``out/<its name>``: refuse a name that is not a
-    plain folder name, one of the first study's own folders, or another study's (the later
-    one would clear the earlier one's rows)."""
+    plain folder name, one of the first study's own folders or files (or the shadowed
+    scene's picture), or another study's (the later one would clear the earlier one's
+    rows)."""
+    from meshlight.analysis.runner import FILES, FOLDERS
     from meshlight.errors import MeshlightError
+
+    first = (*FOLDERS, *FILES, "shadows.png")
 
     seen: dict[str, object] = {}
     for path, spec in zip(paths[1:], specs[1:], strict=True):
         name, where = spec.name, f"{path}: name {spec.name!r}"
         if name in (".", "..") or any(sep in name for sep in "/\\"):
             problem = "is not a plain folder name"
-        elif name in _FIRST_STUDY_ENTRIES:
-            problem = "is one of the first study's own folders"
+        elif name in first:
+            problem = "is one of the first study's own folders or files"
         elif name in seen:
             problem = f"is also {seen[name]}'s"
         else:

@@ -385,9 +385,9 @@ def run(args) -> int:
     if bool(args.out) == bool(args.resume):
         raise UsageError("give exactly one of --out DIR (a new study) or --resume DIR")
     out = args.resume or args.out
-    thresholds_from(args)  # (checked before any row runs; --resume only re-recommends)
-    if args.shadows:
+    if args.shadows:  # (which refuses threshold flags whatever their values)
         return _shadow_study(args, out)
+    thresholds_from(args)  # (checked before any row runs; --resume only re-recommends)
     if args.full:
         raise UsageError("--full belongs to the shadow study: give --shadows too")
     mesh_study = args.mesh is not None or (args.resume and _held(args.resume) == "mesh")
@@ -407,11 +407,15 @@ def run(args) -> int:
 
 
 def _shadow_study(args, out) -> int:
+    from meshlight.analysis.rows import THRESHOLDS
     from meshlight.analysis.shadow_study import ShadowSpec, shadow_study
     from meshlight.errors import UsageError
 
-    changes = {k: v for k, v in flag_changes(args).items() if k != "timeout"}
-    if args.spec or args.scene or changes or args.recommend:
+    # (threshold flags refused by their presence, before flag_changes checks their values)
+    thresholds = any(getattr(args, t.key, None) is not None for t in THRESHOLDS)
+    changes = {} if thresholds else flag_changes(args)
+    changes = {k: v for k, v in changes.items() if k != "timeout"}
+    if args.spec or args.scene or thresholds or changes or args.recommend:
         raise UsageError(
             "--shadows runs the shadow study: it takes no study file, --scene, axis, "
             "repeats, threshold or --recommend flags (its report recommends a map)"

@@ -123,6 +123,8 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     path = Path(path)
     ext = mesh_format(path)
     check_file(path, "mesh file")
+    if not path.is_file():  # (a pipe or a device: trimesh and the OBJ checks read files)
+        raise MeshlightError(f"{path}: is not a regular file; give a mesh file")
     source, options = str(path), {}
     if ext == "obj":
         data = read_bytes(path, "mesh file")

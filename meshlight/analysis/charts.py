@@ -69,9 +69,10 @@ def chart_prefixes(surfaces: list[str]) -> list[str]:
     another's."""
     out, seen = [], set()
     for i, surface in enumerate(surfaces):
-        slug = surface_slug(surface)
-        if i and slug in seen:
-            slug = f"{slug}-{i + 1}"
+        base = slug = surface_slug(surface)
+        n = i + 1
+        while i and slug in seen:  # (a suffixed slug may be another surface's own)
+            slug, n = f"{base}-{n}", n + 1
         seen.add(slug)
         out.append(f"{slug}-" if i else "")
     return out

@@ -54,8 +54,10 @@ from .rows import RowRecord
 
 TASK_FN = "meshlight.analysis.runner:run_task"
 #: what ``clear`` removes from a study folder (only what the runner and presentations write)
-_FOLDERS = ("rows", "images", "charts")
-_FILES = ("results.csv", "results.json", "report.md", "report.html", "study.json")
+FOLDERS = ("rows", "images", "charts")
+"""A study folder's subfolders."""
+FILES = ("results.csv", "results.json", "report.md", "report.html", "study.json")
+"""A study folder's files."""
 
 
 # ---- in the worker ------------------------------------------------------------------------------
@@ -327,9 +329,9 @@ def clear(out_dir: str | Path) -> None:
     out = Path(out_dir)
     if not (out / "study.json").exists():
         raise MeshlightError(f"{out} is not a study folder (no study.json); not clearing it")
-    for sub in _FOLDERS:
+    for sub in FOLDERS:
         shutil.rmtree(out / sub, ignore_errors=True)
-    for name in _FILES:
+    for name in FILES:
         (out / name).unlink(missing_ok=True)
 
 

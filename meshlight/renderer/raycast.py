@@ -228,14 +228,17 @@ class RayScene:
         if rays.n and self.n_faces:
 
             def chunk(sl: slice) -> None:
-                o32, d32, far32, _ = rays.float32(sl, self._exponent, self._box)
-                out[sl] = self._scene.run(o32, d32, dists=far32, query="OCCLUDED") >= 0
+                o32, d32, far32, _, _ = rays.float32(sl, self._exponent, self._box)
+                hit = self._scene.run(o32, d32, dists=far32, query="OCCLUDED") >= 0
+                # (Embree's any-hit query says occluded for a ray of negative length: the
+                # far rays that miss the scene's box)
+                np.logical_and(hit, far32 >= 0.0, out=out[sl])
 
             self._chunked(rays.n, chunk)
         return out.reshape(rays.shape)
 
     def _intersect_chunk(self, rays: _Rays, sl: slice, out: Hits, precise: bool) -> None:
-        o32, d32, far32, start = rays.float32(sl, self._exponent, self._box)
+        o32, d32, far32, start, moved = rays.float32(sl, self._exponent, self._box)
         r = self._scene.run(o32, d32, dists=far32, query="INTERSECT", output=True)
         prim, u, v = r["primID"], r["u"], r["v"]
         missed = prim < 0
@@ -257,7 +260,15 @@ class RayScene:
             hit = np.flatnonzero(~missed)
             rows = hit + sl.start
             faces = self._face_offset[out.object[rows]] + out.face[rows]
-            t, w64 = _refine(self._planes[faces], rays.o[rows], rays.unit(rows))
+            o = rays.o[rows]
+            if moved is not None:  # far rays refined from where they started, not 1e20 off
+                far_rows, origins = moved
+                m = far_rows[hit]
+                o = np.array(o)
+                o[m] = origins[hit[m]]
+            t, w64 = _refine(self._planes[faces], o, rays.unit(rows))
+            if moved is not None:
+                t[m] += start[hit[m]]
             fine = np.isfinite(t)  # else the ray grazes its face's plane: keep Embree's answer
             out.distance[rows[fine]] = t[fine]
             out.barycentric[rows[fine]] = w64[fine]
@@ -396,8 +407,9 @@ class _Rays:
     def float32(self, sl: slice, exponent: int = 0, box=None):
         """Embree's rays for rows sl: origins moved forward to the start of each ray, unit
         directions and the remaining length, float32 (k, 3), (k, 3), (k,), origins and
-        lengths times 2^exponent (the scene's ``_exponent``); and the starts (k,) float64
-        (the distances Embree's count from).
+        lengths times 2^exponent (the scene's ``_exponent``); the starts (k,) float64 (the
+        distances Embree's count from); and None, or for rays moved as below (rows (k,)
+        bool, origins (k, 3) float64 where they start, unscaled).
 
         A ray starts at t_min, or where it comes within one scene size of the scene's box
         ``box`` (``_box``; None: no box) when its origin lies more than ``FAR_ORIGIN``
@@ -407,9 +419,11 @@ class _Rays:
         o, d, t0 = self.o[sl], self.unit(sl), self.t0[sl]
         far = self.t1[sl] - t0
         start = t0
-        moved = None if box is None else _approach(o, d, t0, box)
-        if moved is not None:
-            o, start, miss = moved
+        approach = None if box is None else _approach(o, d, t0, box)
+        moved = None
+        if approach is not None:
+            o, start, miss, rows = approach
+            moved = (rows, o)
             far = self.t1[sl] - start
             far[miss] = -1.0
         elif self._shifted:
@@ -420,8 +434,8 @@ class _Rays:
         d32 = np.ascontiguousarray(d, np.float32)  # rows of 3 from any layout
         if len(o) > 1 and o.strides[0] == 0:  # one origin for all (a camera's): one row,
             o32 = np.broadcast_to(o[:1].astype(np.float32), o.shape)  # read k times
-            return o32, d32, far, start
-        return np.ascontiguousarray(o, np.float32), d32, far, start
+            return o32, d32, far, start, moved
+        return np.ascontiguousarray(o, np.float32), d32, far, start, moved
 
 
 FAR_ORIGIN = 64.0
@@ -441,10 +455,11 @@ def _box(vertices: np.ndarray | None):
 
 def _approach(o: np.ndarray, d: np.ndarray, t0: np.ndarray, box):
     """None, unless some of the rays o + t d (k, 3 each, d unit) from t0 (k,) start more
-    than ``FAR_ORIGIN`` scene sizes outside ``box``; then (origins (k, 3), starts (k,),
-    miss (k,) bool): every ray's start point and distance, for those rays where they enter
-    the box widened by one scene size (a slab test in float64; t0 if greater), and ``miss``
-    where they never reach it (their origins are the box's corner then).
+    than ``FAR_ORIGIN`` scene sizes outside ``box`` along some axis; then (origins (k, 3),
+    starts (k,), miss (k,) bool, far (k,) bool): every ray's start point and distance, for
+    the ``far`` rays where they enter the box widened by one scene size (a slab test in
+    float64; t0 if greater), and ``miss`` where they never reach it (their origins are the
+    box's corner then). Which rays are far depends on each ray alone, not on the batch.
 
     On the face of the widened box that a far ray enters through, its start point takes
     the face's coordinate itself: computed as o + t d it cancels (1e20 - 1e20), which put
@@ -452,12 +467,21 @@ def _approach(o: np.ndarray, d: np.ndarray, t0: np.ndarray, box):
     direction defines its line there.)"""
     lo, hi, size = box
     reach = FAR_ORIGIN * size
-    # (the whole chunk against the widened box by two reductions first: rays from near the
-    # scene, all of a render's, skip the per-ray test)
+    low, high = lo - reach, hi + reach
+    # (the whole chunk against the widened box by reductions first, every axis within the
+    # tightest of its bounds, then axis by axis: rays from near the scene, all of a
+    # render's, skip the per-ray test; columns, as an (n, 3) reduction along axis 0 is slow)
     one = o[:1] if len(o) > 1 and o.strides[0] == 0 else o  # (one origin for all: a camera's)
-    if o.size == 0 or (one.min() >= lo.min() - reach and one.max() <= hi.max() + reach):
+    if o.size == 0 or (one.min() >= low.max() and one.max() <= high.min()):
         return None
-    away = np.maximum(np.maximum(lo - reach - o, o - hi - reach), 0.0).max(axis=1) > 0.0
+    columns = [one[:, i] for i in range(3)]
+    if all(c.min() >= low[i] and c.max() <= high[i] for i, c in enumerate(columns)):
+        return None
+    away = np.zeros(len(one), dtype=bool)
+    for i, c in enumerate(columns):
+        away |= c < low[i]
+        away |= c > high[i]
+    away = np.broadcast_to(away, len(o)) if len(one) < len(o) else away
     rows = np.flatnonzero(away)
     if not len(rows):
         return None
@@ -483,7 +507,7 @@ def _approach(o: np.ndarray, d: np.ndarray, t0: np.ndarray, box):
     out[rows] = p
     miss = np.zeros(len(o), dtype=bool)
     miss[rows] = gone
-    return out, start, miss
+    return out, start, miss, np.array(away)
 
 
 def _exponent(meshes) -> int:

@@ -541,3 +541,6 @@ def test_two_loop_surfaces_of_one_file_name_keep_their_own_charts():
     surfaces = ["sphere", "loop:a/cube.obj", "loop:b/cube.obj", "torus:1:0.25"]
     assert chart_prefixes(surfaces) == ["", "loop-cube-", "loop-cube-3-", "torus-1-0.25-"]
     assert chart_prefixes(["loop:a/cube.obj", "loop:b/cube.obj"]) == ["", "loop-cube-2-"]
+    # a suffixed slug that is another surface's own slug is passed over too
+    got = chart_prefixes(["sphere", "loop:a/cube.obj", "loop:cube-3.obj", "loop:b/cube.obj"])
+    assert got == ["", "loop-cube-", "loop-cube-3-", "loop-cube-4-"]

@@ -382,6 +382,8 @@ def test_a_file_in_place_of_a_study_subfolder_is_named_in_one_line(tmp_path, cap
         (("a", "default", "default"), "'default' is also"),
         (("a", "../escape"), "'../escape' is not a plain folder name"),
         (("a", "rows"), "'rows' is one of the first study's own"),
+        (("a", "report.md"), "'report.md' is one of the first study's own"),
+        (("a", "shadows.png"), "'shadows.png' is one of the first study's own"),
     ],
 )
 def test_demo_refuses_studies_beside_the_first_that_would_share_a_folder(
@@ -423,3 +425,12 @@ def test_a_used_or_empty_folder_names_the_command_of_its_own_study(tmp_path, cap
         err = capsys.readouterr().err
         assert err.startswith("error: ") and words in err, err
     assert not (tmp_path / "none").exists()
+
+
+@pytest.mark.parametrize("value", ["1", "-1", "nan"])
+def test_the_shadow_study_refuses_threshold_flags_whatever_their_value(tmp_path, capsys, value):
+    """The flags were checked before --shadows refused them: --sbc -1 said 'thresholds.sbc:
+    must lie in (0, inf)' (exit 1) where --sbc 1 said --shadows takes no threshold (2)."""
+    assert main(["study", "--shadows", "--out", str(tmp_path / "s"), "--sbc", value]) == 2
+    assert "threshold" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()

@@ -415,6 +415,40 @@ def test_rays_from_far_away_along_an_axis_hit_what_they_hit_from_near(far):
         assert np.array_equal(scene.occluded(origins, d, t_max=far - 2.0), np.zeros(400, bool))
 
 
+def test_far_rays_that_miss_or_stop_short_are_not_occluded_and_refine_where_they_start():
+    ball = sphere("icosahedron", level=3)
+    scene = RayScene(ball)
+    o = np.array([[1e6, 0.0, 0.1], [1e6, 50.0, 0.0], [1e6, 0.0, 0.1], [1e20, 0.2, 0.1]])
+    d = np.array([[-1.0, 0, 0], [-1.0, 0, 0], [1.0, 0, 0], [-1.0, 0, 0]])
+    assert scene.occluded(o, d).tolist() == [True, False, False, True]
+    assert scene.occluded(o, d, t_max=10.0).tolist() == [False, False, False, False]
+    near = o.copy()
+    near[:, 0] = np.sign(o[:, 0]) * 4.0
+    want, got = scene.intersect(near, d, precise=True), scene.intersect(o, d, precise=True)
+    hit = want.hit
+    assert np.array_equal(got.hit, hit) and np.array_equal(got.face, want.face)
+    assert np.allclose(scene.points(got)[hit], scene.points(want)[hit], atol=1e-12)
+    assert np.allclose(got.barycentric[hit], want.barycentric[hit], atol=1e-9)
+
+
+def test_which_rays_start_near_the_box_does_not_depend_on_the_batch():
+    """A scene away from the origin: a ray 500 scene sizes off along x is moved whether or
+    not the batch holds rays from farther still."""
+    ball = Mesh(
+        sphere("icosahedron", level=3).vertices + [0.0, 0.0, 1000.0],
+        sphere("icosahedron", level=3).faces,
+    )
+    scene = RayScene(ball)
+    rng = np.random.default_rng(4)
+    o = np.column_stack([np.full(50, 1000.0), rng.uniform(-0.8, 0.8, (50, 2)) + [0.0, 1000.0]])
+    d = np.tile([-1.0, 0.0, 0.0], (50, 1))
+    alone = scene.intersect(o, d)
+    extra = scene.intersect(np.vstack([o, [[-5000.0, 0.0, 1000.0]]]), np.vstack([d, [[1.0, 0, 0]]]))
+    assert alone.hit.sum() > 30
+    assert np.array_equal(alone.distance, extra.distance[:50])
+    assert np.array_equal(alone.face, extra.face[:50])
+
+
 def test_oblique_rays_from_far_away_hit_what_they_hit_from_near():
     ball = sphere("icosahedron", level=3)
     scene = RayScene(ball)
