@@ -145,16 +145,26 @@ def measuring(args) -> dict:
 
 def thresholds_from(args) -> dict:
     """The thresholds given by flags (given in the flags' units, SBC in %; returned as the
-    rows' fractions), checked as a study file's ``[thresholds]`` (finite, > 0)."""
+    rows' fractions): each a usage error naming its flag unless finite and > 0, then checked
+    as a study file's ``[thresholds]``."""
+    import math
+
     from meshlight.analysis.rows import THRESHOLDS
     from meshlight.analysis.study_spec import Thresholds
+    from meshlight.errors import UsageError
     from meshlight.scene import build_table
 
-    given = {
-        t.key: getattr(args, t.key) / t.scale
-        for t in THRESHOLDS
-        if getattr(args, t.key, None) is not None
-    }
+    given = {}
+    for t in THRESHOLDS:
+        value = getattr(args, t.key, None)
+        if value is None:
+            continue
+        if not (math.isfinite(value) and value > 0.0):
+            raise UsageError(
+                f"--{t.key.replace('_', '-')}: give a finite number above 0 (in "
+                f"{t.unit_name}), got {value:g}"
+            )
+        given[t.key] = value / t.scale
     build_table(Thresholds, given, origin="the command line")
     return given
 

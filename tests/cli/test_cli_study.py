@@ -173,9 +173,13 @@ def test_a_study_from_flags_alone_sweeps_the_default_scene_of_shade():
             1,
         ),
         # with --resume the threshold flags went unchecked: "none ... meets SBC < nan %"
-        (["study", "--resume", "{tmp}", "--sbc", "nan"], "thresholds.sbc: must be finite", 1),
-        (["study", "--resume", "{tmp}", "--rms", "-1"], "thresholds.rms: must lie in (0,", 1),
-        (["study", "--mesh", "{spec}", "--out", "{tmp}/o", "--rms", "inf"], "thresholds.rms", 1),
+        # (usage errors naming the flag, in its unit: they said 'thresholds.sbc: must lie in
+        # (0, inf), got -0.01' for --sbc -1, and exited 1)
+        (["study", "--resume", "{tmp}", "--sbc", "nan"], "--sbc: give a finite number", 2),
+        (["study", "--resume", "{tmp}", "--rms", "-1"], "--rms: give a finite number above 0", 2),
+        (["study", "{spec}", "--out", "{tmp}/o", "--sbc", "-1"], "(in %), got -1", 2),
+        (["study", "--mesh", "{spec}", "--out", "{tmp}/o", "--rms", "inf"], "--rms: give", 2),
+        (["study", "--out", "{tmp}/o", "--silhouette-px", "0"], "--silhouette-px: give", 2),
         (["study", "--resume", "{tmp}"], "no study.json", 1),
         (
             ["study", "{tmp}/missing.toml", "--out", "{tmp}/o"],
