@@ -62,8 +62,8 @@ class _Clusters:
     its longest edge; ``reach`` the largest |coordinate| of the mesh; ``faces`` the mesh's
     face count; ``useful``: at least ``_USEFUL`` of the clusters have cones under 60
     degrees (else the per-frame test is not worth its cost: faces stored in no spatial
-    order, or a mesh too rough for its clusters); ``covers``: every vertex is a corner of
-    a face; ``around``: ((x, y, z), r) a sphere holding every vertex."""
+    order, or a mesh too rough for its clusters); ``around``: ((x, y, z), r) a sphere
+    holding every vertex (a vertex no face uses too: ``raster._window`` tests them all)."""
 
     centre: np.ndarray
     radius: np.ndarray
@@ -75,7 +75,6 @@ class _Clusters:
     reach: float
     faces: int
     useful: bool
-    covers: bool
     around: tuple[tuple[float, float, float], float]
 
 
@@ -134,14 +133,10 @@ def _clusters(vertices: np.ndarray, faces: np.ndarray) -> _Clusters:
     reach = float(np.abs(vertices).max()) if len(vertices) else 0.0
     sin_a = np.sqrt(np.maximum(0.0, 1.0 - cos_a * cos_a)) * (1.0 + 1e-9)
     useful = bool(np.count_nonzero(cos_a > 0.5) >= _USEFUL * c)
-    used = np.zeros(len(vertices), dtype=bool)
-    used[faces] = True
     mid = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
     far = float(np.sqrt((np.square(vertices - mid)).sum(axis=1).max())) * (1.0 + 1e-9)
     around = (tuple(float(q) for q in mid), far)
-    return _Clusters(
-        centre, radius, axis, cos_a, sin_a, n_min, edge, reach, m, useful, bool(used.all()), around
-    )
+    return _Clusters(centre, radius, axis, cos_a, sin_a, n_min, edge, reach, m, useful, around)
 
 
 def _back(cl: _Clusters, M: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -192,10 +187,7 @@ def _inside(cl: _Clusters, M: np.ndarray, width: int, height: int) -> bool:
     (|z| <= w, |x|, |y| <= G w < inf; see the module's docstring), the mesh's sphere
     ``around`` tested (in Python floats: about 10 us, where the per-vertex test is 5 of the
     window's 14 passes over the vertices: icosphere level 7 at 512 x 512 0.5 of its 1.2 ms,
-    level 8 2.5 of 7 ms); False where the mesh has a vertex no face uses or M is not
-    finite."""
-    if not cl.covers:
-        return False
+    level 8 2.5 of 7 ms); False where M is not finite."""
     G = guard_band(width, height)
     x, y, z, w = M.tolist()
     S = [(abs(q[0]) + abs(q[1]) + abs(q[2])) * cl.reach + abs(q[3]) for q in (x, y, z, w)]

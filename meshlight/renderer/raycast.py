@@ -415,7 +415,8 @@ class _Rays:
         ``box`` (``_box``; None: no box) when its origin lies more than ``FAR_ORIGIN``
         scene sizes away from it (``_approach``): in float32, a unit mesh seen from 1e8
         away was hit on the wrong face and from 1e20 not at all. A ray that misses the box
-        from so far gets a negative length (Embree then reports no hit)."""
+        from so far gets a negative length: no hit for Embree's nearest-hit query, but
+        "occluded" for its any-hit one (``RayScene.occluded`` masks those out)."""
         o, d, t0 = self.o[sl], self.unit(sl), self.t0[sl]
         far = self.t1[sl] - t0
         start = t0
@@ -444,12 +445,13 @@ FAR_ORIGIN = 64.0
 
 def _box(vertices: np.ndarray | None):
     """(lo (3,), hi (3,), size) of the scene's vertices (k, 3) (all of them: a vertex no
-    face uses only widens the box), size its largest extent (at least the smallest normal
-    float), or None for a scene of no faces."""
+    face uses only widens the box; ``shadowmap.bounds``), size its largest extent (at least
+    the smallest normal float), or None for a scene of no faces."""
     if vertices is None or not len(vertices):
         return None
-    lo = np.array([vertices[:, i].min() for i in range(3)])  # (a column at a time: fast)
-    hi = np.array([vertices[:, i].max() for i in range(3)])
+    from .shadowmap import bounds  # (the rasterizer's modules: loaded with a scene's box)
+
+    lo, hi = bounds(vertices)
     return lo, hi, max(float((hi - lo).max()), np.finfo(float).tiny)
 
 

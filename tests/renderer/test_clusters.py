@@ -204,9 +204,13 @@ def test_inside_only_where_every_vertex_passes_the_clipping_test(which):
     assert said >= 10 and failed >= 10
 
 
-def test_no_inside_with_a_vertex_no_face_uses():
+def test_a_vertex_no_face_uses_counts_as_the_others():
+    """The rasterizer's window step tests every vertex, used or not, and so does the sphere:
+    an unused vertex behind the eye means no inside, a harmless one keeps it."""
     V, F = _meshes()[0]
     M = perspective(40.0, 1.0, 0.1, 100.0) @ look_at((0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0))
     assert _inside(_clusters(V, F), M, 64, 64)
     lone = np.concatenate([V, [[0.0, 0.0, 50.0]]])  # behind the eye: needs clipping
     assert not _inside(_clusters(lone, F), M, 64, 64)
+    harmless = np.concatenate([V, [[0.0, 0.0, 0.0]]])
+    assert _inside(_clusters(harmless, F), M, 64, 64)
