@@ -126,15 +126,17 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     if not path.is_file():  # (a pipe or a device: trimesh and the OBJ checks read files)
         raise MeshlightError(f"{path}: is not a regular file; give a mesh file")
     source, options = str(path), {}
-    if ext == "obj":
+    if ext == "off":
         data = read_bytes(path, "mesh file")
+        source = BytesIO(data)
+    if ext == "obj":
+        data = _plain_obj(read_bytes(path, "mesh file"))
         _refuse_misread_obj_faces(path, data)
         from trimesh.resolvers import FilePathResolver
 
         # the bytes read once, for the checks and for trimesh (its materials found beside
-        # the file), without a leading byte-order mark: trimesh read it and the first line
-        # (a vertex) as junk
-        source, options = BytesIO(data.removeprefix(_BOM)), {"resolver": FilePathResolver(source)}
+        # the file)
+        source, options = BytesIO(data), {"resolver": FilePathResolver(source)}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -144,6 +146,8 @@ def load_mesh(path, name: str | None = None) -> Mesh:
             f"{path}: cannot read it as {ext.upper()} ({exc}); check or re-export the file"
         ) from exc
     parts_V, parts_F, parts_N, parts_C = zip(*_triangle_parts(loaded, path), strict=True)
+    if ext == "off":
+        _refuse_missing_off_faces(path, data, len(parts_F[0]))
     offsets = np.cumsum([0] + [len(v) for v in parts_V[:-1]])
     V = np.concatenate(parts_V)
     F = np.concatenate([f + o for f, o in zip(parts_F, offsets, strict=True)])
@@ -183,6 +187,21 @@ _OBJ_MIXED = re.compile(
 
 
 _BOM = b"\xef\xbb\xbf"  # UTF-8's byte-order mark, which editors on Windows write
+_OBJ_COMMENT = re.compile(rb"#[^\r\n]*")
+_OBJ_INDENT = re.compile(rb"(?m)^ +")
+
+
+def _plain_obj(data: bytes) -> bytes:
+    """The OBJ bytes ``data`` as trimesh's reader understands them, line for line (so
+    line numbers stay): no leading byte-order mark, no comments (``#`` to the end of the
+    line), tabs as spaces and no indentation. trimesh's reader looks for lines that start
+    ``"v "`` and ``"f "``: it read the byte-order mark and the first vertex as junk, failed
+    on a comment after a vertex or face, and skipped a tab-separated or indented vertex or
+    face line without a word (another mesh, or faces missing, silently)."""
+    data = data.removeprefix(_BOM)
+    if b"#" in data:
+        data = _OBJ_COMMENT.sub(b"", data)
+    return _OBJ_INDENT.sub(b"", data.replace(b"\t", b" "))
 
 
 def _refuse_misread_obj_faces(path: Path, data: bytes) -> None:
@@ -205,6 +224,22 @@ def _refuse_misread_obj_faces(path: Path, data: bytes) -> None:
         if found is not None:
             line = data.count(b"\n", 0, found.start()) + 1
             raise MeshlightError(f"{path}: line {line}: {what}")
+
+
+# an OFF header up to its vertex and face counts (comments and blank lines allowed)
+_OFF_COUNTS = re.compile(rb"\A(?:\s|#[^\n]*)*C?OFF(?:\s|#[^\n]*)*?(\d+)\s+(\d+)")
+
+
+def _refuse_missing_off_faces(path: Path, data: bytes, triangles: int) -> None:
+    """A MeshlightError when the OFF file ``data`` read as fewer ``triangles`` than the
+    faces its header announces (every polygon gives at least one): trimesh reads the face
+    lines there are, so a truncated file lost its last faces silently."""
+    counts = _OFF_COUNTS.match(data)
+    if counts is not None and triangles < int(counts[2]):
+        raise MeshlightError(
+            f"{path}: the header announces {int(counts[2])} faces, but only {triangles} "
+            "could be read (a truncated or malformed file); check or re-export the file"
+        )
 
 
 def _first_of(index: np.ndarray) -> np.ndarray:
@@ -259,7 +294,7 @@ def _obj_text(mesh: Mesh) -> str:
     else:  # the common "v x y z r g b" extension
         rows = np.concatenate([V, mesh.colors[:, :3]], axis=1)
         vertices = ("v %.17g %.17g %.17g %.17g %.17g %.17g\n" * len(V)) % tuple(rows.ravel())
-    parts = [f"# meshlight\no {mesh.name}\n", vertices]
+    parts = [f"# meshlight\no {_one_line(mesh.name)}\n", vertices]
     if mesh.normals is None:
         parts.append(("f %d %d %d\n" * len(F)) % tuple(F.ravel()))
     else:
@@ -292,11 +327,25 @@ def _ply_bytes(mesh: Mesh) -> bytes:
     kinds = {"<f8": "double", "u1": "uchar"}
     props = "".join(f"property {kinds[kind]} {name}\n" for name, kind in fields)
     header = (
-        f"ply\nformat binary_little_endian 1.0\ncomment meshlight {mesh.name}\n"
+        f"ply\nformat binary_little_endian 1.0\ncomment meshlight {_ply_comment(mesh.name)}\n"
         f"element vertex {len(V)}\n{props}element face {len(F)}\n"
         "property list uchar int vertex_indices\nend_header\n"
     )
     return header.encode("ascii") + vertex.tobytes() + face.tobytes()
+
+
+def _one_line(name: str) -> str:
+    """``name`` with its control characters (a newline would start a line of the file's
+    own: a vertex, a face, ``end_header``) as spaces."""
+    return re.sub(r"[\x00-\x1f\x7f]", " ", name)
+
+
+def _ply_comment(name: str) -> str:
+    """``_one_line(name)`` in ASCII, as a PLY header must be (other characters as Python
+    escapes, \\xe9), without the word ``end_header`` (trimesh's reader ends the header at
+    the first one, even inside a comment)."""
+    text = _one_line(name).encode("ascii", "backslashreplace").decode("ascii")
+    return text.replace("end_header", "end-header")
 
 
 def _colors_per_vertex(mesh: Mesh) -> np.ndarray | None:

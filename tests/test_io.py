@@ -280,6 +280,69 @@ def test_an_obj_with_a_byte_order_mark_reads_as_without(tmp_path):
     assert np.array_equal(bom.normals, plain.normals) and bom.n_vertices == 3
 
 
+def test_obj_comments_tabs_and_indentation_read_as_the_plain_file(tmp_path):
+    """trimesh's reader failed on a comment after a vertex or a face ('could not be read to
+    its end', "invalid literal for int(): '#'"), and skipped a vertex or face line written
+    with a tab or indented: 'f<TAB>2 4 3' lost that face silently, 'v<TAB>0 0 0' shifted
+    every index. Each now reads as the plain file does (trimesh's reading of it)."""
+    plain = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\nf 2//1 4//1 3//1\n"
+    variants = {
+        "comments": plain.replace(b"0 0\nv 1 1", b"0 0 # x\nv 1 1").replace(
+            b"3//1\nf", b"3//1 # first\nf"
+        ),
+        "tabs": plain.replace(b"v 0 0 0", b"v\t0\t0 0").replace(b"f 2//1", b"f\t2//1\t"),
+        "indented": plain.replace(b"\n", b"\n  \t"),
+    }
+    (tmp_path / "plain.obj").write_bytes(plain)
+    oracle = trimesh.load(tmp_path / "plain.obj", process=False)
+    expect = load_mesh(tmp_path / "plain.obj")
+    assert expect.faces.tolist() == [[0, 1, 2], [1, 3, 2]]
+    np.testing.assert_array_equal(expect.vertices, oracle.vertices)
+    for name, data in variants.items():
+        (tmp_path / f"{name}.obj").write_bytes(data)
+        back = load_mesh(tmp_path / f"{name}.obj")
+        assert np.array_equal(back.vertices, expect.vertices), name
+        assert np.array_equal(back.faces, expect.faces), name
+        assert np.array_equal(back.normals, expect.normals), name
+    (tmp_path / "zero.obj").write_bytes(b"# the header\n" + plain + b"\tf 1 0 3 # bad\n")
+    with pytest.raises(MeshlightError, match=r"zero\.obj: line 9: a face with vertex index 0"):
+        load_mesh(tmp_path / "zero.obj")
+
+
+def test_an_off_file_with_fewer_faces_than_its_header_announces_is_an_error(tmp_path):
+    """trimesh read the face lines there were: an OFF file cut short lost its last faces
+    (79 of 80, say) without a word."""
+    mesh = sphere("icosahedron", level=1)
+    data = save_mesh(mesh, tmp_path / "whole.off").read_bytes()
+    cut = data[: data.rindex(b"\n3 ") + 1]  # the last face line gone
+    (tmp_path / "cut.off").write_bytes(cut)
+    with pytest.raises(
+        MeshlightError, match=r"cut\.off: the header announces 80 faces, but only 79 could"
+    ):
+        load_mesh(tmp_path / "cut.off")
+    (tmp_path / "quads.off").write_bytes(  # polygons are announced, triangles read
+        b"# c\nOFF\n# counts\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"
+    )
+    assert load_mesh(tmp_path / "quads.off").n_faces == 2
+    assert load_mesh(tmp_path / "whole.off").n_faces == 80
+
+
+@pytest.mark.parametrize("ext", ["obj", "ply"])
+@pytest.mark.parametrize("name", ["café", "a\nv 9 9 9\nf 1 1 1", "x\nend_header"])
+def test_a_mesh_name_of_any_text_writes_a_file_that_reads_back_as_the_mesh(tmp_path, ext, name):
+    """A mesh read from café.obj is named café: saving it as PLY raised a
+    UnicodeEncodeError (a traceback from 'meshlight normals café.obj -o out.ply'), as the
+    header is ASCII; a newline in a name wrote lines of its own (an OBJ face, a PLY header
+    ended early)."""
+    mesh = sphere("octahedron", level=1)
+    mesh = Mesh(mesh.vertices, mesh.faces, name=name)
+    back = load_mesh(save_mesh(mesh, tmp_path / f"m.{ext}"))
+    oracle = trimesh.load(tmp_path / f"m.{ext}", process=False)
+    assert len(oracle.faces) == mesh.n_faces
+    np.testing.assert_array_equal(back.vertices, mesh.vertices)
+    np.testing.assert_array_equal(back.faces, mesh.faces)
+
+
 # ---- vertex colours ----------------------------------------------------------------------
 
 
