@@ -252,7 +252,9 @@ def _seen_clusters(vertices: np.ndarray, faces: np.ndarray) -> _Clusters | None:
     one thread whose frame reaches it makes the clusters (outside the lock: a render of
     another mesh does not wait) and frames in other threads meanwhile get None; once made,
     they are read without the lock. (Unlocked, two threads at a mesh's third frame could
-    both make them, or one read them before the other had kept them: an IndexError.)"""
+    both make them, or one read them before the other had kept them: an IndexError.) A
+    making that raises (KeyboardInterrupt, MemoryError) raises in its frame and leaves the
+    count one frame short, so the next frame makes them again."""
     seen = _SEEN.get(vertices, faces)  # [frames seen] or [frames seen, _Clusters]
     if seen is not None and len(seen) == 2:
         return seen[1]
@@ -264,7 +266,12 @@ def _seen_clusters(vertices: np.ndarray, faces: np.ndarray) -> _Clusters | None:
         seen[0] += 1
         if seen[0] != _FRAMES_BEFORE:  # (before it; or after, the clusters being made)
             return None
-    cl = _clusters(vertices, faces)
+    try:
+        cl = _clusters(vertices, faces)
+    except BaseException:
+        with _COUNTING:
+            seen[0] = _FRAMES_BEFORE - 1
+        raise
     seen.append(cl)
     return cl
 

@@ -185,6 +185,42 @@ def test_one_thread_makes_a_meshs_clusters_the_others_get_none_meanwhile(monkeyp
     assert np.array_equal(third[0].maybe_front, later.maybe_front)
 
 
+@pytest.mark.parametrize("stop", [KeyboardInterrupt, MemoryError])
+def test_a_making_of_clusters_that_raises_is_made_again_at_the_next_frame(monkeypatch, stop):
+    """A frame whose making of the clusters was interrupted (Ctrl-C, MemoryError) left the
+    mesh's frame count past the frame that makes them: it never had clusters again (renders
+    right, never faster). Now the next frame makes them, and its image is the same bits."""
+    from meshlight.renderer import clusters
+
+    scene = Scene.from_dict(
+        {
+            "mesh": {"sphere": {"base": "icosahedron", "level": 4}},
+            "image": {"width": 64, "height": 48},
+        }
+    )
+    mesh = prepare_mesh(scene)
+    made = []
+
+    def once(V, F):
+        made.append(1)
+        if len(made) == 1:
+            raise stop
+        return _clusters(V, F)
+
+    monkeypatch.setattr(clusters, "_clusters", once)
+    first = render(scene, mesh)
+    render(scene, mesh)
+    with pytest.raises(stop):
+        render(scene, mesh)  # its third frame: the making raises in it
+    for _ in range(2):
+        image = render(scene, mesh)
+        assert np.array_equal(image.rgb, first.rgb) and np.array_equal(image.mask, first.mask)
+    assert made == [1, 1]  # made again at the next frame, and kept
+    c = CameraMatrices.from_camera(scene.camera, 64, 48)
+    maybe = front_candidates(mesh.vertices, mesh.faces, c.projection @ c.view, 64, 48)
+    assert maybe is not None and 0 < len(maybe) < len(mesh.faces)
+
+
 @pytest.mark.parametrize("which", [0, 1, 2])
 def test_inside_only_where_every_vertex_passes_the_clipping_test(which):
     """Random views, from far off to across the mesh and beyond the far plane: where the
