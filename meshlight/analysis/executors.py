@@ -20,6 +20,9 @@ Rows are independent, so a row's numbers do not depend on where or in which orde
   the rows of a lost worker; a row lost too often comes back as a ``RowFailure``. Dask cannot
   stop a running task, so there the time limit is the row function's own (checked between
   stages).
+
+On either, what a row prints goes to stderr and its warnings are one line each (a local
+worker's stdout is the driver's, the command's data: ``--json``).
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, redirect_stdout
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
@@ -313,6 +316,14 @@ class LocalExecutor:
 
 
 # ---- Dask ----------------------------------------------------------------------------------------
+def dask_row(fn_name: str, task: Any) -> Any:
+    """``fn_name``'s result for ``task`` on a Dask worker, printing to stderr and warning in
+    one line as ``worker_main``'s rows do (a local:N worker's stdout is the driver's)."""
+    with redirect_stdout(sys.stderr), warnings.catch_warnings():
+        warnings.showwarning = _warning_line
+        return resolve(fn_name)(task)
+
+
 @contextmanager
 def _sigint_ignored():
     """SIGINT ignored inside the block (main thread only: elsewhere signals cannot be set)."""
@@ -394,9 +405,9 @@ class DaskExecutor:
         require("distributed", "--dask")
         from distributed import as_completed
 
-        fn = resolve(fn_name)
+        resolve(fn_name)  # (here first: a name no process can import is the driver's error)
         futures = {
-            self.client.submit(fn, task, key=f"meshlight-row-{key}", pure=False): key
+            self.client.submit(dask_row, fn_name, task, key=f"meshlight-row-{key}", pure=False): key
             for key, task in tasks
         }
         try:

@@ -175,3 +175,43 @@ def test_local_cluster_workers_leave_ctrl_c_to_the_driver():
     finally:
         ex.close()
     assert signal.getsignal(signal.SIGINT) is before  # restored
+
+
+#: run in each Dask worker: the synthetic rows print and warn (a row's chatter)
+_CHATTY = """
+import meshlight.analysis.measure as measure
+def chatty(task, deadline, row=measure.synthetic_row):
+    import warnings
+    print("row chatter")
+    warnings.warn("row warning\\nsecond line")
+    return row(task, deadline)
+measure.synthetic_row = chatty
+"""
+
+
+def test_a_rows_prints_and_warnings_never_reach_stdout_on_dask(tmp_path, monkeypatch, capfd):
+    """``study --dask ... --json``: what a row printed reached the driver's stdout, which is
+    the command's data (only the local workers sent it to stderr); now stdout is the JSON
+    alone, the chatter on stderr and a warning one line, as from local workers."""
+    import json
+
+    from meshlight.analysis import executors
+    from meshlight_cli.main import main
+
+    class Chatty(executors.DaskExecutor):
+        def __init__(self, address):
+            super().__init__(address)
+            self.client.run(exec, _CHATTY, {})  # (its own globals: builtins.print)
+
+    monkeypatch.setattr(executors, "DaskExecutor", Chatty)
+    study_file = tmp_path / "study.toml"
+    study_file.write_text(
+        'version = 1\nkind = "synthetic"\n[axes]\nbase = ["icosahedron"]\nlevel = [0, 1]\n'
+        'shading = ["flat"]\n'
+    )
+    argv = ["study", str(study_file), "--dask", "local:1", "--json", "--out", str(tmp_path / "o")]
+    assert main(argv) == 0
+    out, err = capfd.readouterr()
+    assert json.loads(out)["ok"] == 2
+    assert err.count("row chatter") == 2
+    assert err.count("warning: row warning second line") == 2
