@@ -18,9 +18,10 @@ Semantics shared with the rasterizer: a surface point is visible when it lies be
 near and far planes (the rasterizer clips there); the nearest visible point wins (GL_LESS).
 The outside of the surface is front facing; its inside (seen from an eye inside the solid,
 or through a near-plane cut) is back facing and is dropped with ``render.cull_backfaces``
-(the ray then goes on to the next front face, as the rasterizer's culled triangles let it),
-else lit with the negated normal when ``light_model.two_side`` and with +n when not (as
-OpenGL does). Samples that hit nothing get ``image.background`` (not fogged, as glClear).
+unless ``light_model.two_side`` (the rasterizer's rule; the ray then goes on to the next
+front face, as the rasterizer's culled triangles let it), else lit with the negated normal
+when ``light_model.two_side`` and with +n when not (as OpenGL does). Samples that hit
+nothing get ``image.background`` (not fogged, as glClear).
 A torus hides parts of itself: the nearest visible root is the one seen (self-occlusion),
 and its outline (:class:`SurfaceOutline`) has the inner silhouette of the hole and the
 contours where the tube passes in front of itself.
@@ -314,8 +315,8 @@ def render_reference(scene, surface=None, meshes=None) -> ReferenceImage:
     eye_surface = surface.in_frame(rot, cam.view[:3, 3])  # traced from the origin, in eye space
     origin = np.zeros(3)
     near, far = scene.camera.near, scene.camera.far
-    cull = scene.render.cull_backfaces
     two_side = scene.light_model.two_side
+    cull = scene.render.cull_backfaces and not two_side  # the rasterizer's rule (pipeline)
     background = np.asarray(scene.image.background[:3], dtype=np.float64)
     timings = {"trace": 0.0, "shade": 0.0}
 

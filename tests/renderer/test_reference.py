@@ -119,6 +119,26 @@ def test_eye_inside_the_sphere_two_sided():
     assert two.mask.min() == 1.0
 
 
+def test_two_sided_lighting_shows_the_inside_as_the_rasterizer_does():
+    """The rasterizer culls back faces only with one-sided lighting (``cull_backfaces and
+    not two_side``, as the world reference does): with two_side and the default culling the
+    reference of an eye inside the sphere (or of a near-plane cut) was empty where the
+    rasterizer drew the whole inside (mask 0 against 1 on every pixel)."""
+    from meshlight.assembly import render
+
+    for camera in ({"eye": [0.0, 0.0, 0.0], "target": [0.0, 0.0, -1.0]}, {"near": 3.5}):
+        sc = small(camera=camera, light_model={"two_side": True}, render={"shading": "phong"})
+        assert sc.render.cull_backfaces
+        ref = render_reference(sc)
+        drawn = render(sc.replace(mesh={"sphere": {"level": 4}}))
+        # (the same pixels but on the outline, where the polygon lies inside the circle)
+        assert np.mean((ref.mask > 0.5) != (drawn.mask > 0.5)) < 0.01
+        # the inside at (0, 0, -1) lit with the flipped normal (0, 0, 1): the full 0.84
+        np.testing.assert_allclose(ref.rgb[N // 2, N // 2], 0.84, atol=1e-12)
+        unculled = render_reference(sc.replace(render={"cull_backfaces": False}))
+        np.testing.assert_array_equal(ref.rgb, unculled.rgb)
+
+
 def test_mesh_scenes_have_no_exact_reference(tmp_path):
     scene = Scene.from_dict({"mesh": {"path": "bunny.ply"}}, base_dir=tmp_path)
     with pytest.raises(MeshlightError, match=r"mesh\.sphere.*bunny\.ply"):
