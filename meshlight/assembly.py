@@ -13,6 +13,7 @@ geometry, io and the renderer: it imports all three, and nothing below imports i
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 
@@ -219,6 +220,11 @@ def render(
             f"{type(timings).__name__}"
         )
     if not isinstance(scene, Scene):
+        if isinstance(scene, (str, os.PathLike)):
+            raise MeshlightError(
+                f"render: {scene} is a path, not a Scene or a mesh; read it first: "
+                "render(Scene.from_toml(path)), or render(load_mesh(path))"
+            )
         if mesh is not None:
             raise MeshlightError("render: give a Scene (and a mesh to render in it), or a mesh")
         mesh = as_mesh(scene)

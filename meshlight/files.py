@@ -2,8 +2,9 @@
 
 Writing is atomic: every file meshlight makes goes to a temporary file in the target's folder
 and is renamed over the target only when complete (``os.replace``), so a failed write never
-leaves a half-written file, and the file gets the usual permissions (0666 less the umask, as
-``open`` would give; ``mkstemp`` alone gives 0600).
+leaves a half-written file, and the file gets the permissions ``open`` would give (a file
+it replaces keeps its own; a new one gets 0666 less the umask; ``mkstemp`` alone gives
+0600).
 
 Every ``OSError`` on the way (no such folder, permission denied, read-only file system, the
 path is a folder, disk full, name too long) becomes a :class:`~meshlight.errors.FileAccessError`
@@ -20,6 +21,7 @@ import contextlib
 import errno as errno_codes
 import os
 import signal
+import stat
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -160,8 +162,9 @@ def atomic_path(path) -> Iterator[Path]:
             os.close(fd)
             tmp = Path(name)
         yield tmp
+        mode = _mode_of(path)
         with _ctrl_c_held():  # (moved and forgotten at once)
-            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
+            os.chmod(tmp, mode)  # mkstemp makes 0600
             os.replace(tmp, path)
             tmp = None
     except OSError as exc:
@@ -170,6 +173,17 @@ def atomic_path(path) -> Iterator[Path]:
         if tmp is not None:
             with contextlib.suppress(OSError):
                 tmp.unlink()
+
+
+def _mode_of(path: Path) -> int:
+    """The permissions a file written at ``path`` gets, as ``open`` gives them: those of the
+    file it replaces (a private 0600 file stays private, a script stays executable), else
+    0666 less the umask."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return 0o666 & ~_UMASK
+    return stat.S_IMODE(st.st_mode) if stat.S_ISREG(st.st_mode) else 0o666 & ~_UMASK
 
 
 @contextlib.contextmanager

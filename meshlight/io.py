@@ -336,8 +336,11 @@ def _ply_bytes(mesh: Mesh) -> bytes:
 
 def _one_line(name: str) -> str:
     """``name`` with its control characters (a newline would start a line of the file's
-    own: a vertex, a face, ``end_header``) as spaces."""
-    return re.sub(r"[\x00-\x1f\x7f]", " ", name)
+    own: a vertex, a face, ``end_header``) as spaces, and what UTF-8 cannot hold (the
+    surrogates that stand for the undecodable bytes of a file name, the stem of
+    ``b"\\xff.obj"``) as Python escapes (\\udcff)."""
+    one = re.sub(r"[\x00-\x1f\x7f]", " ", name)
+    return one.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 def _ply_comment(name: str) -> str:

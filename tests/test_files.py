@@ -89,3 +89,22 @@ def test_reading_refuses_missing_folders_and_text_that_is_not_utf8(tmp_path):
     bom = tmp_path / "bom.toml"
     bom.write_bytes(b"\xef\xbb\xbfa = 1\n")
     assert files.read_text(bom) == "a = 1\n"
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX permissions")
+def test_a_file_written_over_keeps_its_permissions_as_open_would(tmp_path):
+    """A private (0600) file rewritten atomically became 0644 (0666 less the umask: what a
+    new file gets), readable by everyone, and a script lost its execute bits; ``open``
+    keeps the file's own permissions."""
+    for mode in (0o600, 0o755, 0o640):
+        target = tmp_path / "out.txt"
+        target.write_text("old")
+        target.chmod(mode)
+        files.atomic_write_text(target, "new")
+        assert target.read_text() == "new"
+        assert target.stat().st_mode & 0o777 == mode
+        target.unlink()
+    fresh = files.atomic_write_bytes(tmp_path / "fresh.bin", b"x")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert fresh.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -328,12 +328,15 @@ def test_an_off_file_with_fewer_faces_than_its_header_announces_is_an_error(tmp_
 
 
 @pytest.mark.parametrize("ext", ["obj", "ply"])
-@pytest.mark.parametrize("name", ["café", "a\nv 9 9 9\nf 1 1 1", "x\nend_header"])
+@pytest.mark.parametrize(
+    "name", ["café", "a\nv 9 9 9\nf 1 1 1", "x\nend_header", os.fsdecode(b"\xff\xfe")]
+)
 def test_a_mesh_name_of_any_text_writes_a_file_that_reads_back_as_the_mesh(tmp_path, ext, name):
     """A mesh read from café.obj is named café: saving it as PLY raised a
     UnicodeEncodeError (a traceback from 'meshlight normals café.obj -o out.ply'), as the
     header is ASCII; a newline in a name wrote lines of its own (an OBJ face, a PLY header
-    ended early)."""
+    ended early); a mesh read from a file whose name is not UTF-8 (its stem holds
+    surrogates) raised UnicodeEncodeError saving as OBJ."""
     mesh = sphere("octahedron", level=1)
     mesh = Mesh(mesh.vertices, mesh.faces, name=name)
     back = load_mesh(save_mesh(mesh, tmp_path / f"m.{ext}"))

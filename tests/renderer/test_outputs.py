@@ -136,6 +136,8 @@ def test_aovs_only_when_asked_and_the_colours_unchanged():
         (lambda s: meshlight.render(s, renderer=3), "renderer must be a meshlight Renderer"),
         (lambda s: meshlight.render(s, timings=[]), "timings must be a dict"),
         (lambda s: meshlight.render(s, aovs=3), "aovs: give a list of output names"),
+        # (it was 'mesh must be a meshlight Mesh or a trimesh.Trimesh, got builtins.str')
+        (lambda s: meshlight.render("scene.toml"), r"scene\.toml is a path.*Scene\.from_toml"),
         (lambda s: meshlight.Renderer(tuning=3), "tuning must be a meshlight Tuning, got int"),
         (lambda s: meshlight.Renderer(pool=3), "pool must be a BufferPool or None"),
         (lambda s: meshlight.fit_camera(s, np.zeros((3, 2))), r"shape \(n, 3\), got \(3, 2\)"),
