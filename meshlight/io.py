@@ -13,7 +13,8 @@ What each format keeps:
 - Vertex colours (``Mesh.colors``) are read from PLY and OBJ and written to them; the
   other formats drop them.
 - GLB: positions and ``NORMAL`` (float32, as glTF stores them); the scene's transforms are
-  applied and all its triangle meshes joined.
+  applied (a mirroring one turns its faces' winding back, as glTF says) and all its
+  triangle meshes joined.
 - STL: positions (float32) and no vertex normals (only facet normals, recomputed by
   readers). STL is a triangle soup, so exact duplicate positions are welded on reading:
   the only sharing the format can mean.
@@ -95,12 +96,15 @@ def _triangle_parts(loaded, path: Path) -> list[tuple]:
         if not isinstance(g, trimesh.Trimesh) or len(g.faces) == 0:
             continue
         V = np.asarray(g.vertices, dtype=np.float64)
+        F = np.asarray(g.faces, dtype=np.int64)
         N = _file_normals(g)
         if not np.array_equal(T, np.eye(4)):
             V = V @ T[:3, :3].T + T[:3, 3]
             if N is not None:
                 N = N @ np.linalg.inv(T[:3, :3])
-        parts.append((V, np.asarray(g.faces, dtype=np.int64), N, _file_colors(g)))
+            if np.linalg.det(T[:3, :3]) < 0:  # a mirror turns the winding (glTF 3.7.2.1)
+                F = F[:, [0, 2, 1]]
+        parts.append((V, F, N, _file_colors(g)))
     if not parts:
         raise MeshlightError(
             f"{path}: the file contains no triangles (empty, truncated, or only points or "

@@ -123,6 +123,33 @@ def test_glb_scene_transforms_are_applied(tmp_path):
     np.testing.assert_allclose(back.normals, m.normals @ T[:3, :3].T, atol=1e-5)
 
 
+def test_a_mirroring_glb_transform_keeps_the_faces_wound_outward(tmp_path):
+    """glTF: a node whose transform has a negative determinant turns its triangles' winding
+    (3.7.2.1). Its faces were read with the winding as stored: after the mirror every face
+    turned inward (its counter-clockwise side inside the solid, the normals outward), so
+    back-face culling drew the far side. Now as trimesh's own joining of the scene."""
+    from meshlight.geometry.normals import face_normals
+
+    m = _mesh()
+    tm = trimesh.Trimesh(m.vertices, m.faces, vertex_normals=m.normals, process=False)
+    T = np.diag([-1.0, 1.0, 1.0, 1.0])
+    T[:3, 3] = [3.0, 0.0, 0.0]
+    scene = trimesh.Scene()
+    scene.add_geometry(tm, transform=T)
+    path = tmp_path / "mirror.glb"
+    path.write_bytes(trimesh.exchange.gltf.export_glb(scene, include_normals=True))
+    back = load_mesh(path)
+    oracle = trimesh.load(path).to_mesh()
+    out = back.vertices[back.faces].mean(axis=1) - back.vertices.mean(axis=0)
+    assert (np.einsum("ij,ij->i", face_normals(back.vertices, back.faces), out) > 0).all()
+    corners = back.normals[back.corner_normal_index()].sum(axis=1)
+    assert (np.einsum("ij,ij->i", corners, out) > 0).all()
+    np.testing.assert_allclose(back.vertices, oracle.vertices, atol=1e-6)
+    np.testing.assert_allclose(
+        face_normals(back.vertices, back.faces), oracle.face_normals, atol=1e-6
+    )
+
+
 def test_load_errors_name_the_path(tmp_path):
     with pytest.raises(MeshlightError, match=r"missing\.obj: no such mesh file"):
         load_mesh(tmp_path / "missing.obj")
