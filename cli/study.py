@@ -326,7 +326,7 @@ def build_mesh_spec(args):
     """The MeshStudySpec of ``--mesh`` (None with --resume)."""
     from pathlib import Path
 
-    from meshlight.analysis.axes import AXES, NONE
+    from meshlight.analysis.axes import AXES, NONE, Choice
     from meshlight.analysis.mesh_study import BOUNDS_PX, RATIOS, MeshStudySpec
     from meshlight.analysis.rows import DEFAULT_THRESHOLDS
     from meshlight.errors import UsageError
@@ -342,7 +342,7 @@ def build_mesh_spec(args):
             f"--mesh studies the mesh's simplifications; {given} is for tessellation studies "
             "(--mesh takes --scene, --simplify, --refine-silhouette, --size, --methods, --fit)"
         )
-    axes = {a.name: a.values.parse(getattr(args, a.name), a.flag) for a in AXES
+    axes = {a.name: _mesh_flag(a, getattr(args, a.name)) for a in AXES
             if a.name in _MESH_AXES and getattr(args, a.name) is not None}  # fmt: skip
     scene = None
     if args.scene:
@@ -368,14 +368,31 @@ def build_mesh_spec(args):
         "source": "the command line",
     }
     if args.methods is not None:
-        options["methods"] = tuple(m.strip() for m in args.methods.split(",") if m.strip())
-        if not options["methods"]:  # ("" is not "every installed backend")
+        if not args.methods.replace(",", "").strip():  # ("" is not "every installed backend")
             raise UsageError(f"--methods: name at least one of {', '.join(SIMPLIFY_METHODS)}")
+        options["methods"] = tuple(Choice(SIMPLIFY_METHODS).parse(args.methods, "methods"))
     names = {"timeout": "timeout_s"}  # the spec's field names
     options.update({names.get(k, k): v for k, v in measuring(args).items()})
     base_dir = Path(args.scene).resolve().parent if args.scene else None
     fit = True if args.fit else None
     return MeshStudySpec.for_mesh(args.mesh, scene, fit=fit, base_dir=base_dir, **options)
+
+
+def _mesh_flag(axis, text: str) -> list:
+    """A mesh study's axis flag's values, each checked at the axis's scene key (a usage
+    error naming the flag: the spec's would name its field, as a bad study file)."""
+    from meshlight.analysis.axes import NONE
+    from meshlight.errors import UsageError
+    from meshlight.scene import CheckError, check_value
+
+    values = axis.values.parse(text, axis.flag)
+    for v in values:
+        for key in axis.scene if v != NONE else ():
+            try:
+                check_value(key, v)
+            except CheckError as e:
+                raise UsageError(f"--{axis.flag}: {e.problem}") from None
+    return values
 
 
 def _held(out) -> str:

@@ -91,11 +91,18 @@ class Values:
         if not items:
             raise UsageError(f"--{flag}: give at least one value")
         try:
-            return [self.read(v, flag) for v in items]
+            values = [self.read(v, flag) for v in items]
         except MeshlightError:  # (a ValueError too) already the words for this item
             raise
         except ValueError:
             raise UsageError(f"--{flag} {text[:80]!r}: expected a comma-separated list") from None
+        texts = [repr(v) for v in values]  # (each value makes rows of its own)
+        again = next((i for i, t in enumerate(texts) if t in texts[:i]), None)
+        if again is not None:
+            raise UsageError(
+                f"--{flag} {text[:80]!r}: {items[again][:40]!r} repeats a value; give each once"
+            )
+        return values
 
     def read(self, item: str, flag: str) -> Any:
         return item
@@ -166,16 +173,13 @@ class Pairs(Values):
                 )
         return [list(v) for v in out]
 
-    def parse(self, text, flag):
-        out = []
-        for item in Values.parse(self, text, flag):
-            a, sep, b = item.lower().partition("x")
-            if not (sep and a.isdigit() and b.isdigit()):
-                raise UsageError(
-                    f"--{flag} {item[:80]!r}: write {' x '.join(self.names)} as e.g. 16x32"
-                )
-            out.append([int(a), int(b)])
-        return out
+    def read(self, item, flag):
+        a, sep, b = item.lower().partition("x")
+        if not (sep and a.isdigit() and b.isdigit()):
+            raise UsageError(
+                f"--{flag} {item[:80]!r}: write {' x '.join(self.names)} as e.g. 16x32"
+            )
+        return [int(a), int(b)]
 
 
 #: surface kind -> the bases that tessellate it (a Loop surface: its own subdivision levels)

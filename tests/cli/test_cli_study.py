@@ -190,6 +190,24 @@ def test_a_study_from_flags_alone_sweeps_the_default_scene_of_shade():
         (["study", "--out", "{tmp}/o", "--level", ""], "--level: give at least one value", 2),
         (["study", "--out", "{tmp}/o", "--shading", " "], "--shading: give at least one", 2),
         (["study", "--mesh", "{spec}", "--out", "{tmp}/o", "--simplify", ""], "give at least", 2),
+        # a mesh study's list flags named the spec's fields and exited 1: 'the command
+        # line: ratios repeat a value: [0.5, 0.5]', 'ratio: must lie in (0, 1], got 1.5'
+        *[
+            (["study", "--mesh", "{spec}", "--out", "{tmp}/o", f"--{flag}", value], words, 2)
+            for flag, value, words in [
+                ("simplify", "0.5,0.5", "--simplify '0.5,0.5': '0.5' repeats a value; give"),
+                ("simplify", "0.2,0.20", "'0.20' repeats a value"),
+                ("simplify", "1.5", "--simplify: must lie in (0, 1], got 1.5"),
+                ("refine-silhouette", "none,none", "--refine-silhouette 'none,none': 'none' rep"),
+                ("refine-silhouette", "-1", "--refine-silhouette: must lie in (0, inf), got -1"),
+                ("methods", "fast,fast", "--methods 'fast,fast': 'fast' repeats a value"),
+                ("methods", "fast,qem", "--methods: 'qem' is not one of fast, meshlab, igl"),
+                ("size", "0", "--size: must lie in [1, 16384], got 0"),
+            ]
+        ],
+        # (and the tessellation study's axis flags: 'the command line: axes.level: ...')
+        (["study", "--out", "{tmp}/o", "--level", "1,1"], "--level '1,1': '1' repeats", 2),
+        (["study", "--out", "{tmp}/o", "--uv", "8x16,8X16"], "'8X16' repeats a value", 2),
     ],
 )
 def test_user_errors_are_one_line_with_status_2_for_usage_1_at_run_time(
