@@ -255,9 +255,22 @@ def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hin
         raise SystemExit(130) from None
 
 
+def mesh_answer(result, args) -> tuple[dict | None, str]:
+    """A mesh study's recommendation: the row (flat) with the fewest faces within the
+    thresholds (the study's, with the flags' over them), or None, and its words."""
+    from meshlight.analysis.mesh_report import recommend_mesh, row_words
+
+    thresholds = {**result.spec.thresholds, **thresholds_from(args)}
+    best = recommend_mesh([r.flat() for r in result.rows], thresholds)
+    return best, "no row meets the thresholds" if best is None else row_words(best)
+
+
 def summary(result, args) -> dict:
     """The summary as one JSON-ready dict: row counts, every failure, the files, and the
-    recommendation (``Recommendation.to_dict``, and the ``rule`` that chose it) if asked."""
+    recommendation if asked: a mesh study's (``mesh_answer``: the row as its flat dict, or
+    null, and its words), another's (``Recommendation.to_dict``, and the ``rule`` that
+    chose it)."""
+    from meshlight.analysis.mesh_study import MeshStudySpec
     from meshlight.analysis.recommend import noise_words, recommend
 
     failures = result.failures
@@ -275,17 +288,24 @@ def summary(result, args) -> dict:
         "report": result.report_path,
         "page": html if html.exists() else None,
     }
-    if getattr(args, "recommend", False):
-        flat = [r.flat() for r in result.rows]
-        thresholds = {**result.spec.thresholds, **thresholds_from(args)}
-        out["recommendation"] = [rec.to_dict() for rec in recommend(flat, thresholds)]
-        out["rule"] = noise_words(flat)
+    if not getattr(args, "recommend", False):
+        return out
+    if isinstance(result.spec, MeshStudySpec):
+        best, words = mesh_answer(result, args)
+        out.update(recommendation=best, recommendation_words=words)
+        return out
+    flat = [r.flat() for r in result.rows]
+    thresholds = {**result.spec.thresholds, **thresholds_from(args)}
+    out["recommendation"] = [rec.to_dict() for rec in recommend(flat, thresholds)]
+    out["rule"] = noise_words(flat)
     return out
 
 
 def print_summary(result, args, **extra) -> None:
-    """Where everything is (stdout), failures, and the recommendation if asked; with
-    ``args.json`` the ``summary`` (and ``extra``) as one JSON object instead."""
+    """Where everything is (stdout), failures, and the recommendation if asked (a mesh
+    study's: the fewest faces within the thresholds); with ``args.json`` the ``summary``
+    (and ``extra``) as one JSON object instead."""
+    from meshlight.analysis.mesh_study import MeshStudySpec
     from meshlight.analysis.recommend import recommend
 
     if getattr(args, "json", False):
@@ -308,7 +328,10 @@ def print_summary(result, args, **extra) -> None:
     html = result.report_path.with_suffix(".html")
     if html.exists():
         print(f"page:   {html}")
-    if getattr(args, "recommend", False):
+    if getattr(args, "recommend", False) and isinstance(result.spec, MeshStudySpec):
+        best, words = mesh_answer(result, args)
+        print(words if best is None else f"fewest faces within the thresholds: {words}")
+    elif getattr(args, "recommend", False):
         from meshlight.analysis.recommend import noise_words
 
         flat = [r.flat() for r in result.rows]
@@ -425,7 +448,7 @@ def run(args) -> int:
             raise UsageError("--resume takes the mesh study from its folder; drop --mesh")
         spec = None if args.resume else build_mesh_spec(args)
         result = run_study(spec, out, bool(args.resume), args, run=run_mesh)
-        print_mesh_summary(result, args)
+        print_summary(result, args)
         return 0
     spec = build_spec(args)
     result = run_study(spec, out, bool(args.resume), args)
@@ -468,44 +491,3 @@ def _shadow_study(args, out) -> int:
     )
     print_summary(result, args)
     return 0
-
-
-def print_mesh_summary(result, args) -> None:
-    """Where everything is (stdout), failures, and the fewest faces within the thresholds
-    if asked; with ``args.json`` one JSON object instead (the recommended row as its flat
-    dict, or null, and its words)."""
-    from meshlight.analysis.mesh_report import recommend_mesh, row_words
-
-    failures = result.failures
-    best = None
-    if getattr(args, "recommend", False):
-        thresholds = {**result.spec.thresholds, **thresholds_from(args)}
-        best = recommend_mesh([r.flat() for r in result.rows], thresholds)
-    words = "no row meets the thresholds" if best is None else row_words(best)
-    if getattr(args, "json", False):
-        from meshlight_cli._report import emit
-
-        out = {
-            "rows": len(result.rows),
-            "ok": len(result.rows) - len(failures),
-            "failed": len(failures),
-            "failures": [{"id": r.id, "status": r.status, "error": r.error} for r in failures],
-            "table": result.csv_path,
-            "json": result.json_path,
-            "charts": dict(result.charts),
-            "report": result.report_path,
-        }
-        if getattr(args, "recommend", False):
-            out.update(recommendation=best, recommendation_words=words)
-        emit(out, as_json=True)
-        return
-    print(f"rows: {len(result.rows) - len(failures)} ok, {len(failures)} failed")
-    for r in failures[:_SHOW_FAILURES]:
-        print(f"  failed {r.id}: {r.status}: {r.error}")
-    print(f"table:  {result.csv_path}")
-    print(f"json:   {result.json_path}")
-    for path in result.charts.values():
-        print(f"chart:  {path}")
-    print(f"report: {result.report_path}")
-    if getattr(args, "recommend", False):
-        print(words if best is None else f"fewest faces within the thresholds: {words}")

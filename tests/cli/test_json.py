@@ -91,3 +91,12 @@ def test_mesh_study(tmp_path, capsys):
     assert Path(report["table"]).is_file() and Path(report["report"]).is_file()
     assert report["recommendation"]["n_faces"] == 160 and report["recommendation"]["method"]
     assert report["recommendation_words"] == "fast at 50 % of the faces (160 faces)"
+    # its summary was a copy of the other studies' without the page and the failures'
+    # parameters; now it is that summary, its own recommendation added
+    assert set(report) == {"rows", "ok", "failed", "failures", "table", "json", "charts",
+                           "report", "page", "recommendation", "recommendation_words"}  # fmt: skip
+    late = ["--timeout", "1e-9", "--out", str(tmp_path / "late")]
+    report = run_json([*argv[: argv.index("--out")], *late], capsys)
+    assert report["failed"] == 2 and all(f["status"] == "timeout" for f in report["failures"])
+    params = [f["params"] for f in report["failures"]]
+    assert params[1] == {"method": "fast", "ratio": 0.5, "refine_silhouette": None}
