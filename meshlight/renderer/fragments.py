@@ -37,11 +37,11 @@ RUN_SHARE = 8
 # ... and planes without a denominator only where the runs are at most 1 / PLAIN_RUN_SHARE
 # of the pixels: three such planes (Phong's normals) of runs of 13 pixels took 2.42 instead
 # of 2.22 ms pixel by pixel (level 3 at 512^2), of 95 pixels 1.58 instead of 1.72 (level 0).
-# A frame evaluated in threads (``big``) takes the runs only where they are this long too:
-# its tables and runs are made in one thread before the threaded part, and at 2048^2 level 5
-# (runs of ~10 pixels) the run path cost less CPU but more wall time than the pixel-by-pixel
-# path, which is threaded throughout (wall min/median 123-131/130-152 ms against
-# 114-126/137-137, alternated, load ~1); levels 0 and 3 (runs of 60-300) keep the runs
+# A frame evaluated in threads (``big``) takes the runs at RUN_SHARE too: its tables and
+# runs are made in one thread before the threaded part, yet at 2048^2 level 5 (runs of ~13
+# pixels) the run path took 34-45 ms CPU and wall against 54-60 ms threaded pixel by pixel
+# (whose second thread gained nothing with the other core taken: load 1.4-1.6), and with a
+# free core it would still be ahead (4.6 ms of set-up in one thread, then half of the rest)
 PLAIN_RUN_SHARE = 32
 GATHERED_HEAD = 4096
 """Pixels before the span passes up to which ``Fragments.key_runs`` gathers their keys
@@ -155,7 +155,7 @@ class Fragments:
         releases the GIL; each pixel's value is the same bits either way). Up to
         ``_AT_ONCE`` pixels, every plane's coefficients come in one gather and each step is
         one call for all the planes (``_evaluate_at_once``). Where the pixels are few runs of
-        one triangle and row (``_span_runs``; in a threaded frame only long runs:
+        one triangle and row (``_span_runs``; planes without a denominator only long runs:
         ``PLAIN_RUN_SHARE``), run by run instead (``_evaluate_by_spans``): the same bits.
         """
         planes = np.asarray(planes)
@@ -168,7 +168,7 @@ class Fragments:
             return self._evaluate_at_once(flat, denominator, dtype).reshape(*lead, P)
         big = P >= rd.tuning.threaded_pixels if big is None else big
         runs = self._run_count  # (without making the runs: checked first)
-        share = RUN_SHARE if denominator is not None and not big else PLAIN_RUN_SHARE
+        share = RUN_SHARE if denominator is not None else PLAIN_RUN_SHARE
         if runs is not None and runs * share <= P and self._run_columns is not None:
             out = self._evaluate_by_spans(flat, denominator, dtype, big, self._run_columns)
             return out.reshape(*lead, P)
