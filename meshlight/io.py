@@ -25,6 +25,9 @@ written with one vertex per distinct (position, normal) pair there (and trimesh 
 the same way). So a file with normals is read back welded: bit-identical positions become one
 vertex and the normals stay per corner (``normal_faces``), so a creased mesh keeps its
 topology (a cube has 8 vertices, is watertight) and its normals through any round trip.
+An OBJ is read welded too: trimesh splits a vertex wherever its corners differ in texture
+coordinates (every UV seam) and between materials (``usemtl``), which tore the mesh open
+there (seams in the normals, holes for subdivision and the quality report).
 
 Every write goes to a temporary file in the target's folder and is renamed over the target
 only when complete (``os.replace``), so a failed write never leaves a half-written file.
@@ -167,7 +170,8 @@ def load_mesh(path, name: str | None = None) -> Mesh:
             f"{path}: some vertex coordinates are NaN or infinite; repair the file"
         )
     NF = None
-    if ext == "stl" or N is not None:  # a soup, or vertices split to carry their normals
+    # a soup, or vertices split to carry their normals, texture coordinates or materials
+    if ext in ("stl", "obj") or N is not None:
         welded, index = _weld_exact(V)
         first = _first_of(index)
         # (vertices that differ in colour stay apart: a colour is per vertex)

@@ -336,6 +336,37 @@ def test_obj_comments_tabs_and_indentation_read_as_the_plain_file(tmp_path):
         load_mesh(tmp_path / "zero.obj")
 
 
+def test_an_obj_with_texture_seams_or_materials_reads_as_one_welded_mesh(tmp_path):
+    """trimesh splits an OBJ vertex wherever its corners differ in texture coordinates and
+    between materials: a UV-mapped file without normals, or a sphere whose faces use two
+    materials, was read torn open at every seam (62 vertices for the sphere's 42, not
+    closed: seams in the vertex normals, holes for Loop subdivision). Each reads as the
+    file's own mesh: the plain file's, which trimesh reads as it is."""
+    from meshlight.geometry.topology import is_closed_manifold
+
+    mesh = sphere("icosahedron", level=1)
+    plain = save_mesh(mesh, tmp_path / "plain.obj").read_text()
+    v = [line for line in plain.splitlines() if line.startswith("v ")]
+    f = [line for line in plain.splitlines() if line.startswith("f ")]
+    seamed = [line.replace(" ", "/1 ").replace("f/1", "f") + "/1" for line in f[:40]]
+    seamed += [line.replace(" ", "/2 ").replace("f/2", "f") + "/2" for line in f[40:]]
+    files = {
+        "materials": [*v, "usemtl a", *f[:40], "usemtl b", *f[40:]],
+        "uv": [*v, "vt 0 0", "vt 1 1", *seamed],
+    }
+    oracle = trimesh.load(tmp_path / "plain.obj", process=False)
+    assert len(oracle.vertices) == mesh.n_vertices
+    for name, lines in files.items():
+        (tmp_path / f"{name}.obj").write_text("\n".join(lines) + "\n")
+        torn = trimesh.load(tmp_path / f"{name}.obj", process=False, force="mesh")
+        assert len(torn.vertices) == 62
+        back = load_mesh(tmp_path / f"{name}.obj")
+        assert back.n_vertices == mesh.n_vertices and is_closed_manifold(back.faces), name
+        # (numbered and ordered as trimesh's pieces come, not as the file: the same faces)
+        got, want = (np.unique(m.vertices[m.faces].reshape(-1, 9), axis=0) for m in (back, oracle))
+        np.testing.assert_array_equal(got, want)
+
+
 def test_an_off_file_with_fewer_faces_than_its_header_announces_is_an_error(tmp_path):
     """trimesh read the face lines there were: an OFF file cut short lost its last faces
     (79 of 80, say) without a word."""
