@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import MeshlightError
-from ..files import atomic_write, atomic_write_bytes
+from ..files import atomic_write, atomic_write_bytes, read_bytes
 
 FORMATS = (".png", ".npy")
 BITS = (8, 16)
@@ -104,6 +105,15 @@ class Image:
     extras: dict[str, np.ndarray] = field(default_factory=dict)
     background: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def __post_init__(self) -> None:
+        rgb, mask = np.asarray(self.rgb), np.asarray(self.mask)  # (arrays as they are)
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or mask.shape != rgb.shape[:2]:
+            raise MeshlightError(
+                f"Image: rgb must have shape (H, W, 3) and mask (H, W), got {rgb.shape} and "
+                f"{mask.shape}"
+            )
+        self.rgb, self.mask = rgb, mask
+
     @property
     def width(self) -> int:
         """W, the image width in pixels."""
@@ -170,17 +180,34 @@ class Image:
         ext = image_format(p)
         if not p.is_file():
             raise MeshlightError(f"{p}: image file not found")
-        if ext == ".png":
-            from PIL import Image as PILImage
+        data = read_bytes(p, "image file")
+        try:  # (Pillow and NumPy raise OSError, ValueError and more for a bad file)
+            if ext == ".png":
+                return cls._from_png(data)
+            stack = np.load(BytesIO(data), allow_pickle=False)
+        except Exception as exc:
+            from PIL import UnidentifiedImageError
 
-            with PILImage.open(p) as im:
-                if "A" in im.getbands():
-                    rgba = np.asarray(im.convert("RGBA"), dtype=np.float64) / 255.0
-                    mask = rgba[..., 3]
-                    return cls(rgb=rgba[..., :3] * mask[..., None], mask=mask)
-                rgb = np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0
-            return cls(rgb=rgb, mask=np.ones(rgb.shape[:2]))
-        stack = np.load(p, allow_pickle=False)
-        if stack.ndim != 3 or stack.shape[2] != 4:
-            raise MeshlightError(f"{p}: expected an (H, W, 4) rgb + mask stack, got {stack.shape}")
+            why = "not a PNG file" if isinstance(exc, UnidentifiedImageError) else exc
+            raise MeshlightError(
+                f"{p}: cannot read it as {ext[1:].upper()} ({why}); give an image that "
+                "Image.save wrote"
+            ) from None
+        if stack.ndim != 3 or stack.shape[2] != 4 or stack.dtype.kind not in "iuf":
+            raise MeshlightError(
+                f"{p}: expected an (H, W, 4) rgb + mask stack of numbers, got {stack.shape} "
+                f"{stack.dtype}"
+            )
         return cls(rgb=stack[..., :3].astype(np.float64), mask=stack[..., 3].astype(np.float64))
+
+    @classmethod
+    def _from_png(cls, data: bytes) -> Image:
+        from PIL import Image as PILImage
+
+        with PILImage.open(BytesIO(data)) as im:
+            if "A" in im.getbands():
+                rgba = np.asarray(im.convert("RGBA"), dtype=np.float64) / 255.0
+                mask = rgba[..., 3]
+                return cls(rgb=rgba[..., :3] * mask[..., None], mask=mask)
+            rgb = np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0
+        return cls(rgb=rgb, mask=np.ones(rgb.shape[:2]))

@@ -193,3 +193,24 @@ def test_reference_images_save_with_alpha_over_their_background(tmp_path):
         rgba = np.asarray(im) / 255.0
     over = rgba[..., :3] * rgba[..., 3:] + (1 - rgba[..., 3:]) * np.array([0.2, 0.4, 0.6])
     assert np.abs(over - ref.rgb).max() <= 1.0 / 255 + 1e-12
+
+
+def test_image_files_that_cannot_be_read_and_mismatched_arrays_are_one_line_errors(tmp_path):
+    """Image.load of a file that is not a PNG, a cut PNG or a .npy of pickled objects raised
+    Pillow's UnidentifiedImageError, OSError('image file is truncated') or NumPy's
+    ValueError; an Image of rgb (4, 4, 3) and mask (3, 3) was accepted, and its save(alpha=
+    True) failed in a broadcast."""
+    good = meshlight.render(scene()).save(tmp_path / "good.png")
+    (tmp_path / "cut.png").write_bytes(good.read_bytes()[:100])
+    (tmp_path / "junk.png").write_bytes(b"junk")
+    np.save(tmp_path / "objects.npy", np.array([None, 1], dtype=object), allow_pickle=True)
+    for name, why in (
+        ("junk.png", "not a PNG file"),
+        ("cut.png", "truncated"),
+        ("objects.npy", "Object arrays cannot be loaded"),
+    ):
+        with pytest.raises(MeshlightError, match=rf"{name}: cannot read it as .*{why}"):
+            meshlight.Image.load(tmp_path / name)
+    with pytest.raises(MeshlightError, match=r"rgb must have shape \(H, W, 3\) and mask"):
+        meshlight.Image(rgb=np.zeros((4, 4, 3)), mask=np.zeros((3, 3)))
+    assert meshlight.Image.load(good).rgb.shape == (scene().image.height, scene().image.width, 3)
