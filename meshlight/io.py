@@ -199,6 +199,18 @@ _OBJ_COMMENT = re.compile(rb"#[^\r\n]*")
 _OBJ_INDENT = re.compile(rb"(?m)^ +")
 
 
+def _inline_comment(data: bytes) -> bool:
+    """Whether a ``#`` in ``data`` follows something on its line (whole-line comments, as a
+    file's header, are passed over one by one: memchr finds each)."""
+    at = data.find(b"#")
+    while at >= 0:
+        start = data.rfind(b"\n", 0, at) + 1
+        if data[start:at].strip(b" \t\r"):
+            return True
+        at = data.find(b"#", at + 1)
+    return False
+
+
 def _plain_obj(data: bytes) -> bytes:
     """The OBJ bytes ``data`` as trimesh's reader understands them, line for line (so
     line numbers stay): no leading byte-order mark, no comments (``#`` to the end of the
@@ -207,9 +219,13 @@ def _plain_obj(data: bytes) -> bytes:
     on a comment after a vertex or face, and skipped a tab-separated or indented vertex or
     face line without a word (another mesh, or faces missing, silently)."""
     data = data.removeprefix(_BOM)
-    if b"#" in data:
+    if _inline_comment(data):  # (a whole-line comment trimesh skips: no pass over the file)
         data = _OBJ_COMMENT.sub(b"", data)
-    return _OBJ_INDENT.sub(b"", data.replace(b"\t", b" "))
+    if b"\t" in data:
+        data = data.replace(b"\t", b" ")
+    if data.startswith(b" ") or b"\n " in data:  # (the scan costs, the test does not)
+        data = _OBJ_INDENT.sub(b"", data)
+    return data
 
 
 def _refuse_misread_obj_faces(path: Path, data: bytes) -> None:
