@@ -31,9 +31,9 @@ space (the camera's view, a rigid motion) for the lighting kernel, as the raster
   (``Surface.jitter``, a randomly shifted grid from ``seed``): umbra, penumbra, and noise
   that falls with ``lights[i].area.samples``.
 - Secondary and shadow rays start off the surface by ``OFFSET`` (1 + the largest
-  coordinate of the scene and eye) along the face's geometric normal, on the side they
-  leave to (as Mitsuba's ``spawn_ray``), so a surface never shadows or reflects itself by
-  rounding.
+  coordinate of the scene and eye, the eye's counted up to ``FAR_ORIGIN`` + 1 scene sizes
+  beyond) along the face's geometric normal, on the side they leave to (as Mitsuba's
+  ``spawn_ray``), so a surface never shadows or reflects itself by rounding.
 
 Every object casts shadows (glass too). Both sides of every face can be hit
 (``render.cull_backfaces`` only drives the rasterizer). Fog applies to each sample's colour
@@ -58,7 +58,7 @@ from .image import Image
 from .lighting import light
 from .lights import EyeLights, eye_space_lights, rowdot
 from .materials import SurfaceMaterial
-from .raycast import RayScene
+from .raycast import FAR_ORIGIN, RayScene
 from .tuning import available_cores
 from .world import World
 
@@ -69,9 +69,10 @@ _THREADS = min(4, available_cores())
 _HIT_CHUNK = 1 << 14
 
 OFFSET = 1e-4
-"""Secondary and shadow rays start OFFSET (1 + R) off the surface, R the scene's largest
-coordinate (2 R below R = 1: a scene in millimetres is not shadowed from a tenth of its
-size away): above Embree's float32 resolution there, far below a pixel."""
+"""Secondary and shadow rays start OFFSET (1 + R) off the surface, R the largest coordinate
+of the scene and of the eye, the eye's counted at most ``raycast.FAR_ORIGIN`` + 1 scene
+sizes beyond the scene's (2 R below R = 1: a scene in millimetres is not shadowed from a
+tenth of its size away): above Embree's float32 resolution there, far below a pixel."""
 
 
 def render_raytrace(
@@ -222,7 +223,12 @@ class _Tracer:
             self.corner_colours = tables.corner_colours
         self.bounds = tables.bounds
         extent = tables.extent
-        reach = max(extent, float(np.abs(self.camera.eye_position).max()))
+        # the eye counts as far as Embree's rays start from it: a ray from farther than
+        # FAR_ORIGIN scene sizes starts near the scene (raycast), so a telephoto view from
+        # 1e5 away needs no offset of 10 units (which lifted every shadow ray past the scene)
+        size = float((self.bounds[1] - self.bounds[0]).max())
+        eye = float(np.abs(self.camera.eye_position).max())
+        reach = max(extent, min(eye, extent + (FAR_ORIGIN + 1.0) * size))
         self.eps = OFFSET * (min(reach, 1.0) + reach)  # (1 + reach from 1 up, as it was)
         self.lights: EyeLights = eye_space_lights(scene.lights, self.camera.view)
         self.world_lights = self.lights.moved(np.linalg.inv(self.camera.view))

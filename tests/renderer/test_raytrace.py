@@ -149,6 +149,48 @@ def test_a_scene_scaled_by_a_power_of_two_casts_the_same_shadow():
         assert np.array_equal(im, images[0])
 
 
+def test_a_telephoto_view_from_far_away_keeps_the_shadow():
+    """The ball's shadow seen from 1e5 away through a 0.004 degree lens (the framing of
+    ``test_a_shadowed_light_gives_only_its_ambient_term``): the shadow rays' offset grew
+    with the eye's distance (1e-4 of it: 10 units, the ball 1.5 above the floor), so every
+    shadow ray started past the ball and the shadow was gone. Embree's rays from that far
+    start near the scene: the eye counts only so far, and the shadow is the near view's."""
+    near = scene(
+        n=48,
+        samples=1,
+        camera={"eye": [0.0, 6.0, 0.0], "target": [0.0, -1.0, 0.0], "up": [0, 0, -1],
+                "fovy": 50.0},
+        lights=[{"position": [3.0, 5.0, 0.0, 1.0], "ambient": [0.1, 0.05, 0.0]}],
+        material={"specular": [0, 0, 0]},
+    )  # fmt: skip
+    d = 1e5
+    fovy = float(np.degrees(2 * np.arctan(7.0 * np.tan(np.radians(25.0)) / (d + 1.0))))
+    far = near.with_overrides(
+        {
+            "camera": {
+                "eye": [0.0, d, 0.0],
+                "target": [0.0, -1.0, 0.0],
+                "up": [0, 0, -1],
+                "fovy": fovy,
+                "near": d / 2,
+                "far": 2 * d,
+            }
+        }  # fmt: skip
+    )
+    world = World.of([ball(level=3, center=(0.0, 1.0, 0.0), radius=0.5), floor()])
+    ambient = np.asarray(near.material.ambient[:3]) * (
+        np.asarray(near.light_model.ambient[:3]) + np.array([0.1, 0.05, 0.0])
+    )
+    shadows = []
+    for sc in (near, far):
+        traced, lit = render_raytrace(sc, world), render_raytrace(sc, world, shadows=False)
+        cam = CameraMatrices.from_camera(sc.camera, 48, 48)
+        x, y, _ = cam.clip_to_window(cam.eye_to_clip(cam.to_eye(np.array([[-1.5, -1.0, 0.0]]))))[0]
+        np.testing.assert_allclose(traced.rgb[int(y), int(x)], ambient, atol=1e-6)
+        shadows.append(int((np.abs(traced.rgb - lit.rgb).max(-1) > 0.1).sum()))
+    assert shadows[0] > 20 and abs(shadows[1] - shadows[0]) <= 0.2 * shadows[0]
+
+
 @pytest.mark.parametrize(
     ("tables", "match"),
     [
