@@ -214,6 +214,13 @@ def render(
         raise MeshlightError(
             f"render: renderer must be a meshlight Renderer, got {type(renderer).__name__}"
         )
+    if isinstance(max_samples, bool) or not (
+        isinstance(max_samples, (int, float, np.integer, np.floating)) and max_samples > 0
+    ):  # (a text or None failed deep in check_image: "'<=' not supported")
+        raise MeshlightError(
+            "render: max_samples must be a number of samples > 0 (math.inf: no limit), got "
+            f"{max_samples!r}"
+        )
     if timings is not None and not isinstance(timings, dict):
         raise MeshlightError(
             f"render: timings must be a dict (seconds per stage go in it), got "

@@ -135,6 +135,9 @@ def test_aovs_only_when_asked_and_the_colours_unchanged():
     [
         (lambda s: meshlight.render(s, renderer=3), "renderer must be a meshlight Renderer"),
         (lambda s: meshlight.render(s, timings=[]), "timings must be a dict"),
+        (lambda s: meshlight.render(s, max_samples=None), r"max_samples must be a number.*None"),
+        (lambda s: meshlight.render(s, max_samples="1e6"), r"max_samples must be a number"),
+        (lambda s: meshlight.render(s, max_samples=True), r"max_samples must be a number"),
         (lambda s: meshlight.render(s, aovs=3), "aovs: give a list of output names"),
         # (it was 'mesh must be a meshlight Mesh or a trimesh.Trimesh, got builtins.str')
         (lambda s: meshlight.render("scene.toml"), r"scene\.toml is a path.*Scene\.from_toml"),
