@@ -60,8 +60,7 @@ def build_mesh(
         try:
             mesh = load_mesh(spec.path)
         except MeshlightError as e:  # say which scene key named the file
-            where = f"{scene.source}: {key}.path" if scene.source else f"{key}.path"
-            raise MeshlightError(f"{where}: {e}") from e
+            raise MeshlightError(f"{_where(scene, key)}.path: {e}") from e
     elif spec.plane is not None:
         t0 = time.perf_counter()
         mesh = plane(spec.plane.size, spec.plane.subdivisions)
@@ -82,11 +81,24 @@ def build_mesh(
     if spec.simplify is not None:
         s = spec.simplify
         original = mesh if spec.path is not None else None
-        mesh = simplify(
-            mesh, faces=s.faces, ratio=s.ratio, method=s.method, preserve_border=s.preserve_border
-        ).mesh
+        try:
+            mesh = simplify(
+                mesh,
+                faces=s.faces,
+                ratio=s.ratio,
+                method=s.method,
+                preserve_border=s.preserve_border,
+            ).mesh
+        except MeshlightError as e:  # say which scene key asked for it
+            problem = str(e).removeprefix("simplify: ")
+            raise MeshlightError(f"{_where(scene, key)}.simplify: {problem}") from e
     _add(timings, "build", time.perf_counter() - t0)
     return mesh, original
+
+
+def _where(scene: Scene, key: str) -> str:
+    """The file and scene key of a ``[mesh]`` table, for messages: ``scene.toml: mesh``."""
+    return f"{scene.source}: {key}" if scene.source else key
 
 
 def prepare_mesh(

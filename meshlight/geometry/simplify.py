@@ -347,7 +347,10 @@ def simplify(
         raise MeshlightError(f"simplify: {mesh.name} has no faces")
     V, F, welded, dropped = clean(mesh.vertices, mesh.faces)
     if len(F) == 0:
-        raise MeshlightError(f"simplify: {mesh.name} has only zero-area faces")
+        raise MeshlightError(
+            f"simplify: {mesh.name} has only zero-area faces, nothing to simplify; give a "
+            "mesh with faces of some area"
+        )
     target = _target(len(F), faces, ratio)
     check_input(b, V, F, mesh.name, preserve_border)
     loops_before, euler_before = _census(len(V), F)

@@ -248,3 +248,25 @@ def test_a_rendered_worlds_face_rows_go_with_it():
     del world
     gc.collect()
     assert rows() is None
+
+
+def test_a_simplify_error_names_the_object_and_its_key(tmp_path):
+    """An object whose mesh has only zero-area faces said 'simplify: flat has only
+    zero-area faces': which object of the scene, from which key, it did not say (a file's
+    errors are told at its mesh.path)."""
+    from meshlight.io import save_mesh
+
+    flat = Mesh(np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]), np.array([[0, 1, 2]]))
+    save_mesh(flat, tmp_path / "flat.obj")
+    path = tmp_path / "objects.toml"
+    path.write_text(
+        '[[objects]]\nmesh = { sphere = {} }\n[[objects]]\nmesh = { path = "flat.obj", '
+        "simplify = { ratio = 0.5 } }\n"
+    )
+    words = rf"^{path}: objects\[1\]\.mesh\.simplify: flat has only zero-area faces, nothing "
+    with pytest.raises(MeshlightError, match=words):
+        build_world(Scene.from_toml(path))
+    one = tmp_path / "one.toml"
+    one.write_text('[mesh]\npath = "flat.obj"\nsimplify = { faces = 4 }\n')
+    with pytest.raises(MeshlightError, match=rf"^{one}: mesh\.simplify: flat has only"):
+        prepare_mesh(Scene.from_toml(one))
