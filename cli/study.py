@@ -135,7 +135,18 @@ def flag_changes(args) -> dict:
 
 
 def measuring(args) -> dict:
-    """How rows are measured, as given by flags: ``repeats``, ``timeout``, ``images``."""
+    """How rows are measured, as given by flags: ``repeats``, ``timeout``, ``images`` (a
+    usage error naming the flag unless a count >= 1, seconds finite and > 0)."""
+    import math
+
+    from meshlight.errors import UsageError
+
+    if args.repeats is not None and args.repeats < 1:
+        raise UsageError(f"--repeats: give a number of renders of 1 or more, got {args.repeats}")
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise UsageError(
+            f"--timeout: give a finite number of seconds above 0, got {args.timeout:g}"
+        )
     given = {"repeats": args.repeats, "timeout": args.timeout}
     out = {k: v for k, v in given.items() if v is not None}
     if args.no_images:
@@ -175,6 +186,7 @@ def build_spec(args):
 
     from meshlight.analysis.study_spec import StudySpec
     from meshlight.errors import UsageError
+    from meshlight.scene import CheckError
     from meshlight.scene.toml import read_toml
 
     changes = flag_changes(args)
@@ -198,12 +210,22 @@ def build_spec(args):
         base_dir, source = path.resolve().parent, str(path)
     if args.scene:
         data["scene_file"] = str(Path(args.scene).resolve())
+    # the axes that flags gave, by their keys (a bad value is the flag's to name)
+    given = {f"axes.{k}": k for k in changes.get("axes", {})}
     for key in ("axes", "thresholds"):  # the flags' keys over the file's (checked after)
         if key in changes:
             table = data.get(key, {})
             data[key] = {**table, **changes.pop(key)} if isinstance(table, dict) else table
     data.update(changes)
-    return StudySpec.from_dict(data, base_dir=base_dir, source=source)
+    try:
+        return StudySpec.from_dict(data, base_dir=base_dir, source=source)
+    except CheckError as e:  # a flag's value out of its key's range: the flag's usage error
+        key = next((k for k in given if e.key == k or e.key.startswith(f"{k}.")), None)
+        if key is None:
+            raise
+        from meshlight.analysis.axes import BY_NAME
+
+        raise UsageError(f"--{BY_NAME[given[key]].flag}: {e.problem}") from None
 
 
 def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hint=None, start=None):
@@ -217,11 +239,13 @@ def run_study(spec, out, resume: bool, args, label: str = "study", run=None, hin
     from pathlib import Path
 
     from meshlight.analysis.study import study
-    from meshlight.errors import MeshlightError
+    from meshlight.errors import MeshlightError, UsageError
     from meshlight.files import check_writable_folder
 
     from ._progress import ProgressBar
 
+    if args.jobs < 1:  # (the executor's MeshlightError would exit 1)
+        raise UsageError(f"--jobs: give a positive number of worker processes, got {args.jobs}")
     run = run or study
     hint = hint or f"meshlight study --resume {out}"
     made = not Path(out).exists()

@@ -144,8 +144,8 @@ class Numbers(Values):
         """``v`` in [lo, hi], for an axis outside the scene."""
         number = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
         if not (number and self.lo <= v <= self.hi):
-            raise MeshlightError(
-                f"{source}: {key}: must lie in [{self.lo:g}, {self.hi:g}], got {v!r}"
+            raise _scene().CheckError(
+                source, key, f"must lie in [{self.lo:g}, {self.hi:g}], got {v!r}"
             )
         return float(v)
 
@@ -559,8 +559,8 @@ def check_tessellations(axes: dict[str, list], source: str, given: bool = True) 
         if not any(base in SURFACE_BASES[k] for k in kinds):
             takes = "; ".join(f"{s} takes {', '.join(SURFACE_BASES[surface_kind(s)])}"
                               for s in surfaces)  # fmt: skip
-            raise MeshlightError(f"{source}: axes.base: {base!r} tessellates none of the "
-                                 f"surfaces swept ({takes})")  # fmt: skip
+            raise sc.CheckError(source, "axes.base", f"{base!r} tessellates none of the "
+                                f"surfaces swept ({takes})")  # fmt: skip
     made = {s: 0 for s in surfaces}
     for params in tessellations(axes):
         made[params["surface"]] += 1
@@ -568,9 +568,10 @@ def check_tessellations(axes: dict[str, list], source: str, given: bool = True) 
             lo, hi = LOOP_LEVELS
             level = params["level"]
             if isinstance(level, bool) or not isinstance(level, int) or not lo <= level <= hi:
-                raise MeshlightError(
-                    f"{source}: axes.level: Loop levels of {params['surface']} must lie in "
-                    f"[{lo}, {hi}], got {level!r}"
+                raise sc.CheckError(
+                    source,
+                    "axes.level",
+                    f"Loop levels of {params['surface']} must lie in [{lo}, {hi}], got {level!r}",
                 )
             continue
         table_key, table = tessellation_table(params)

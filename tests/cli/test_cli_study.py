@@ -208,6 +208,27 @@ def test_a_study_from_flags_alone_sweeps_the_default_scene_of_shade():
         # (and the tessellation study's axis flags: 'the command line: axes.level: ...')
         (["study", "--out", "{tmp}/o", "--level", "1,1"], "--level '1,1': '1' repeats", 2),
         (["study", "--out", "{tmp}/o", "--uv", "8x16,8X16"], "'8X16' repeats a value", 2),
+        # a flag's value outside its key's range (or what the others take) is the flag's usage
+        # error, as shade's are (shade --sphere icosahedron:40 exited 2, study --level 40 1)
+        *[
+            (["study", "{spec}", "--out", "{tmp}/o", f"--{flag}", value], words, 2)
+            for flag, value, words in [
+                ("level", "40", "--level: must lie in [0, 12], got 40"),
+                ("size", "100000", "--size: must lie in [1, 16384], got 100000"),
+                ("ppd", "0", "--ppd: must lie in [0.001, 10000], got 0"),
+                ("simplify", "2", "--simplify: must lie in (0, 1], got 2"),
+                ("surface", "torus:1:2", "--surface: minor 2 >= major 1 makes a self-int"),
+                ("base", "lattice", "--base: 'lattice' tessellates none of the surfaces"),
+                ("repeats", "0", "--repeats: give a number of renders of 1 or more, got 0"),
+                ("timeout", "-1", "--timeout: give a finite number of seconds above 0, got -1"),
+                ("jobs", "0", "--jobs: give a positive number of worker processes, got 0"),
+            ]
+        ],
+        (["study", "--mesh", "{spec}", "--out", "{tmp}/o", "--repeats", "0"], "--repeats: g", 2),
+        (["study", "--shadows", "--out", "{tmp}/o", "--timeout", "0"], "--timeout: give", 2),
+        # (the study file's own values are its errors, at run time)
+        (["study", "{level40}", "--out", "{tmp}/o"], "level40.toml: axes.level: must lie in", 1),
+        (["study", "--surface", "loop:{tmp}/no.ply", "--out", "{tmp}/o"], "no such mesh file", 1),
     ],
 )
 def test_user_errors_are_one_line_with_status_2_for_usage_1_at_run_time(
@@ -216,7 +237,9 @@ def test_user_errors_are_one_line_with_status_2_for_usage_1_at_run_time(
     spec = _write(tmp_path)
     objects = tmp_path / "objects.toml"
     objects.write_text("[[objects]]\nmesh = { sphere = {} }\n")
-    argv = [a.format(spec=spec, tmp=tmp_path, objects=objects) for a in argv]
+    level40 = tmp_path / "level40.toml"
+    level40.write_text(spec.read_text().replace("level = [0, 1, 2, 3]", "level = [40]"))
+    argv = [a.format(spec=spec, tmp=tmp_path, objects=objects, level40=level40) for a in argv]
     words = words.format(spec=spec, objects=objects)
     assert main(argv) == status
     err = capsys.readouterr().err
