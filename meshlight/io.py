@@ -165,6 +165,14 @@ def load_mesh(path, name: str | None = None) -> Mesh:
     name = name or path.stem
     if N is not None:
         N = _unit_file_normals(N, path)
+    elif ext == "obj" and (data.startswith(b"vn ") or b"\nvn " in data):
+        warnings.warn(
+            MeshlightWarning(
+                f"{path}: the file's vertex normals (vn) are not used: some face has none, "
+                "or names one past the last; normals = 'file' will fail"
+            ),
+            stacklevel=2,
+        )
     if not np.isfinite(V).all():
         raise MeshlightError(
             f"{path}: some vertex coordinates are NaN or infinite; repair the file"

@@ -8,7 +8,7 @@ import pytest
 import trimesh
 
 from meshlight import io
-from meshlight.errors import MeshlightError
+from meshlight.errors import MeshlightError, MeshlightWarning
 from meshlight.files import atomic_path, atomic_write, atomic_write_bytes, atomic_write_text
 from meshlight.geometry.normals import crease_normals, vertex_normals
 from meshlight.geometry.sphere import sphere
@@ -293,7 +293,9 @@ def test_an_obj_face_mixing_bare_and_slashed_corners_is_an_error_naming_its_line
             load_mesh(tmp_path / "mixed.obj")
     ways = b"f 1 2 3\nf 1/1 2/1 3/1\nf 1//1 2//1 3//1\nf 1/1/1 2/1/1 3/1/1 \nf -1 -2 -3\n"
     (tmp_path / "ways.obj").write_bytes(head + ways)
-    assert load_mesh(tmp_path / "ways.obj").faces.tolist() == [[0, 1, 2]] * 4 + [[2, 1, 0]]
+    with pytest.warns(MeshlightWarning, match="vertex normals"):  # (some faces have none)
+        ways_mesh = load_mesh(tmp_path / "ways.obj")
+    assert ways_mesh.faces.tolist() == [[0, 1, 2]] * 4 + [[2, 1, 0]]
 
 
 def test_an_obj_with_a_byte_order_mark_reads_as_without(tmp_path):
@@ -365,6 +367,23 @@ def test_an_obj_with_texture_seams_or_materials_reads_as_one_welded_mesh(tmp_pat
         # (numbered and ordered as trimesh's pieces come, not as the file: the same faces)
         got, want = (np.unique(m.vertices[m.faces].reshape(-1, 9), axis=0) for m in (back, oracle))
         np.testing.assert_array_equal(got, want)
+
+
+def test_obj_normals_that_cannot_be_used_are_dropped_with_a_warning(tmp_path):
+    """A face naming a vn past the last one, or faces with and without normals: trimesh
+    dropped the file's normals without a word (normals = 'file' then said the file had
+    none). The file's positions and faces read as before, with a MeshlightWarning."""
+    head = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 1\n"
+    for name, faces in (
+        ("past", b"f 1//1 2//1 3//1\nf 2//1 4//2 3//1\n"),
+        ("partial", b"f 1//1 2//1 3//1\nf 2 4 3\n"),
+    ):
+        (tmp_path / f"{name}.obj").write_bytes(head + faces)
+        with pytest.warns(MeshlightWarning, match=rf"{name}\.obj: the file's vertex normals"):
+            back = load_mesh(tmp_path / f"{name}.obj")
+        assert back.normals is None and back.faces.tolist() == [[0, 1, 2], [1, 3, 2]]
+    (tmp_path / "fine.obj").write_bytes(head + b"f 1//1 2//1 3//1\nf 2//1 4//1 3//1\n")
+    assert load_mesh(tmp_path / "fine.obj").normals is not None  # (and no warning: -W error)
 
 
 def test_an_off_file_with_fewer_faces_than_its_header_announces_is_an_error(tmp_path):
