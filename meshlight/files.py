@@ -73,11 +73,19 @@ def check_writable(path) -> Path:
     (and is removed) beside it, which finds read-only folders and file systems, missing
     permissions and system folders that refuse writes. Returns the path."""
     path = Path(path)
-    check_parent(path)
-    if path.is_dir():
+    target = _through_links(path)
+    check_parent(target)
+    if target.is_dir():
         _refuse_folder(path)
-    _probe(path.parent, path)
+    _probe(target.parent, path)
     return path
+
+
+def _through_links(path: Path) -> Path:
+    """The file a symbolic link ``path`` points to (through every link), else ``path``:
+    where ``open`` writes. Renaming onto the link itself replaced it with a file, and the
+    file it pointed to kept its old contents."""
+    return Path(os.path.realpath(path)) if path.is_symlink() else path
 
 
 def _refuse_folder(path: Path) -> None:
@@ -147,9 +155,10 @@ def atomic_path(path) -> Iterator[Path]:
 
     If the block raises, the temporary file is removed and ``path`` is left as it was; an
     OSError (from the block or the rename) becomes a FileAccessError naming ``path``.
-    The temporary name keeps the extension, for writers that look at it.
+    The temporary name keeps the extension, for writers that look at it. A symbolic link
+    is written through (the file it points to is replaced), as ``open`` writes.
     """
-    path = Path(path)
+    path = _through_links(Path(path))
     check_parent(path)
     if path.is_dir():
         _refuse_folder(path)

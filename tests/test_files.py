@@ -108,3 +108,24 @@ def test_a_file_written_over_keeps_its_permissions_as_open_would(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert fresh.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+@pytest.mark.skipif(not hasattr(os, "symlink"), reason="no symbolic links")
+def test_a_symbolic_link_is_written_through_as_open_writes(tmp_path):
+    """Writing to a link replaced the link with a new file: the file it pointed to kept its
+    old contents (and the link was gone). Now that file is replaced, the link stays, as
+    ``open(link, "w")`` would do; a dangling link gets its file made."""
+    data = tmp_path / "data"
+    data.mkdir()
+    target = data / "out.png"
+    target.write_bytes(b"old")
+    link = tmp_path / "out.png"
+    link.symlink_to(target)
+    assert files.check_writable(link) == link
+    files.atomic_write_bytes(link, b"new")
+    assert link.is_symlink() and target.read_bytes() == b"new"
+    assert sorted(os.listdir(tmp_path)) == ["data", "out.png"] and os.listdir(data) == ["out.png"]
+    dangling = tmp_path / "later.csv"
+    dangling.symlink_to(data / "later.csv")
+    files.atomic_write_text(dangling, "a,b\n")
+    assert dangling.is_symlink() and (data / "later.csv").read_text() == "a,b\n"
