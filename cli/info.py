@@ -48,22 +48,33 @@ def parse_sphere_spec(text: str) -> dict | None:
     base, _, detail = text.partition(":")
     if base not in SPHERE_BASES:
         return None
+    spec = None
     if base == "uv":
-        if not detail:
-            return {"base": "uv"}
         match = re.fullmatch(r"(\d+)x(\d+)", detail)
-        if match:
-            return {"base": "uv", "stacks": count(match[1]), "slices": count(match[2])}
+        if not detail:
+            spec = {"base": "uv"}
+        elif match:
+            spec = {"base": "uv", "stacks": count(match[1]), "slices": count(match[2])}
     elif not detail:
-        return {"base": base, "level": 0}
+        spec = {"base": base, "level": 0}
     elif re.fullmatch(r"\d+", detail):
-        return {"base": base, "level": count(detail)}
+        spec = {"base": base, "level": count(detail)}
     elif re.fullmatch(r"[fF]\d+", detail):
-        return {"base": base, "frequency": count(detail[1:])}
+        spec = {"base": base, "frequency": count(detail[1:])}
     example = "uv:16x32" if base == "uv" else f"{base}:3 or {base}:f5"
-    raise UsageError(
-        f"sphere spec {text[:80]!r}: cannot read {detail[:60]!r}; write e.g. {example}"
-    )
+    if spec is None:
+        raise UsageError(
+            f"sphere spec {text[:80]!r}: cannot read {detail[:60]!r}; write e.g. {example}"
+        )
+    from meshlight.geometry.sphere import MINIMUMS
+
+    low = next(((k, v) for k, v in spec.items() if k != "base" and v < MINIMUMS[k]), None)
+    if low is not None:  # (sphere's own error would exit 1, as for a size past a limit)
+        raise UsageError(
+            f"sphere spec {text[:80]!r}: {low[0]} must be >= {MINIMUMS[low[0]]}, got {low[1]}; "
+            f"write e.g. {example}"
+        )
+    return spec
 
 
 def count(digits: str) -> int:

@@ -16,6 +16,7 @@ import argparse
 import warnings
 from pathlib import Path
 
+from meshlight.errors import UsageError
 from meshlight.vocabulary import NORMAL_SOURCES
 
 COMMAND = "normals"
@@ -49,6 +50,11 @@ def run(args) -> int:
     from meshlight_cli._outputs import mesh_output
     from meshlight_cli.info import load_mesh_or_sphere
 
+    if not 0.0 <= args.crease_angle <= 180.0:  # (compute_normals' range: its error exits 1)
+        raise UsageError(
+            f"normals: --crease-angle must be a number of degrees in [0, 180], got "
+            f"{args.crease_angle:g}"
+        )
     mesh_output(args.output)  # before computing: a bad or unwritable output fails at once
     mesh = load_mesh_or_sphere(args.mesh)
     with warnings.catch_warnings(record=True) as caught:

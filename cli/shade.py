@@ -238,6 +238,8 @@ def run(args) -> int:
         )
     from meshlight.memory import check_image
 
+    if args.max_samples < 1:  # (check_image would call every image too big: exit 1)
+        raise UsageError(f"--max-samples: give a number of samples >= 1, got {args.max_samples}")
     im = scene.image  # the image's size before the mesh is built (--fit builds it first)
     check_image(im.width, im.height, im.samples, args.max_samples)
     fit = args.fit or (args.scene is None and args.mesh is not None)

@@ -142,6 +142,10 @@ def _simplify(args) -> int:
     from meshlight.geometry.simplify import simplify
     from meshlight.io import load_mesh, save_mesh
 
+    if args.faces is not None and args.faces < 1:  # (simplify's own errors exit 1)
+        raise UsageError(f"simplify: --faces must be a positive integer, got {args.faces}")
+    if args.ratio is not None and not 0.0 < args.ratio <= 1.0:
+        raise UsageError(f"simplify: --ratio must lie in (0, 1], got {args.ratio:g}")
     mesh = load_mesh(args.mesh)
     r = simplify(
         mesh,

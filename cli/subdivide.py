@@ -65,9 +65,29 @@ def _reject(args, names: tuple[str, ...], where: str) -> None:
         raise UsageError(f"subdivide: {', '.join(given)} {verb} to {where}")
 
 
+def _check_flags(args) -> None:
+    """A count below its least (``sphere.MINIMUMS``; --levels 0) or a radius not finite and
+    > 0: a usage error naming the flag. (A count too big is refused by the size it makes,
+    a runtime error.)"""
+    import math
+
+    from meshlight.geometry.sphere import MINIMUMS
+
+    for name, least in {**MINIMUMS, "levels": 0}.items():
+        value = getattr(args, name)
+        if value is not None and value < least:
+            flag = f"--{name.replace('_', '-')}"
+            raise UsageError(f"subdivide: {flag} must be an integer >= {least}, got {value}")
+    if args.radius is not None and not (math.isfinite(args.radius) and args.radius > 0):
+        raise UsageError(
+            f"subdivide: --radius must be a finite number > 0 (scene units), got {args.radius:g}"
+        )
+
+
 def _build(args):
     if (args.base is None) == (args.mesh is None):
         raise UsageError("subdivide: give either a sphere BASE or --mesh PATH (exactly one)")
+    _check_flags(args)
     if args.mesh is not None:
         from meshlight.geometry.subdivide import subdivide_loop, subdivide_midpoint
         from meshlight.io import load_mesh

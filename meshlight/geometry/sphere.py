@@ -125,7 +125,12 @@ class SpherePrediction:
         )
 
 
-def _check_int(name: str, value, minimum: int) -> int:
+#: the least value of each count ``sphere`` takes (the command line refuses less by its flag)
+MINIMUMS = {"level": 0, "frequency": 1, "stacks": 2, "slices": 3, "max_faces": 1}
+
+
+def _check_int(name: str, value) -> int:
+    minimum = MINIMUMS[name]
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise MeshlightError(f"sphere: {name} must be an integer >= {minimum}, got {value!r}")
     if value < minimum:
@@ -146,13 +151,13 @@ def _check_args(base, level, frequency, stacks, slices, radius):
             raise MeshlightError(
                 "sphere: the 'uv' base takes stacks and slices, not level or frequency"
             )
-        stacks, slices = _check_int("stacks", stacks, 2), _check_int("slices", slices, 3)
+        stacks, slices = _check_int("stacks", stacks), _check_int("slices", slices)
         return base, None, None, stacks, slices, float(radius)
     if level is not None and frequency is not None:
         raise MeshlightError("sphere: give level or frequency, not both")
     if frequency is not None:
-        return base, None, _check_int("frequency", frequency, 1), None, None, float(radius)
-    level = _check_int("level", 0 if level is None else level, 0)
+        return base, None, _check_int("frequency", frequency), None, None, float(radius)
+    level = _check_int("level", 0 if level is None else level)
     return base, level, None, None, None, float(radius)
 
 
@@ -233,7 +238,7 @@ def sphere(
     base, level, frequency, stacks, slices, radius = _check_args(
         base, level, frequency, stacks, slices, radius
     )
-    max_faces = _check_int("max_faces", max_faces, 1)
+    max_faces = _check_int("max_faces", max_faces)
     prediction = predict_sphere(base, level, frequency, stacks, slices, radius)
     what = f"sphere: {base} with {_detail(level, frequency, stacks, slices)}"
     refuse_too_big(what, prediction, max_faces)

@@ -73,6 +73,16 @@ def test_mesh_file_round_trip(tmp_path, capsys, scheme):
         ([], "exactly one", 2),
         (["icosahedron", "--mesh", "x.ply"], "exactly one", 2),
         (["icosahedron", "--level", "10000"], "more than 2**62", 1),  # issue 10, item 3
+        (["icosahedron", "--level", "40"], "more than 2**62", 1),  # well-formed, too big
+        # a count below its least, a radius not > 0: the flag's usage error (they said
+        # 'sphere: level must be >= 0, got -1' and exited 1)
+        (["icosahedron", "--level", "-1"], "subdivide: --level must be an integer >= 0", 2),
+        (["octahedron", "--frequency", "0"], "--frequency must be an integer >= 1, got 0", 2),
+        (["uv", "--stacks", "1"], "--stacks must be an integer >= 2, got 1", 2),
+        (["uv", "--slices", "2"], "--slices must be an integer >= 3, got 2", 2),
+        (["icosahedron", "--radius", "nan"], "--radius must be a finite number > 0", 2),
+        (["icosahedron", "--max-faces", "0"], "--max-faces must be an integer >= 1", 2),
+        (["--mesh", "x.ply", "--levels", "-1"], "--levels must be an integer >= 0, got -1", 2),
     ],
 )
 def test_user_errors_are_one_line_without_output(tmp_path, capsys, args, message, status):

@@ -159,3 +159,26 @@ def test_info_sphere_radius_gives_a_file_the_sphere_metrics(tmp_path, capsys):
         assert report[key] == pytest.approx(expected[key], rel=1e-9), key
     assert main(["info", str(path), "--sphere-radius", "0"]) == 2
     assert "--sphere-radius must be a finite number > 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("angle", ["400", "-1", "nan"])
+def test_a_crease_angle_out_of_range_is_a_usage_error(tmp_path, capsys, angle):
+    """It said 'crease angle must be a number of degrees in [0, 180], got 400.0' and exited
+    1, as for a file's bad contents; the flag's value is the command line's error."""
+    out = tmp_path / "n.ply"
+    assert main(["normals", "octahedron:1", "--crease-angle", angle, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: normals: --crease-angle must be a number of degrees in [0, 180]")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "spec, words",
+    [("uv:1x8", "stacks must be >= 2, got 1"), ("uv:4x2", "slices must be >= 3, got 2"),
+     ("octahedron:f0", "frequency must be >= 1, got 0")],
+)  # fmt: skip
+def test_a_sphere_spec_below_its_least_counts_is_a_usage_error(capsys, spec, words):
+    """'info uv:1x8' said 'sphere: stacks must be >= 2, got 1' and exited 1 where
+    'info icosahedron:-1' exits 2: both are what the spec cannot take."""
+    assert main(["info", spec]) == 2
+    assert f"error: sphere spec '{spec}': {words}; write e.g." in capsys.readouterr().err

@@ -166,6 +166,9 @@ def test_images_past_their_sample_limit_are_refused_before_any_work(
     monkeypatch.setattr(memory, "available_bytes", lambda: 2**30)  # raised, the memory refuses
     code, _, err = cli(*argv, "--max-samples", 10**12)
     assert code == 1 and "more than the 1.0 GiB of memory available" in err
+    # a limit below 1 refused every image as too big (exit 1): the flag's usage error
+    code, _, err = cli(*argv, "--max-samples", 0)
+    assert code == 2 and "--max-samples: give a number of samples >= 1, got 0" in err
     assert list(tmp_path.iterdir()) == []
 
 

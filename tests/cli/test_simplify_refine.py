@@ -64,6 +64,13 @@ def test_simplify_ratio_and_user_errors(tmp_path, capsys, ball_file):
     assert err.startswith("error: ") and "edge-manifold" in err and "method='fast'" in err
     code, _, err = run(capsys, "simplify", ball_file, "--faces", 5000, "-o", tmp_path / "x.ply")
     assert code == 1 and "more than the mesh's 1280 faces" in err
+    # a target out of its range is the flag's usage error (it exited 1, as the one above)
+    bad = [("--ratio", 1.5, "--ratio must lie in (0, 1], got 1.5"),
+           ("--ratio", "nan", "--ratio must lie in (0, 1], got nan"),
+           ("--faces", 0, "--faces must be a positive integer, got 0")]  # fmt: skip
+    for flag, value, words in bad:
+        code, _, err = run(capsys, "simplify", ball_file, flag, value, "-o", tmp_path / "x.ply")
+        assert code == 2 and f"error: simplify: {words}" in err
     with pytest.raises(SystemExit):  # --faces and --ratio are exclusive (argparse: exit 2)
         main(["simplify", str(ball_file), "--faces", "10", "--ratio", "0.5", "-o", "x.ply"])
 
