@@ -58,7 +58,8 @@ class Fragments:
     centres then spans triangle by triangle, the same for any number of threads; all
     per-pixel results of interpolation and shading come in this order):
     - ``pixels`` (P,) int64 flat indices r * width + c, each covered pixel once;
-    - ``pixel_tri`` (P,) int64 the visible triangle: a row of the triangle tables below.
+    - ``pixel_tri`` (P,) int64 the visible triangle: a row of the triangle tables below
+      (built on first use where the rasterizer kept it by spans: ``head_tri``, ``span_tri``).
 
     And per visible triangle (T of them: those that won at least one pixel; a clipped face
     can give several), planes in the pixel column c and row r, a plane q (3, T) standing for
@@ -102,12 +103,19 @@ class Fragments:
     order from b_0 (with ``span_bounds``): a span is a run of consecutive pixels of one row
     and one triangle, which ``evaluate`` uses (``_span_runs``); None where the rasterizer
     did not record them (where ``span_bounds`` is None, or spans too many to pay).
+
+    ``pixel_tri`` as the rasterizer hands it on: ``head_tri`` (h,) int64 the first h
+    pixels' triangles (all P of them where ``span_tri`` is None), and ``span_tri`` (s,)
+    int64 or None the triangle of each span of ``span_counts``, whose pixels follow: where
+    the spans are few and long (frames evaluated run by run, which read the spans'
+    triangles and not the pixels'), the per-pixel triangles are not written out unless
+    asked for (at 2048^2 level 5, 3 M pixels, 24 MB of fresh memory and 4 passes).
     """
 
     width: int
     height: int
     pixels: np.ndarray
-    pixel_tri: np.ndarray
+    head_tri: np.ndarray
     tri_face: np.ndarray
     tri_corners: np.ndarray
     tri_back: np.ndarray
@@ -121,6 +129,18 @@ class Fragments:
     pixel_rows: np.ndarray | None = None
     span_bounds: np.ndarray | None = None
     span_counts: np.ndarray | None = None
+    span_tri: np.ndarray | None = None
+
+    @cached_property
+    def pixel_tri(self) -> np.ndarray:
+        """(P,) int64: each covered pixel's triangle (see above)."""
+        if self.span_tri is None:
+            return self.head_tri
+        h = len(self.head_tri)
+        out = self.renderer.empty(len(self.pixels), np.int64)
+        out[:h] = self.head_tri
+        spread(self.span_tri, self.span_counts, out[h:])
+        return out
 
     @cached_property
     def tri_depth(self) -> np.ndarray:
@@ -239,7 +259,12 @@ class Fragments:
         first = self.pixels.take(start, out=empty(S, np.int64), mode="clip")
         row, column = pixel_rows_columns(first, self.width, empty)  # (exact, as floats)
         column = column.astype(np.int64)
-        tri = self.pixel_tri.take(start, out=empty(S, np.int64), mode="clip")
+        if self.span_tri is None:
+            tri = self.pixel_tri.take(start, out=empty(S, np.int64), mode="clip")
+        else:  # (the runs are the head's pixels and the spans: no per-pixel triangles)
+            tri = empty(S, np.int64)
+            tri[:h] = self.head_tri[:h]
+            tri[h:] = self.span_tri
         return offsets, counts, tri, row, column
 
     @cached_property
@@ -424,10 +449,11 @@ class Fragments:
         return replace(
             self,
             pixels=self.pixels.take(order),
-            pixel_tri=self.pixel_tri.take(order),
+            head_tri=self.pixel_tri.take(order),
             pixel_rows=None,
             span_bounds=None,
             span_counts=None,
+            span_tri=None,
         )
 
     def key_runs(self, tri_key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -555,3 +581,23 @@ def _gathered_runs(pixel_tri, tri_key):
     pixel_key = np.take(tri_key, pixel_tri)
     start = np.flatnonzero(np.concatenate(([True], pixel_key[1:] != pixel_key[:-1])))
     return start, np.take(pixel_key, start)
+
+
+def spread(values: np.ndarray, counts: np.ndarray, out, offset: int = 0, steps=False) -> None:
+    """Runs of values (s,) int, counts (s,) int > 0 items each, written into ``out``
+    (sum counts,) int64 in place: each run's value plus ``offset`` (``np.repeat``), or with
+    ``steps`` value, value + 1, ... (a span's pixels from its first). As running sums of the
+    steps (a jump at each run's start), so no temporary of the output's size is made."""
+    if len(values) == 0:
+        return
+    at = counts.cumsum(dtype=np.int64)
+    at -= counts  # where each run starts in the output
+    out.fill(1 if steps else 0)
+    jump = np.empty(len(values), np.int64)
+    jump[0] = values[0] + offset
+    np.subtract(values[1:], values[:-1], out=jump[1:])
+    if steps:  # (from the previous run's last item)
+        jump[1:] -= counts[:-1]
+        jump[1:] += 1
+    out[at] = jump
+    out.cumsum(out=out)

@@ -53,7 +53,7 @@ from ..errors import MeshlightError
 from ..mesh import frozen, unsigned_max
 from .clip import FRUSTUM, NEEDS_CLIP, clip_triangles, cutting_planes, guard_band, outcodes
 from .context import Renderer, default_renderer
-from .fragments import RUN_SHARE, Fragments
+from .fragments import RUN_SHARE, Fragments, spread
 from .materials import IdentityMemo
 from .pixelsets import PixelSet
 from .planes import (
@@ -359,9 +359,15 @@ def rasterize(
     boxes = [(b, off) for d, off in zip(done, offsets, strict=False) for b in d.boxes]
     spans = [(sp, off) for d, off in zip(done, offsets, strict=False) for sp in d.spans]
     del done  # (each part of the scan is dropped once written out: they do not add up)
-    n = sum(len(b.at) for b, _ in boxes) + sum(sp.total for sp, _ in spans)
+    h = sum(len(b.at) for b, _ in boxes)
+    n = h + sum(sp.total for sp, _ in spans)
+    # the spans' pixel counts, where they are few enough for evaluate's runs; there the
+    # spans' pixels get no triangle of their own unless asked (``Fragments.span_tri``)
+    runs = h + sum(len(sp.counts) for sp, _ in spans)
+    few_runs = runs * RUN_SHARE <= n
+    span_counts = [sp.counts for sp, _ in spans] if few_runs else None
     pix = rd.empty(n, np.int64)
-    own = rd.empty(n, np.int64)
+    own = rd.empty(h if few_runs else n, np.int64)
     at = 0
     for b, offset in _drained(boxes):
         q = len(b.at)
@@ -377,24 +383,33 @@ def rasterize(
     local = seen.cumsum() - 1
     local.take(own[:at], out=own[:at], mode="clip")
     span_bounds = [at]  # (the span passes, cut at their breaks: Fragments.span_bounds)
-    # and their spans' pixel counts, where they are few enough for evaluate's runs
-    runs = at + sum(len(sp.counts) for sp, _ in spans)
-    span_counts = [sp.counts for sp, _ in spans] if runs * RUN_SHARE <= n else None
+    span_tri = []  # (few_runs: each span's triangle, a row of the seen ones)
     for (sp, _), rows_own in _drained(list(zip(spans, span_own, strict=True))):
         end = at + sp.total
-        _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
+        if few_runs:
+            span_tri.append(local.take(rows_own))
+            spread(sp.start, sp.counts, pix[at:end], steps=True)
+        else:
+            _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
         span_bounds += [at + b for b in sp.breaks]
         at = end
         span_bounds.append(at)
     del spans, span_own
-    pix, own, vis, rows = _visibility(pix, own, seen.nonzero()[0], cs, tri, A, back, W, H, rd)
+    if few_runs:
+        span_counts = _joined_ranges(span_counts) if span_counts else np.zeros(0, np.int32)
+        span_tri = _joined_ranges(span_tri) if span_tri else np.zeros(0, np.int64)
+    vis = seen.nonzero()[0]
+    spans_left = (span_tri, span_counts) if few_runs else None
+    pix, own, vis, rows = _visibility(pix, own, vis, cs, tri, A, back, W, H, rd, spans_left)
     # (the depth test keeps the candidates' order; the bounds hold while it drops none)
     bounds = np.array(span_bounds, np.int64) if len(pix) == n else None
-    if bounds is None or span_counts is None:
+    if bounds is None or not few_runs:
         span_counts = None
-    else:
-        span_counts = _joined_ranges(span_counts) if span_counts else np.zeros(0, np.int32)
-    return _fragments(pix, own, vis, tri, A, back, cs, faces, W, H, rd, rows, bounds, span_counts)
+    if len(own) == len(pix):  # (every pixel's triangle: none left to the spans)
+        span_tri = None
+    return _fragments(
+        pix, own, vis, tri, A, back, cs, faces, W, H, rd, rows, bounds, span_counts, span_tri
+    )
 
 
 def _joined_ranges(parts: list[np.ndarray]) -> np.ndarray:
@@ -1047,26 +1062,10 @@ def _first_extreme(rows: np.ndarray, better) -> np.ndarray:
 def _expand_spans(start, own, counts, pix_out, own_out, offset: int = 0) -> None:
     """Spans (start (s,) int64 first pixel, own (s,) int triangle, counts (s,) int32 > 0
     pixels) -> their pixels start_q, start_q + 1, ... in pix_out (sum counts,) int64 and the
-    triangle of each plus ``offset`` in own_out (int64), in place: running sums of the steps
-    (1 within a span, a jump at each span's start), so no temporary of the pixels' size is
-    made."""
-    if len(start) == 0:
-        return
-    at = counts.cumsum(dtype=np.int64)
-    at -= counts  # where each span starts in the output
-    pix_out.fill(1)
-    jump = np.empty_like(start)
-    jump[0] = start[0]
-    np.subtract(start[1:], start[:-1], out=jump[1:])
-    jump[1:] -= counts[:-1]
-    jump[1:] += 1
-    pix_out[at] = jump
-    pix_out.cumsum(out=pix_out)
-    own_out.fill(0)
-    jump[0] = own[0] + offset
-    np.subtract(own[1:], own[:-1], out=jump[1:])
-    own_out[at] = jump
-    own_out.cumsum(out=own_out)
+    triangle of each plus ``offset`` in own_out (int64), in place (``fragments.spread``:
+    no temporary of the pixels' size)."""
+    spread(start, counts, pix_out, steps=True)
+    spread(own, counts, own_out, offset)
 
 
 def _class_groups(cls: np.ndarray, merge_rows: int):
@@ -1175,10 +1174,14 @@ def _swap_where(a: np.ndarray, b: np.ndarray, where: np.ndarray) -> None:
     np.copyto(a, a_or_b)
 
 
-def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd: Renderer):
+def _visibility(
+    pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd: Renderer, spans=None
+):
     """GL_LESS over the candidates (pix, local: rows of vis, the triangles (rows of tri, A,
     back) with a candidate): the winners (pixel, its triangle as a row of the new vis, vis),
-    each pixel once, and ``Fragments.pixel_rows`` (or None).
+    each pixel once, and ``Fragments.pixel_rows`` (or None). spans: None, or (tri (s,),
+    counts (s,)) the triangles of the candidates after local's, span by span: spread out
+    only if a depth test needs them (else local is handed back as it came).
 
     Depth is window z, linear in window space (as GL), packed into one int64 key per
     candidate, (z quantised to 30 bits) << 32 | rank, so at equal depth the lowest rank (the
@@ -1205,6 +1208,10 @@ def _visibility(pix, local, vis, cs: _Corners, tri, A, back, W: int, H: int, rd:
             one = np.count_nonzero(occupied) == P
         if one:
             return pix, local, vis, rows  # every pixel has one candidate
+    if spans is not None:
+        head, local = local, rd.empty(P, np.int64)
+        local[: len(head)] = head
+        spread(*spans, local[len(head) :])
     own = vis.take(local)  # the candidates' ranks
     planes_of_all = []
 
@@ -1267,11 +1274,13 @@ def _fragments(
     rows=None,
     span_bounds=None,
     span_counts=None,
+    span_tri=None,
 ) -> Fragments:
     """The Fragments of the winning candidates (pix, pixel_tri: rows of vis, the visible
     triangles as rows of tri, A, back, see ``_raster_range``; faces (m, 3) the mesh's): the
     visible triangles' planes and corners (see ``Fragments``); rows, span_bounds,
-    span_counts: its ``pixel_rows``, ``span_bounds`` and ``span_counts``."""
+    span_counts, span_tri: its ``pixel_rows``, ``span_bounds``, ``span_counts`` and
+    ``span_tri`` (pixel_tri then the first pixels' only: ``Fragments.head_tri``)."""
     # (every array the frame's triangles' size in pooled memory: fresh ones come as fresh
     # pages, a page fault per 4 kB, in many frames; "clip": the rows are valid, unbuffered)
     n = len(vis)
@@ -1329,7 +1338,7 @@ def _fragments(
         width=W,
         height=H,
         pixels=pix,
-        pixel_tri=pixel_tri,
+        head_tri=pixel_tri,
         tri_face=face,
         tri_corners=T,
         tri_back=back,
@@ -1343,4 +1352,5 @@ def _fragments(
         pixel_rows=rows,
         span_bounds=span_bounds,
         span_counts=span_counts,
+        span_tri=span_tri,
     )
