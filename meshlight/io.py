@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import re
 import warnings
+from dataclasses import dataclass
 from io import BytesIO
 from pathlib import Path
 
@@ -137,8 +138,7 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         data = read_bytes(path, "mesh file")
         source = BytesIO(data)
     if ext == "obj":
-        data = _plain_obj(read_bytes(path, "mesh file"))
-        _refuse_misread_obj_faces(path, data)
+        data = _checked_obj(_plain_obj(read_bytes(path, "mesh file")), path)
         from trimesh.resolvers import FilePathResolver
 
         # the bytes read once, for the checks and for trimesh (its materials found beside
@@ -194,14 +194,6 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         raise MeshlightError(f"{path}: {problem}; check or re-export the file") from None
 
 
-# a face line's vertex index 0 (a token "0" or "0/..."): OBJ counts from 1 (or back from -1)
-_OBJ_INDEX_ZERO = re.compile(rb"(?m)^[ \t]*f[ \t][^\n#]*?(?<=[ \t])0(?=[/ \t\r\n]|$)")
-# a face line with a bare corner ("2") beside one with slashes ("1/1/1"): trimesh misreads it
-_OBJ_MIXED = re.compile(
-    rb"(?m)^[ \t]*f[ \t](?=[^\n#]*[ \t]-?\d+(?=[ \t\r]*$|[ \t#]))(?=[^\n#]*\d/)"
-)
-
-
 _BOM = b"\xef\xbb\xbf"  # UTF-8's byte-order mark, which editors on Windows write
 _OBJ_COMMENT = re.compile(rb"#[^\r\n]*")
 _OBJ_INDENT = re.compile(rb"(?m)^ +")
@@ -236,26 +228,182 @@ def _plain_obj(data: bytes) -> bytes:
     return data
 
 
-def _refuse_misread_obj_faces(path: Path, data: bytes) -> None:
-    """A MeshlightError naming the line of an OBJ face (in the file's bytes ``data``) with
-    vertex index 0, or with bare corners beside slashed ones, which trimesh reads as some
-    other vertices (a wrong mesh, silently)."""
-    for pattern, what in (
+def _checked_obj(data: bytes, path: Path) -> bytes:
+    """The OBJ bytes ``data`` (``_plain_obj``'s) as trimesh reads them right: relative
+    indices made absolute; a MeshlightError naming the line of a face with vertex index 0,
+    or with bare corners beside slashed ones, which trimesh reads as other vertices (a
+    wrong mesh, silently).
+
+    A relative index -k names the k-th last ``v`` (``vt``, ``vn``) line *before* its face
+    line; trimesh counts back from the file's last one instead, so a file that writes each
+    object's vertices and then its faces with -3 -2 -1 (as some exporters do) was read with
+    every object's faces on the last object's vertices."""
+    corners = _ObjCorners.of(data)
+    if corners is None:
+        return data
+    for found, what in (
         (
-            _OBJ_INDEX_ZERO,
+            corners.first_index_zero(),
             "a face with vertex index 0 (OBJ numbers vertices from 1, or from -1 "
             "backwards); fix the file",
         ),
         (
-            _OBJ_MIXED,
+            corners.first_mixed(),
             "a face mixes corners written v and v/vt/vn (trimesh reads it as other "
             "vertices); write every corner of a face the same way",
         ),
     ):
-        found = pattern.search(data)
         if found is not None:
-            line = data.count(b"\n", 0, found.start()) + 1
-            raise MeshlightError(f"{path}: line {line}: {what}")
+            raise MeshlightError(f"{path}: line {corners.line_number(found)}: {what}")
+    absolute = corners.absolute(path)
+    return data if absolute is None else absolute
+
+
+@dataclass(frozen=True, eq=False)
+class _ObjCorners:
+    """The corners of an OBJ's face lines (``f`` then corners ``v``, ``v/vt``, ``v//vn`` or
+    ``v/vt/vn``, space-separated: ``_plain_obj``'s bytes), found with array operations over
+    the file's bytes, not a loop over its lines. ``buf`` the bytes (N,) uint8; per line
+    (L,): ``line_start``, ``kind`` its first two bytes (``b"f "``, ``b"v "``, ...) as
+    uint16; per face line (g,): ``face_line`` its line; per corner (k,): ``begin``, ``end``
+    its bytes [begin, end), ``face`` its face line (into ``face_line``), ``slashes`` how many
+    '/' it holds; ``slash_at`` the face lines' slashes, sorted positions."""
+
+    buf: np.ndarray
+    line_start: np.ndarray
+    kind: np.ndarray
+    face_line: np.ndarray
+    begin: np.ndarray
+    end: np.ndarray
+    face: np.ndarray
+    slashes: np.ndarray
+    slash_at: np.ndarray
+
+    @classmethod
+    def of(cls, data: bytes) -> _ObjCorners | None:
+        """The face corners of ``data``, or None for a file without face lines."""
+        buf = np.frombuffer(data, dtype=np.uint8)
+        n = len(buf)
+        newline = np.flatnonzero(buf == ord("\n"))
+        start = np.concatenate([[0], newline + 1])
+        stop = np.concatenate([newline, [n]])
+        keep = start < n  # (no line after a final newline)
+        start, stop = start[keep], stop[keep]
+        second = buf[np.minimum(start + 1, n - 1)] * (start + 1 < n)
+        kind = (buf[start].astype(np.uint16) << 8) | second
+        face_line = np.flatnonzero(kind == _KIND[b"f "])
+        if not len(face_line):
+            return None
+        lo = start[face_line] + 1  # the space after "f": every corner follows a space
+        hi = stop[face_line]
+        hi = hi - (buf[hi - 1] == ord("\r"))
+        edge = np.zeros(n + 1, dtype=np.int8)
+        edge[lo], edge[hi] = 1, -1  # (face lines never touch: lo and hi are all distinct)
+        inside = np.cumsum(edge[:n], dtype=np.int8).view(bool)
+        space = np.flatnonzero((buf == ord(" ")) & inside)
+        face = np.searchsorted(lo, space, side="right") - 1
+        same = np.zeros(len(space), dtype=bool)
+        same[:-1] = face[1:] == face[:-1]
+        end = np.where(same, np.roll(space, -1), hi[face])
+        begin = space + 1
+        real = end > begin  # (two spaces in a row hold no corner)
+        begin, end, face = begin[real], end[real], face[real]
+        slash_at = np.flatnonzero((buf == ord("/")) & inside)
+        slashes = np.searchsorted(slash_at, end) - np.searchsorted(slash_at, begin)
+        return cls(buf, start, kind, face_line, begin, end, face, slashes, slash_at)
+
+    def line_number(self, face: int) -> int:
+        """The 1-based line number of face line ``face``."""
+        return int(self.face_line[face]) + 1
+
+    def first_index_zero(self) -> int | None:
+        """The first face line with a corner whose vertex index is 0, or None."""
+        b = self.buf
+        after = b[np.minimum(self.begin + 1, len(b) - 1)]
+        zero = (b[self.begin] == ord("0")) & ((self.end == self.begin + 1) | (after == ord("/")))
+        return int(self.face[np.argmax(zero)]) if zero.any() else None
+
+    def first_mixed(self) -> int | None:
+        """The first face line with a bare corner ("2") beside a slashed one ("1/1/1")."""
+        bare = np.zeros(len(self.face_line), dtype=bool)
+        slashed = np.zeros(len(self.face_line), dtype=bool)
+        bare[self.face[self.slashes == 0]] = True
+        slashed[self.face[self.slashes > 0]] = True
+        mixed = bare & slashed
+        return int(np.argmax(mixed)) if mixed.any() else None
+
+    def absolute(self, path: Path) -> bytes | None:
+        """The file's bytes with every relative index (-k: the k-th last ``v``, ``vt`` or
+        ``vn`` line before the face line) written as the absolute one, or None without
+        relative indices; MeshlightError naming the line of one that counts back past the
+        first line of its kind."""
+        b, n = self.buf, len(self.buf)
+        minus = np.flatnonzero(b == ord("-"))
+        minus = minus[(minus > 0) & np.isin(b[np.maximum(minus - 1, 0)], _FIELD_STARTS)]
+        corner = np.searchsorted(self.begin, minus, side="right") - 1
+        ok = corner >= 0
+        ok[ok] = minus[ok] < self.end[corner[ok]]  # (within a face corner)
+        minus, corner = minus[ok], corner[ok]
+        if not len(minus):
+            return None
+        field = np.searchsorted(self.slash_at, minus) - np.searchsorted(
+            self.slash_at, self.begin[corner]
+        )  # 0: v, 1: vt, 2: vn
+        value = np.zeros(len(minus), dtype=np.int64)
+        stop = minus + 1
+        for _ in range(19):  # (digits, at most an int64's)
+            digit = b[np.minimum(stop, n - 1)].astype(np.int64) - ord("0")
+            more = (stop < self.end[corner]) & (digit >= 0) & (digit <= 9)
+            if not more.any():
+                break
+            value = np.where(more, value * 10 + digit, value)
+            stop = stop + more
+        counted = (field <= 2) & (stop > minus + 1)
+        minus, corner, field, value, stop = (
+            a[counted] for a in (minus, corner, field, value, stop)
+        )
+        line = self.face_line[self.face[corner]]
+        defined = np.stack(  # (3, L) the v, vt and vn lines before each line
+            [np.cumsum(self.kind == _KIND[k]) for k in (b"v ", b"vt", b"vn")]
+        )
+        index = defined[field, line] + 1 - value
+        if (index < 1).any():
+            i = int(np.argmax(index < 1))
+            kind = ("v", "vt", "vn")[field[i]]
+            raise MeshlightError(
+                f"{path}: line {line[i] + 1}: the relative index -{value[i]} counts back past "
+                f"the first {kind} line (only {defined[field[i], line[i]]} come before it); "
+                "fix the file"
+            )
+        return _spliced(b, minus, stop, index)
+
+
+_KIND = {k: (k[0] << 8) | k[1] for k in (b"f ", b"v ", b"vt", b"vn")}
+_FIELD_STARTS = np.array([ord(" "), ord("/")], dtype=np.uint8)
+
+
+def _spliced(buf: np.ndarray, begin: np.ndarray, end: np.ndarray, numbers: np.ndarray) -> bytes:
+    """``buf`` (N,) uint8 with each range [begin_i, end_i) (sorted, disjoint) replaced by
+    the decimal digits of ``numbers[i]`` (>= 1), as bytes."""
+    digits = np.ones(len(numbers), dtype=np.int64)
+    for power in range(1, 19):
+        digits += numbers >= 10**power
+    edge = np.zeros(len(buf) + 1, dtype=np.int8)
+    edge[begin], edge[end] = 1, -1  # (an end is never another range's begin: a separator)
+    kept = buf[~np.cumsum(edge[:-1], dtype=np.int8).view(bool)]
+    removed = np.concatenate([[0], np.cumsum(end - begin)[:-1]])
+    start = begin - removed + np.cumsum(digits) - digits  # each number's first digit, out
+    out = np.empty(len(kept) + int(digits.sum()), dtype=np.uint8)
+    free = np.ones(len(out), dtype=bool)
+    rest = numbers.copy()
+    for place in range(int(digits.max())):  # the digits from the last, all numbers at once
+        live = digits > place
+        at = start[live] + digits[live] - 1 - place
+        out[at] = rest[live] % 10 + ord("0")
+        free[at] = False
+        rest //= 10
+    out[free] = kept
+    return out.tobytes()
 
 
 # an OFF header up to its vertex and face counts (comments and blank lines allowed)

@@ -287,7 +287,8 @@ def test_an_obj_face_mixing_bare_and_slashed_corners_is_an_error_naming_its_line
     """trimesh read 'f 1/1/1 2 3' as [0, 0, 0], 'f 1 2/1 3' as [0, 1, 0]: degenerate faces,
     silently. Faces written one way each (whatever way) are read as before."""
     head = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n"
-    for face in (b"f 1/1/1 2 3", b"f 1 2/1 3", b"f 1//1 2 3\r"):
+    # (a bare first corner, 'f 1 2/1 3/1', read as [0, 1, 0], was not caught)
+    for face in (b"f 1/1/1 2 3", b"f 1 2/1 3", b"f 1//1 2 3\r", b"f 1 2/1 3/1"):
         (tmp_path / "mixed.obj").write_bytes(head + b"f 1 2 3\n" + face + b"\n")
         with pytest.raises(MeshlightError, match=r"mixed\.obj: line 7: a face mixes corners"):
             load_mesh(tmp_path / "mixed.obj")
@@ -296,6 +297,31 @@ def test_an_obj_face_mixing_bare_and_slashed_corners_is_an_error_naming_its_line
     with pytest.warns(MeshlightWarning, match="vertex normals"):  # (some faces have none)
         ways_mesh = load_mesh(tmp_path / "ways.obj")
     assert ways_mesh.faces.tolist() == [[0, 1, 2]] * 4 + [[2, 1, 0]]
+
+
+def test_obj_relative_indices_count_back_from_their_own_line(tmp_path):
+    """-k names the k-th last v (vt, vn) line before the face line. trimesh counted back
+    from the file's last one: a file writing each object's vertices, then its faces with
+    -3 -2 -1, was read with every face on the last object's vertices (two triangles on
+    one, the other object gone), silently. Now as trimesh reads the same file written
+    with absolute indices; an index counting back past the first line is an error."""
+    objects, absolute = [], []
+    for k in range(3):
+        v = f"v {k} 0 0\nv {k + 1} 0 0\nv {k} 1 0\nvn 0 0 1\nvt 0 0\n"
+        objects.append(f"o part{k}\n{v}f -3/-1/-1 -2/-1/-1 -1/-1/-1\n")
+        a, t = 3 * k + 1, k + 1
+        absolute.append(f"o part{k}\n{v}f {a}/{t}/{t} {a + 1}/{t}/{t} {a + 2}/{t}/{t}\n")
+    (tmp_path / "relative.obj").write_text("".join(objects))
+    (tmp_path / "absolute.obj").write_text("".join(absolute))
+    back = load_mesh(tmp_path / "relative.obj")
+    oracle = trimesh.load(tmp_path / "absolute.obj", process=False, force="mesh")
+    np.testing.assert_array_equal(back.vertices[back.faces], oracle.vertices[oracle.faces])
+    assert back.n_faces == 3 and np.unique(back.vertices[back.faces][:, 0, 0]).tolist() == [0, 1, 2]
+    (tmp_path / "past.obj").write_text("v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n")
+    with pytest.raises(
+        MeshlightError, match=r"past\.obj: line 3: the relative index -3 counts back past"
+    ):
+        load_mesh(tmp_path / "past.obj")
 
 
 def test_an_obj_with_a_byte_order_mark_reads_as_without(tmp_path):
