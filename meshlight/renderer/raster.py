@@ -384,10 +384,12 @@ def rasterize(
     local.take(own[:at], out=own[:at], mode="clip")
     span_bounds = [at]  # (the span passes, cut at their breaks: Fragments.span_bounds)
     span_tri = []  # (few_runs: each span's triangle, a row of the seen ones)
+    span_start = []  # (and its first pixel)
     for (sp, _), rows_own in _drained(list(zip(spans, span_own, strict=True))):
         end = at + sp.total
         if few_runs:
             span_tri.append(local.take(rows_own))
+            span_start.append(sp.start)
             spread(sp.start, sp.counts, pix[at:end], steps=True)
         else:
             _expand_spans(sp.start, local[rows_own], sp.counts, pix[at:end], own[at:end])
@@ -398,8 +400,9 @@ def rasterize(
     if few_runs:
         span_counts = _joined_ranges(span_counts) if span_counts else np.zeros(0, np.int32)
         span_tri = _joined_ranges(span_tri) if span_tri else np.zeros(0, np.int64)
+        span_start = _joined_ranges(span_start) if span_start else np.zeros(0, np.int64)
     vis = seen.nonzero()[0]
-    spans_left = (span_tri, span_counts) if few_runs else None
+    spans_left = _SpansLeft(span_start, span_tri, span_counts) if few_runs else None
     pix, own, vis, rows = _visibility(pix, own, vis, cs, tri, A, back, W, H, rd, spans_left)
     # (the depth test keeps the candidates' order; the bounds hold while it drops none)
     bounds = np.array(span_bounds, np.int64) if len(pix) == n else None
@@ -1179,9 +1182,9 @@ def _visibility(
 ):
     """GL_LESS over the candidates (pix, local: rows of vis, the triangles (rows of tri, A,
     back) with a candidate): the winners (pixel, its triangle as a row of the new vis, vis),
-    each pixel once, and ``Fragments.pixel_rows`` (or None). spans: None, or (tri (s,),
-    counts (s,)) the triangles of the candidates after local's, span by span: spread out
-    only if a depth test needs them (else local is handed back as it came).
+    each pixel once, and ``Fragments.pixel_rows`` (or None). spans: None, or the spans of
+    the candidates after local's (``_SpansLeft``), whose triangles are spread out only if a
+    depth test needs them (else local is handed back as it came).
 
     Depth is window z, linear in window space (as GL), packed into one int64 key per
     candidate, (z quantised to 30 bits) << 32 | rank, so at equal depth the lowest rank (the
@@ -1189,7 +1192,8 @@ def _visibility(
     Only pixels with more than one candidate need a depth test: on a closed mesh with culled
     back faces that is none of them. That every pixel has one is tested on a map of the image
     with each pixel's candidate (``Fragments.pixel_rows``, kept for the compositor) when the
-    image is composed by one gather (``Tuning.gathered_compose``), else on a boolean image.
+    image is composed by one gather (``Tuning.gathered_compose``), else on a boolean image
+    or, given the spans, by sorting them (``_disjoint``).
     """
     if len(pix) == 0:
         return pix, local, vis, None
@@ -1202,6 +1206,8 @@ def _visibility(
             rows.fill(P)
             rows[pix] = rd.iota(P)
             one = np.count_nonzero(rows != P) == P
+        elif spans is not None:
+            one = _disjoint(pix[: len(local)], spans.start, spans.counts)
         else:
             occupied = np.zeros(H * W, dtype=bool)
             occupied[pix] = True
@@ -1211,7 +1217,7 @@ def _visibility(
     if spans is not None:
         head, local = local, rd.empty(P, np.int64)
         local[: len(head)] = head
-        spread(*spans, local[len(head) :])
+        spread(spans.tri, spans.counts, local[len(head) :])
     own = vis.take(local)  # the candidates' ranks
     planes_of_all = []
 
@@ -1247,6 +1253,37 @@ def _visibility(
     win = np.ones(len(pix), dtype=bool)
     win[multi[zbuf.take(p) != key]] = False
     return (pix[win], *_rows_of(own[win], len(tri), rd), None)
+
+
+@dataclass(frozen=True, eq=False)
+class _SpansLeft:
+    """The span passes' candidates as spans (where they are few and long: ``rasterize``'s
+    few_runs): ``start`` (s,) int64 each span's first pixel, ``tri`` (s,) int64 its
+    triangle (a row of the triangles with a candidate), ``counts`` (s,) int32 its pixels."""
+
+    start: np.ndarray
+    tri: np.ndarray
+    counts: np.ndarray
+
+
+def _disjoint(pixels: np.ndarray, start: np.ndarray, counts: np.ndarray) -> bool:
+    """Whether no pixel lies twice among the single pixels ``pixels`` (h,) and the spans
+    start (s,) .. start + counts - 1 (counts (s,) > 0): the (start, count) pairs sorted
+    (one sort of the keys start 2^17 + count: pixels < 2^32, counts <= 2^16), each span
+    must end by the next one's start. For a big image's few long spans the sort costs less
+    than a boolean image (2048^2 level 5, 236 k spans: the image's 4 MB, 3 M bytes of it
+    scattered, took 6.4 ms)."""
+    h = len(pixels)
+    keys = np.empty(h + len(start), np.int64)
+    np.left_shift(pixels, 17, out=keys[:h])
+    keys[:h] += 1
+    np.left_shift(start, 17, out=keys[h:])
+    keys[h:] += counts
+    keys.sort()
+    first = np.right_shift(keys, 17)
+    keys &= (1 << 17) - 1
+    keys += first  # each span's end
+    return bool((first[1:] >= keys[:-1]).all())
 
 
 def _rows_of(own, t: int, rd: Renderer):

@@ -558,3 +558,32 @@ def test_evaluate_from_column_tables_gives_the_bits_of_plane_at(case):
             assert columns is frags._columns  # the tables made once for both (were twice)
             screen = frags._evaluate_by_spans(frags.tri_screen, None, np.float64, False, columns)
             assert np.array_equal(screen.view(np.uint64), want.view(np.uint64))
+
+
+def test_spans_are_disjoint_exactly_when_no_pixel_is_covered_twice():
+    # raster._disjoint (a big image's one-candidate test, by one sort of the spans) against
+    # a count of every pixel, for spans in any order: apart, meeting end to start, moved
+    # onto a neighbour by one pixel, one pixel long, as long as the widest image's rows
+    from meshlight.renderer.raster import _disjoint
+
+    rng = np.random.default_rng(7)
+    width = 1 << 16  # (the widest image: counts up to 2^16)
+    outcomes = set()
+    for trial in range(200):
+        s = int(rng.integers(1, 40))
+        counts = rng.integers(1, 30, s).astype(np.int32)
+        if trial % 10 == 0:
+            counts[0] = width
+        start = np.concatenate([[0], np.cumsum(counts[:-1])]).astype(np.int64)
+        start += rng.integers(0, 3, s).cumsum() * 7
+        start[rng.random(s) < 0.05] -= 1
+        start = np.maximum(start, 0)
+        order = rng.permutation(s)
+        start, counts = start[order], counts[order]
+        pixels = rng.integers(0, int(start.max()) + 2, int(rng.integers(0, 3)))
+        spans = [np.arange(a, a + c) for a, c in zip(start, counts, strict=True)]
+        covered = np.concatenate([pixels, *spans])
+        expect = len(np.unique(covered)) == len(covered)
+        assert _disjoint(pixels, start, counts) == expect
+        outcomes.add(expect)
+    assert outcomes == {True, False}
