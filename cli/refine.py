@@ -69,6 +69,8 @@ def run(args) -> int:
 
     if args.max_error_px is not None and not (0 < args.max_error_px < float("inf")):
         raise UsageError(f"refine: --max-error-px must be > 0 pixels, got {args.max_error_px}")
+    if args.max_faces < 1:  # (refine_silhouette would call every refinement too big: exit 1)
+        raise UsageError(f"refine: --max-faces must be an integer >= 1, got {args.max_faces}")
     mesh_output(args.output)  # before refining: a bad or unwritable output fails at once
     if args.input.suffix.lower() == ".toml":
         for flag, value in (("--original", args.original), ("--scene", args.scene)):

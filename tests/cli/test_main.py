@@ -24,6 +24,8 @@ PILLOW = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\n"  # a triangle and its r
         (["info", "icosahedron:" + "9" * 5000], 2, "a count of 5,000 digits"),
         (["normals", "octahedron", "-o", "x.xyz"], 2, "unknown mesh format .xyz"),
         (["refine", "x.ply", "--max-error-px", "nan", "-o", "y.ply"], 2, "must be > 0 pixels"),
+        # (it said the refinement 'would grow to about 414 faces', past max_faces = 0: exit 1)
+        (["refine", "x.ply", "--max-faces", "0", "-o", "y.ply"], 2, "--max-faces must be an"),
         (["info", "{tmp}/missing.obj"], 1, "no such mesh file"),
         (["info", "icosahedron:99999999999999999999"], 1, "more than 2**62"),  # issue 10.3
         (["shade", "-o", "{tmp}/no/x.png"], 1, "no does not exist; create it first"),
