@@ -49,6 +49,11 @@ from .materials import IdentityMemo
 from .planes import ONE
 
 CLUSTER = 64  # faces per cluster
+# faces from which a mesh has clusters: the per-frame test (``_back``, ``_inside``: some 40
+# NumPy calls on arrays of the clusters, ~165 us at 20 clusters) costs about what it saves
+# near 20 k faces (icosphere level 5 at 512^2: the same instructions with and without), more
+# below (level 3, 1280 faces: 1.4 % of the frame's instructions, 3-4 % of its CPU time)
+MIN_FACES = 1 << 15
 _USEFUL = 0.25  # the share of clusters with cones under 60 degrees that makes them useful
 _BUILD = 256  # clusters per block of ``_clusters`` (bounded temporaries)
 
@@ -226,10 +231,10 @@ def cluster_frame(
 ) -> ClusterFrame | None:
     """The ``ClusterFrame`` of the mesh (vertices (n, 3), faces (m, 3)) under the clip
     matrix M (4, 4) in a width x height raster, back faces culled if ``cull``. None: the
-    mesh's arrays are not ``frozen``, it has fewer than 2 ``CLUSTER`` faces, or this is
+    mesh's arrays are not ``frozen``, it has fewer than ``MIN_FACES`` faces, or this is
     among its first ``_FRAMES_BEFORE`` frames (the clusters are made at the next; until
     they are, in another thread, None too)."""
-    if len(faces) < 2 * CLUSTER or not (frozen(vertices) and frozen(faces)):
+    if len(faces) < max(MIN_FACES, 2 * CLUSTER) or not (frozen(vertices) and frozen(faces)):
         return None
     cl = _seen_clusters(vertices, faces)
     if cl is None:

@@ -11,11 +11,18 @@ from meshlight.assembly import prepare_mesh, render
 from meshlight.camera import CameraMatrices, look_at, perspective, transform_rows
 from meshlight.geometry.sphere import sphere
 from meshlight.mesh import Mesh
-from meshlight.renderer import raster
+from meshlight.renderer import clusters, raster
 from meshlight.renderer.clip import guard_band
 from meshlight.renderer.clusters import CLUSTER, _back, _clusters, _inside, cluster_frame
 from meshlight.renderer.context import Renderer
 from meshlight.scene import Scene
+
+
+@pytest.fixture(autouse=True)
+def _small_meshes_clustered(monkeypatch):
+    # (renders take the clusters from MIN_FACES faces; these tests hold them right on
+    # meshes of a few thousand, which are fast to make)
+    monkeypatch.setattr(clusters, "MIN_FACES", 2 * CLUSTER)
 
 
 def _meshes():
@@ -154,8 +161,6 @@ def test_one_thread_makes_a_meshs_clusters_the_others_get_none_meanwhile(monkeyp
     they were kept, an IndexError, or made them a second time), later frames get them."""
     import threading
 
-    from meshlight.renderer import clusters
-
     m = Mesh(*_meshes()[0]).frozen()
     M = perspective(40.0, 1.0, 0.1, 100.0) @ look_at((0.0, 0.0, 4.0), (0, 0, 0), (0, 1, 0))
     entered, release, made = threading.Event(), threading.Event(), []
@@ -190,8 +195,6 @@ def test_a_making_of_clusters_that_raises_is_made_again_at_the_next_frame(monkey
     """A frame whose making of the clusters was interrupted (Ctrl-C, MemoryError) left the
     mesh's frame count past the frame that makes them: it never had clusters again (renders
     right, never faster). Now the next frame makes them, and its image is the same bits."""
-    from meshlight.renderer import clusters
-
     scene = Scene.from_dict(
         {
             "mesh": {"sphere": {"base": "icosahedron", "level": 4}},
@@ -250,3 +253,14 @@ def test_a_vertex_no_face_uses_counts_as_the_others():
     assert not _inside(_clusters(lone, F), M, 64, 64)
     harmless = np.concatenate([V, [[0.0, 0.0, 0.0]]])
     assert _inside(_clusters(harmless, F), M, 64, 64)
+
+
+def test_no_clusters_below_min_faces(monkeypatch):
+    # (below MIN_FACES the per-frame test would cost about what it saves)
+    monkeypatch.setattr(clusters, "MIN_FACES", 1 << 15)
+    base = sphere("icosahedron", level=4)
+    m = Mesh(vertices=base.vertices, faces=np.asarray(base.faces, dtype=np.int64)).frozen()
+    c = CameraMatrices.from_camera(Scene.from_dict({}).camera, 64, 64)
+    M = c.projection @ c.view
+    assert len(m.faces) < clusters.MIN_FACES
+    assert all(cluster_frame(m.vertices, m.faces, M, 64, 64, True) is None for _ in range(4))
