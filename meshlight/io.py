@@ -45,7 +45,7 @@ import numpy as np
 
 from .errors import MeshlightError, MeshlightWarning
 from .files import atomic_write_bytes, atomic_write_text, check_file, check_parent, read_bytes
-from .mesh import Mesh, as_mesh
+from .mesh import Mesh, as_mesh, trimesh_colors
 
 MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
 """File extensions (lower case, no dot) that load_mesh and save_mesh understand."""
@@ -74,15 +74,6 @@ def _file_normals(geometry) -> np.ndarray | None:
     return np.array(geometry.vertex_normals, dtype=np.float64)
 
 
-def _file_colors(geometry) -> np.ndarray | None:
-    """The per-vertex RGBA colours (n, 4) in [0, 1] a trimesh geometry was loaded with (None
-    if the file had none: reading ``vertex_colors`` otherwise makes up a default)."""
-    visual = getattr(geometry, "visual", None)
-    if visual is None or getattr(visual, "kind", None) != "vertex":
-        return None
-    return np.asarray(visual.vertex_colors, dtype=np.float64) / 255.0
-
-
 def _triangle_parts(loaded, path: Path) -> list[tuple]:
     """(V, F, N or None, colours or None) of every triangle mesh in what trimesh loaded,
     scene transforms applied (normals by the inverse transpose, renormalised)."""
@@ -108,7 +99,7 @@ def _triangle_parts(loaded, path: Path) -> list[tuple]:
                 N = N @ np.linalg.inv(T[:3, :3])
             if np.linalg.det(T[:3, :3]) < 0:  # a mirror turns the winding (glTF 3.7.2.1)
                 F = F[:, [0, 2, 1]]
-        parts.append((V, F, N, _file_colors(g)))
+        parts.append((V, F, N, trimesh_colors(g)))
     if not parts:
         raise MeshlightError(
             f"{path}: the file contains no triangles (empty, truncated, or only points or "
@@ -534,13 +525,8 @@ def _ply_comment(name: str) -> str:
 def _colors_per_vertex(mesh: Mesh) -> np.ndarray | None:
     """(n', 4) uint8 RGBA per vertex of ``mesh.per_vertex()`` (crease normals split
     vertices, each keeps its colour), or None without colours."""
-    if mesh.colors is None:
-        return None
-    C = mesh.colors
-    if mesh.normals is not None and mesh.normal_faces is not None:
-        pairs = np.stack([mesh.faces.ravel(), mesh.normal_faces.ravel()], axis=1)
-        C = C[np.unique(pairs, axis=0)[:, 0]]
-    return np.rint(255.0 * C).astype(np.uint8)
+    C = mesh.per_vertex_colors()
+    return None if C is None else np.rint(255.0 * C).astype(np.uint8)
 
 
 def _trimesh_bytes(mesh: Mesh, ext: str) -> bytes:

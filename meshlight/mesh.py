@@ -38,6 +38,7 @@ __all__ = [
     "as_mesh",
     "frozen",
     "is_mesh",
+    "trimesh_colors",
     "unsigned_max",
 ]
 
@@ -215,14 +216,23 @@ class Mesh:
         F = inverse.reshape(-1, 3).astype(np.int64)
         return self.vertices[unique[:, 0]], F, self.normals[unique[:, 1]]
 
+    def per_vertex_colors(self) -> np.ndarray | None:
+        """(n', 4) the colour of every vertex of ``per_vertex`` (a vertex split by crease
+        normals keeps its colour on every copy), or None without colours."""
+        if self.colors is None or self.normals is None or self.normal_faces is None:
+            return self.colors
+        pairs = np.stack([self.faces.ravel(), self.normal_faces.ravel()], axis=1)
+        return self.colors[np.unique(pairs, axis=0)[:, 0]]
+
     @classmethod
     def from_trimesh(cls, mesh, name: str | None = None) -> Mesh:
         """A Mesh of a ``trimesh.Trimesh``'s vertices and faces as they are (nothing merged
         or reordered), with its vertex normals when it has them (given to it or read from a
         file: trimesh's ``vertex_normals`` cache; normals trimesh would compute on request
         are not taken, so the caller's weighting applies; rescaled to unit length, or
-        dropped if any is zero or not finite). name: default the trimesh's
-        ``metadata["name"]``, else its file's stem, else "trimesh"."""
+        dropped if any is zero or not finite), and its vertex colours when it has them
+        (``trimesh_colors``). name: default the trimesh's ``metadata["name"]``, else its
+        file's stem, else "trimesh"."""
         if not _is_trimesh(mesh, "Trimesh"):
             raise MeshlightError(
                 f"Mesh.from_trimesh: expected a trimesh.Trimesh, got {type(mesh).__name__}"
@@ -247,6 +257,7 @@ class Mesh:
             np.array(mesh.faces, dtype=np.int64),
             normals=normals,
             name=str(name),
+            colors=trimesh_colors(mesh),
         )
 
     def to_trimesh(self):
@@ -256,7 +267,11 @@ class Mesh:
         import trimesh
 
         V, F, N = self.per_vertex()
-        t = trimesh.Trimesh(V.copy(), F.copy(), vertex_normals=N, process=False)
+        C = self.per_vertex_colors()
+        colours = None if C is None else np.rint(255.0 * C).astype(np.uint8)
+        t = trimesh.Trimesh(
+            V.copy(), F.copy(), vertex_normals=N, vertex_colors=colours, process=False
+        )
         t.metadata["name"] = self.name
         return t
 
@@ -284,6 +299,16 @@ def _check_values(name: str, V: np.ndarray, F: np.ndarray, N: np.ndarray | None)
         )
     if N is not None and not np.isfinite(N).all():
         raise MeshlightError(f"{name}: normals contain NaN or infinite values")
+
+
+def trimesh_colors(geometry) -> np.ndarray | None:
+    """The per-vertex RGBA colours (n, 4) float64 in [0, 1] of a ``trimesh.Trimesh`` (8
+    bits, as trimesh keeps them), or None if it has none (reading ``vertex_colors``
+    otherwise makes up a default)."""
+    visual = getattr(geometry, "visual", None)
+    if visual is None or getattr(visual, "kind", None) != "vertex":
+        return None
+    return np.asarray(visual.vertex_colors, dtype=np.float64) / 255.0
 
 
 def _is_trimesh(obj, kind: str) -> bool:

@@ -45,6 +45,29 @@ def test_round_trip_is_exact_and_nothing_is_merged(blob):
     assert Mesh.from_trimesh(t).n_vertices == 3 * blob.n_faces
 
 
+def test_vertex_colours_come_and_go_with_the_trimesh(blob):
+    """A trimesh's vertex colours were dropped by from_trimesh (and to_trimesh wrote none):
+    render(scene with [color_material], trimesh) said the mesh had no vertex colours. Now
+    kept both ways (8 bits, as trimesh holds them), per split vertex of crease normals too;
+    a trimesh without colours gives none (not trimesh's made-up default)."""
+    rgb = np.random.default_rng(3).integers(0, 256, size=(blob.n_vertices, 3)) / 255.0
+    t = _tm(blob)
+    t.visual.vertex_colors = np.rint(255 * rgb).astype(np.uint8)
+    m = Mesh.from_trimesh(t)
+    np.testing.assert_array_equal(m.colors[:, :3], rgb)
+    assert Mesh.from_trimesh(_tm(blob)).colors is None
+    creased = compute_normals(blob.with_colors(rgb), "area", 30.0)
+    out = creased.to_trimesh()
+    V, F, _ = creased.per_vertex()
+    assert len(out.vertices) == len(V) > blob.n_vertices
+    np.testing.assert_array_equal(out.visual.vertex_colors[F][..., :3] / 255.0, rgb[blob.faces])
+    sc = fit_camera(default_scene(), blob).with_overrides(
+        {"image": {"width": 32, "height": 32}, "color_material": {}}
+    )
+    drawn = meshlight.render(sc, t)
+    np.testing.assert_array_equal(drawn.rgb, meshlight.render(sc, blob.with_colors(rgb)).rgb)
+
+
 def test_normals_trimesh_would_compute_are_not_taken(blob):
     t = _tm(blob)
     assert Mesh.from_trimesh(t).normals is None  # none given: the caller's weighting applies
