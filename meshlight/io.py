@@ -18,7 +18,7 @@ What each format keeps:
 - STL: positions (float32) and no vertex normals (only facet normals, recomputed by
   readers). STL is a triangle soup, so exact duplicate positions are welded on reading:
   the only sharing the format can mean.
-- OFF: positions only.
+- OFF: positions only, written with 17 significant digits.
 
 PLY and GLB hold one normal per vertex: a mesh with crease normals (``normal_faces``) is
 written with one vertex per distinct (position, normal) pair there (and trimesh reads an OBJ
@@ -536,9 +536,17 @@ def _trimesh_bytes(mesh: Mesh, ext: str) -> bytes:
     tm = trimesh.Trimesh(V, F, vertex_normals=N, process=False)
     if ext == "glb":
         return trimesh.exchange.gltf.export_glb(tm, include_normals=N is not None)
-    if ext == "stl":
-        return trimesh.exchange.stl.export_stl(tm)
-    return trimesh.exchange.off.export_off(tm, digits=17).encode()
+    return trimesh.exchange.stl.export_stl(tm)
+
+
+def _off_text(mesh: Mesh) -> str:
+    """OFF with 17 significant digits (trimesh's writer fixed 17 decimals: a mesh 1e-20
+    across was all zeros, one of 1e-5 kept 11 digits) and the mesh's own vertices (split
+    per normal, as formats with normals need, a creased cube was read back as 24)."""
+    V, F = mesh.vertices, mesh.faces
+    vertices = ("%.17g %.17g %.17g\n" * len(V)) % tuple(V.ravel())
+    faces = ("3 %d %d %d\n" * len(F)) % tuple(F.ravel())
+    return f"OFF\n{len(V)} {len(F)} 0\n{vertices}{faces}"
 
 
 #: the formats that hold vertex normals (STL has facet normals only, OFF positions only)
@@ -576,4 +584,6 @@ def save_mesh(mesh: Mesh, path) -> Path:
         return atomic_write_text(path, _obj_text(mesh))
     if ext == "ply":
         return atomic_write_bytes(path, _ply_bytes(mesh))
+    if ext == "off":
+        return atomic_write_text(path, _off_text(mesh))
     return atomic_write_bytes(path, _trimesh_bytes(mesh, ext))

@@ -150,6 +150,23 @@ def test_a_mirroring_glb_transform_keeps_the_faces_wound_outward(tmp_path):
     )
 
 
+@pytest.mark.parametrize("scale", [1e-20, 1e-5, 1e20])
+def test_off_keeps_float64_positions_at_any_scale_and_a_creased_mesh_welded(tmp_path, scale):
+    """trimesh's OFF writer wrote 17 decimals: a mesh 1e-20 across became all zeros, one of
+    1e-5 kept 11 digits (errors 1e-13 of its size), one of 1e20 wrote 38-digit numbers; and
+    the mesh was split per normal first (as PLY and glTF need), so a creased cube came back
+    with 24 vertices, torn at every edge. Now 17 significant digits of the mesh's own
+    vertices, read back exactly (and by trimesh)."""
+    m = _mesh()
+    m = Mesh(m.vertices * scale, m.faces, normals=m.normals, name="ico")
+    back = load_mesh(save_mesh(m, tmp_path / "m.off"))
+    np.testing.assert_array_equal(back.vertices, m.vertices)
+    np.testing.assert_array_equal(back.faces, m.faces)
+    oracle = trimesh.load(tmp_path / "m.off", process=False)
+    np.testing.assert_array_equal(oracle.vertices, m.vertices)
+    assert load_mesh(save_mesh(_cube(), tmp_path / "cube.off")).n_vertices == 8
+
+
 def test_load_errors_name_the_path(tmp_path):
     with pytest.raises(MeshlightError, match=r"missing\.obj: no such mesh file"):
         load_mesh(tmp_path / "missing.obj")
