@@ -158,3 +158,51 @@ def test_area_lights_agree_with_mitsuba(shape):
     penumbra = where & (ours.rgb[..., 0] > 0.02) & (ours.rgb[..., 0] < 0.9 * lit)
     assert penumbra.sum() >= 20, penumbra.sum()
     assert agree(ours.rgb, theirs.rgb, where) >= 0.99
+
+
+@needs_mitsuba
+def test_back_faces_and_mirrors_facing_each_other_agree_with_mitsuba():
+    """Two-sided lighting: the floor seen from below (its back faces, lit with the negated
+    normal by a light below it, as the replay's two-sided BSDF) beside the ball, lit from
+    both sides; then a half-mirror ball over a half-mirror floor at max_depth 3, whose
+    mirror images of each other's mirror images count. Measured: max 0.0001/255 over 1736
+    interior pixels, 0.26/255 over 1292."""
+    sc = scene(
+        48,
+        light_model={"two_side": True},
+        camera={"eye": [0.5, -3.0, -3.0], "target": [0.0, 0.0, 0.2], "fovy": 45.0},
+        lights=[
+            {"position": [1.0, -1.0, -2.0, 1.0], "attenuation": [0, 0, 1], "diffuse": [4, 4, 4]},
+            {"position": [-1.0, 1.0, 3.0, 1.0], "attenuation": [0, 0, 1], "diffuse": [2, 2, 2]},
+        ],
+    )
+    meshes = [quad(2.0), ball()]
+    ours = render_raytrace(sc, World.of(meshes))
+    where = interior(sc, meshes)
+    below = RayScene(meshes)
+    cam = CameraMatrices.from_camera(sc.camera, 48, 48)
+    eye, d = cam.pixel_rays()
+    hits = below.intersect(eye, d)
+    back = (np.einsum("...j,...j->...", d, below.face_normals(hits)) > 0) & (hits.object == 0)
+    assert (back & where & (ours.rgb[..., 0] > 0.1)).sum() > 200  # lit back faces compared
+    assert agree(ours.rgb, render_mitsuba(sc, meshes).rgb, where) >= 0.99
+
+    sc = scene(
+        48,
+        render={"max_depth": 3},
+        light_model={"two_side": True},
+        camera={"eye": [0.0, -4.0, 1.0], "target": [0.0, 0.0, 0.3], "fovy": 40.0},
+        lights=[{"position": [1.2, -1.5, 0.7, 1.0], "attenuation": [0, 0, 1]}],
+    )
+    floor, orb = quad(4.0), ball(center=(0.0, 0.0, 0.7))
+    half = Material(ambient=(0, 0, 0, 1), diffuse=(0.6, 0.5, 0.4, 1), reflectivity=0.5)
+    world = World((WorldObject(floor, material=half), WorldObject(orb, material=half)))
+    ours = render_raytrace(sc, world)
+    theirs = render_mitsuba(
+        sc, [MitsubaObject(floor, reflectivity=0.5), MitsubaObject(orb, reflectivity=0.5)],
+        max_depth=3,
+    )  # fmt: skip
+    where = interior(sc, [floor, orb])
+    once = render_raytrace(sc.with_overrides({"render.max_depth": 1}), world).rgb
+    assert ((np.abs(ours.rgb - once).max(-1) > 2 / 255) & where).sum() > 30  # (65)
+    assert agree(ours.rgb, theirs.rgb, where) >= 0.99
