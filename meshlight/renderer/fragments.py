@@ -583,15 +583,18 @@ def _gathered_runs(pixel_tri, tri_key):
     return start, np.take(pixel_key, start)
 
 
-def spread(values: np.ndarray, counts: np.ndarray, out, offset: int = 0, steps=False) -> None:
+def spread(
+    values: np.ndarray, counts: np.ndarray, out, offset: int = 0, steps=False, at=None
+) -> None:
     """Runs of values (s,) int, counts (s,) int > 0 items each, written into ``out``
     (sum counts,) int64 in place: each run's value plus ``offset`` (``np.repeat``), or with
     ``steps`` value, value + 1, ... (a span's pixels from its first). As running sums of the
-    steps (a jump at each run's start), so no temporary of the output's size is made."""
+    steps (a jump at each run's start), so no temporary of the output's size is made. at:
+    where each run starts in out (``run_starts(counts)``), if the caller has it already."""
     if len(values) == 0:
         return
-    at = counts.cumsum(dtype=np.int64)
-    at -= counts  # where each run starts in the output
+    if at is None:
+        at = run_starts(counts)
     out.fill(1 if steps else 0)
     jump = np.empty(len(values), np.int64)
     jump[0] = values[0] + offset
@@ -601,3 +604,10 @@ def spread(values: np.ndarray, counts: np.ndarray, out, offset: int = 0, steps=F
         jump[1:] += 1
     out[at] = jump
     out.cumsum(out=out)
+
+
+def run_starts(counts: np.ndarray) -> np.ndarray:
+    """(s,) int64: where each of runs of counts (s,) items starts, from 0."""
+    at = counts.cumsum(dtype=np.int64)
+    at -= counts
+    return at

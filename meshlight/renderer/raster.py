@@ -53,7 +53,7 @@ from ..errors import MeshlightError
 from ..mesh import frozen, unsigned_max
 from .clip import FRUSTUM, NEEDS_CLIP, clip_triangles, cutting_planes, guard_band, outcodes
 from .context import Renderer, default_renderer
-from .fragments import RUN_SHARE, Fragments, spread
+from .fragments import RUN_SHARE, Fragments, run_starts, spread
 from .materials import IdentityMemo
 from .pixelsets import PixelSet
 from .planes import (
@@ -1067,8 +1067,11 @@ def _expand_spans(start, own, counts, pix_out, own_out, offset: int = 0) -> None
     pixels) -> their pixels start_q, start_q + 1, ... in pix_out (sum counts,) int64 and the
     triangle of each plus ``offset`` in own_out (int64), in place (``fragments.spread``:
     no temporary of the pixels' size)."""
-    spread(start, counts, pix_out, steps=True)
-    spread(own, counts, own_out, offset)
+    if len(start) == 0:
+        return
+    at = run_starts(counts)  # (made once for both)
+    spread(start, counts, pix_out, steps=True, at=at)
+    spread(own, counts, own_out, offset, at=at)
 
 
 def _class_groups(cls: np.ndarray, merge_rows: int):
