@@ -444,6 +444,19 @@ def test_an_off_file_with_fewer_faces_than_its_header_announces_is_an_error(tmp_
         b"# c\nOFF\n# counts\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"
     )
     assert load_mesh(tmp_path / "quads.off").n_faces == 2
+    # a quad mesh cut short: 60 of its 100 quads give 120 triangles, more than 100; or its
+    # last quad cut to three corners
+    grid = np.stack(np.meshgrid(np.arange(11.0), np.arange(11.0)), -1).reshape(-1, 2)
+    quads = [
+        f"4 {i} {i + 1} {i + 12} {i + 11}" for r in range(10) for i in range(11 * r, 11 * r + 10)
+    ]
+    text = ["OFF", "121 100 0", *(f"{x} {y} 0" for x, y in grid), *quads]
+    for name, lines in (("sixty", text[: 2 + 121 + 60]), ("corner", [*text[:-1], text[-1][:-4]])):
+        (tmp_path / f"{name}.off").write_text("\n".join(lines) + "\n")
+        with pytest.raises(MeshlightError, match=rf"{name}\.off: the header announces 100 faces"):
+            load_mesh(tmp_path / f"{name}.off")
+    (tmp_path / "grid.off").write_text("\n".join(text) + "\n")
+    assert load_mesh(tmp_path / "grid.off").n_faces == 200
     assert load_mesh(tmp_path / "whole.off").n_faces == 80
 
 
