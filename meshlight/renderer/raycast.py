@@ -197,6 +197,8 @@ class RayScene:
         precise: recompute distance and weights in float64 on the face hit (Embree's float32
         answers otherwise; see the module doc for what that costs and buys).
         """
+        if not isinstance(precise, (bool, np.bool_)):  # ("no" is truthy: it asked for precise)
+            raise MeshlightError(f"raycast: precise must be True or False, got {precise!r}")
         rays = _Rays(origins, directions, t_min, t_max)
         n = rays.n
         empty = self.renderer.empty  # recycled memory: no page faults for big batches
@@ -582,8 +584,17 @@ def _finite(a, what: str) -> np.ndarray:
 
 def _limit(t, what: str, shape) -> np.ndarray:
     try:
-        x = np.broadcast_to(np.asarray(t, dtype=np.float64), shape).reshape(-1)
+        x = np.asarray(t)
+        if x.dtype.kind not in "iuf":  # (text, booleans, objects: not distances)
+            raise TypeError
+        x = x.astype(np.float64)
     except (TypeError, ValueError):
+        raise MeshlightError(
+            f"raycast: {what} must be a distance or an array of them, got {t!r}"
+        ) from None
+    try:
+        x = np.broadcast_to(x, shape).reshape(-1)
+    except ValueError:
         raise MeshlightError(
             f"raycast: {what} of shape {np.shape(t)} does not broadcast to the rays' {shape}"
         ) from None

@@ -482,6 +482,12 @@ def test_bad_limits_and_meshes_are_refused():
         RayScene([quad(), "floor.obj"])
     with pytest.raises(MeshlightError, match="or a sequence of them, got int"):
         meshlight.raycast(3, [0, 0, 1], [0, 0, -1])
+    # (a text said 't_min of shape () does not broadcast to the rays' ()'; "no" as precise
+    # is truthy: it asked for the float64 answers)
+    with pytest.raises(MeshlightError, match="t_min must be a distance .* got 'a'"):
+        scene.intersect([0, 0, 1], [0, 0, -1], t_min="a")
+    with pytest.raises(MeshlightError, match="precise must be True or False, got 'no'"):
+        meshlight.raycast(quad(), [0, 0, 1], [0, 0, -1], precise="no")
 
 
 def test_missing_engine_names_the_extra_to_install(monkeypatch):
