@@ -25,9 +25,12 @@ written with one vertex per distinct (position, normal) pair there (and trimesh 
 the same way). So a file with normals is read back welded: bit-identical positions become one
 vertex and the normals stay per corner (``normal_faces``), so a creased mesh keeps its
 topology (a cube has 8 vertices, is watertight) and its normals through any round trip.
-An OBJ is read welded too: trimesh splits a vertex wherever its corners differ in texture
-coordinates (every UV seam) and between materials (``usemtl``), which tore the mesh open
-there (seams in the normals, holes for subdivision and the quality report).
+An OBJ is read with its own vertices (its ``v`` lines): trimesh splits a vertex wherever its
+corners differ in texture coordinates (every UV seam) and between materials (``usemtl``),
+which tore the mesh open there (seams in the normals, holes for subdivision and the quality
+report), so its pieces are welded back by position, unless two of the file's own vertices
+share a position (a two-sided sheet, a sliver): then the file keeps them apart, as trimesh
+reads it.
 
 Every write goes to a temporary file in the target's folder and is renamed over the target
 only when complete (``os.replace``), so a failed write never leaves a half-written file.
@@ -175,7 +178,11 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         first = _first_of(index)
         # (vertices that differ in colour stay apart: a colour is per vertex)
         same_colour = C is None or np.array_equal(C, C[first][index])
-        if len(welded) < len(V) and same_colour:
+        # an OBJ's own vertices stay apart even where they coincide (a two-sided sheet, a
+        # sliver): welding by position is welding trimesh's pieces back only where no two
+        # of the file's vertices that faces use share a position
+        own = ext != "obj" or len(welded) == len(V) or _obj_vertices_apart(data, len(welded))
+        if len(welded) < len(V) and same_colour and own:
             V, F, NF = welded, index[F], (None if N is None else F)
             C = None if C is None else C[first]
     try:
@@ -205,18 +212,47 @@ def _inline_comment(data: bytes) -> bool:
 def _plain_obj(data: bytes) -> bytes:
     """The OBJ bytes ``data`` as trimesh's reader understands them, line for line (so
     line numbers stay): no leading byte-order mark, no comments (``#`` to the end of the
-    line), tabs as spaces and no indentation. trimesh's reader looks for lines that start
-    ``"v "`` and ``"f "``: it read the byte-order mark and the first vertex as junk, failed
-    on a comment after a vertex or face, and skipped a tab-separated or indented vertex or
-    face line without a word (another mesh, or faces missing, silently)."""
+    line), tabs as spaces, no indentation and continued lines joined. trimesh's reader
+    looks for lines that start ``"v "`` and ``"f "``: it read the byte-order mark and the
+    first vertex as junk, failed on a comment after a vertex or face, and skipped a
+    tab-separated or indented vertex or face line without a word (another mesh, or faces
+    missing, silently)."""
     data = data.removeprefix(_BOM)
     if _inline_comment(data):  # (a whole-line comment trimesh skips: no pass over the file)
         data = _OBJ_COMMENT.sub(b"", data)
     if b"\t" in data:
         data = data.replace(b"\t", b" ")
+    if b"\\\n" in data or b"\\\r\n" in data:
+        data = _joined_lines(data)
     if data.startswith(b" ") or b"\n " in data:  # (the scan costs, the test does not)
         data = _OBJ_INDENT.sub(b"", data)
     return data
+
+
+def _joined_lines(data: bytes) -> bytes:
+    """``data`` with every line that ends in a backslash (OBJ's continuation) joined to the
+    next, the backslash and line break as spaces, and the line breaks taken out moved to
+    the end of the joined line: the same number of lines, each logical line on the line
+    where it starts (so the face corners' checks read a continued face whole, and their
+    line numbers are the file's)."""
+    buf = np.frombuffer(data, dtype=np.uint8)
+    newline = np.flatnonzero(buf == ord("\n"))
+    before = buf[np.maximum(newline - 1, 0)] * (newline > 0)
+    cr = before == ord("\r")
+    mark = np.where(cr, newline - 2, newline - 1)  # where a continuation's backslash stands
+    go_on = (mark >= 0) & (buf[np.maximum(mark, 0)] == ord("\\"))
+    out = buf.copy()
+    out[mark[go_on]] = ord(" ")
+    out[(newline - 1)[go_on & cr]] = ord(" ")
+    out[newline[go_on]] = ord(" ")
+    repeat = np.ones(len(buf), dtype=np.int64)
+    # each line break that ends a logical line also writes the ones its continuations lost
+    taken = np.cumsum(go_on)
+    ends = newline[~go_on]
+    lost = np.diff(np.concatenate([[0], taken[~go_on]]))
+    repeat[ends] += lost
+    tail = int(taken[-1]) - int(lost.sum())  # (continuations after the last line break)
+    return np.repeat(out, repeat).tobytes() + b"\n" * tail
 
 
 def _checked_obj(data: bytes, path: Path) -> bytes:
@@ -367,6 +403,34 @@ class _ObjCorners:
                 "fix the file"
             )
         return _spliced(b, minus, stop, index)
+
+
+def _obj_vertices_apart(data: bytes, positions: int) -> bool:
+    """Whether the OBJ's own vertices (``v`` lines) that its faces use lie at ``positions``
+    distinct positions, no two at one (``data``: ``_checked_obj``'s bytes, every index
+    absolute). Counted by the ``v`` lines where every one is used (most files: a count of
+    bytes), else by the faces' vertex indices."""
+    lines = data.startswith(b"v ") + data.count(b"\nv ")
+    return positions == lines or positions == _obj_vertices_used(data)
+
+
+def _obj_vertices_used(data: bytes) -> int:
+    """How many of the OBJ's own vertices (``v`` lines) its faces use (``data``:
+    ``_checked_obj``'s bytes, every index absolute)."""
+    corners = _ObjCorners.of(data)
+    if corners is None:
+        return 0
+    b, n = corners.buf, len(corners.buf)
+    value = np.zeros(len(corners.begin), dtype=np.int64)
+    stop = corners.begin.copy()
+    for _ in range(19):  # (digits up to the first '/' or the corner's end: an int64's)
+        digit = b[np.minimum(stop, n - 1)].astype(np.int64) - ord("0")
+        more = (stop < corners.end) & (digit >= 0) & (digit <= 9)
+        if not more.any():
+            break
+        value = np.where(more, value * 10 + digit, value)
+        stop += more
+    return int(np.count_nonzero(np.bincount(value)[1:]))
 
 
 _KIND = {k: (k[0] << 8) | k[1] for k in (b"f ", b"v ", b"vt", b"vn")}

@@ -523,3 +523,46 @@ def test_float32_formats_refuse_coordinates_past_float32(tmp_path, ext):
     assert os.listdir(tmp_path) == []
     assert load_mesh(save_mesh(Mesh(np.eye(3) * 1e38, [[0, 1, 2]]), target)).n_faces == 1
     save_mesh(big, tmp_path / "m.ply")  # float64 formats take it
+
+
+def test_an_obj_keeps_its_own_coincident_vertices_apart(tmp_path):
+    """Welding trimesh's pieces back by position (texture seams, materials) merged the
+    file's own vertices where they coincide: a two-sided sheet written with a vertex per
+    side read as one triangle twice, wound both ways (every vertex normal cancelled), a
+    sliver as a face repeating a vertex. Such a file reads as trimesh reads it; a seamed
+    file whose vertices all lie apart is still welded, also with a vertex no face uses."""
+    sheet = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 1\n"
+    sheet += "f 1/1 2/1 3/1\nf 4/2 6/2 5/2\n"
+    sliver = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 0\nf 1 2 3\nf 2 4 3\n"
+    for name, text in (("sheet", sheet), ("sliver", sliver)):
+        (tmp_path / f"{name}.obj").write_text(text)
+        oracle = trimesh.load(tmp_path / f"{name}.obj", process=False, force="mesh")
+        back = load_mesh(tmp_path / f"{name}.obj")
+        assert back.n_vertices == len(oracle.vertices) == text.count("v ")
+        np.testing.assert_array_equal(back.vertices[back.faces], oracle.vertices[oracle.faces])
+    seamed = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 5 5 5\nvt 0 0\nvt 1 1\n"
+    seamed += "f 1/1 2/1 3/1\nf 1/2 3/2 4/2\n"  # (vertices 1 and 3 split by trimesh, 5 unused)
+    (tmp_path / "seamed.obj").write_text(seamed)
+    assert len(trimesh.load(tmp_path / "seamed.obj", process=False, force="mesh").vertices) == 6
+    assert load_mesh(tmp_path / "seamed.obj").n_vertices == 4
+
+
+def test_continued_obj_lines_read_as_one_line(tmp_path):
+    """A line ending in a backslash continues on the next (trimesh joins them). The face
+    checks read a continued face in pieces: a continued slashed face was refused as mixing
+    bare and slashed corners, and a relative index on the continued line was counted back
+    from the file's end. Error line numbers stay the file's."""
+    head = "o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n"
+    for newline in ("\n", "\r\n"):
+        text = head + "f 1/1/1 2/1/1 \\\n3/1/1\no b\nv 0 0 1\nv 1 0 1\nv 0 1 1\n"
+        text += "f -3/1/1 \\\n-2/1/1 \\\n-1/1/1\n"
+        (tmp_path / "continued.obj").write_bytes(text.replace("\n", newline).encode())
+        back = load_mesh(tmp_path / "continued.obj")
+        assert back.faces.tolist() == [[0, 1, 2], [3, 4, 5]], repr(newline)
+        assert back.vertices[3:].tolist() == [[0, 0, 1], [1, 0, 1], [0, 1, 1]]
+        bad = text + "f 1 2 \\\n3\nf 0 1 2\n"  # (the face with index 0 on line 18)
+        (tmp_path / "bad.obj").write_bytes(bad.replace("\n", newline).encode())
+        with pytest.raises(MeshlightError, match=r"bad\.obj: line 18: a face with vertex index 0"):
+            load_mesh(tmp_path / "bad.obj")
+    (tmp_path / "end.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n3")  # no last break
+    assert load_mesh(tmp_path / "end.obj").faces.tolist() == [[0, 1, 2]]
