@@ -67,15 +67,17 @@ def run(args) -> int:
     from meshlight_cli._outputs import mesh_output
     from meshlight_cli._progress import ProgressBar
 
+    scene_input = args.input.suffix.lower() == ".toml"
+    if scene_input:  # which flags apply before their ranges: the truer error
+        for flag, value in (("--original", args.original), ("--scene", args.scene)):
+            if value is not None:
+                raise UsageError(f"refine: {flag} only applies to a mesh input, not a scene")
     if args.max_error_px is not None and not (0 < args.max_error_px < float("inf")):
         raise UsageError(f"refine: --max-error-px must be > 0 pixels, got {args.max_error_px}")
     if args.max_faces < 1:  # (refine_silhouette would call every refinement too big: exit 1)
         raise UsageError(f"refine: --max-faces must be an integer >= 1, got {args.max_faces}")
     mesh_output(args.output)  # before refining: a bad or unwritable output fails at once
-    if args.input.suffix.lower() == ".toml":
-        for flag, value in (("--original", args.original), ("--scene", args.scene)):
-            if value is not None:
-                raise UsageError(f"refine: {flag} only applies to a mesh input, not a scene")
+    if scene_input:
         scene = Scene.from_toml(args.input)
         if scene.objects:
             raise UsageError(

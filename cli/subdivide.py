@@ -87,12 +87,19 @@ def _check_flags(args) -> None:
 def _build(args):
     if (args.base is None) == (args.mesh is None):
         raise UsageError("subdivide: give either a sphere BASE or --mesh PATH (exactly one)")
+    if args.mesh is not None:  # which flags apply before their ranges: the truer error
+        _reject(args, ("level", "frequency", "stacks", "slices", "radius"), "BASE")
+    else:
+        _reject(args, ("levels", "scheme"), "--mesh (use --level for a sphere)")
+        if args.base != "uv":
+            _reject(args, ("stacks", "slices"), f"the uv base, not {args.base!r}")
+        else:
+            _reject(args, ("level", "frequency"), "the polyhedra, not the uv base")
     _check_flags(args)
     if args.mesh is not None:
         from meshlight.geometry.subdivide import subdivide_loop, subdivide_midpoint
         from meshlight.io import load_mesh
 
-        _reject(args, ("level", "frequency", "stacks", "slices", "radius"), "BASE")
         mesh = load_mesh(args.mesh)
         levels = 1 if args.levels is None else args.levels
         if args.scheme == "loop":
@@ -101,11 +108,6 @@ def _build(args):
 
     from meshlight.geometry.sphere import sphere
 
-    _reject(args, ("levels", "scheme"), "--mesh (use --level for a sphere)")
-    if args.base != "uv":
-        _reject(args, ("stacks", "slices"), f"the uv base, not {args.base!r}")
-    else:
-        _reject(args, ("level", "frequency"), "the polyhedra, not the uv base")
     return sphere(
         args.base,
         level=args.level,

@@ -83,6 +83,13 @@ def test_mesh_file_round_trip(tmp_path, capsys, scheme):
         (["icosahedron", "--radius", "nan"], "--radius must be a finite number > 0", 2),
         (["icosahedron", "--max-faces", "0"], "--max-faces must be an integer >= 1", 2),
         (["--mesh", "x.ply", "--levels", "-1"], "--levels must be an integer >= 0, got -1", 2),
+        # a flag that does not apply is named so even when its value is also out of range
+        # (the range was checked first: '--stacks must be an integer >= 2, got 1')
+        (["--mesh", "x.ply", "--stacks", "1"], "--stacks only applies to BASE", 2),
+        (["--mesh", "x.ply", "--level", "-1"], "--level only applies to BASE", 2),
+        (["icosahedron", "--stacks", "1"], "--stacks only applies to the uv base", 2),
+        (["uv", "--frequency", "0"], "--frequency only applies to the polyhedra", 2),
+        (["icosahedron", "--levels", "-1"], "--levels only applies to --mesh", 2),
     ],
 )
 def test_user_errors_are_one_line_without_output(tmp_path, capsys, args, message, status):

@@ -151,6 +151,9 @@ def test_refine_a_mesh_file_for_a_scenes_camera(tmp_path, capsys):
     assert here < 0.5 * default
     code, _, err = run(capsys, "refine", scene, "--scene", scene, "-o", out)
     assert code == 2 and "--scene only applies to a mesh input" in err
+    # named so even with a range error too (that was checked first and named instead)
+    code, _, err = run(capsys, "refine", scene, "--scene", scene, "--max-faces", 0, "-o", out)
+    assert code == 2 and "--scene only applies to a mesh input" in err
 
 
 # ------------------------------------------------- `meshlight shade` runs these scenes
