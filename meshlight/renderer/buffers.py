@@ -17,6 +17,10 @@ import threading
 
 import numpy as np
 
+# the item size of each dtype argument ``BufferPool.empty`` was given (a type, a dtype, a
+# name: hashable; a handful in a process)
+_ITEM_SIZES: dict = {}
+
 
 class BufferPool:
     """Recycled memory for big arrays that every frame makes again.
@@ -63,13 +67,23 @@ class BufferPool:
 
     def empty(self, shape, dtype=np.float64) -> np.ndarray:
         """An uninitialised C-contiguous array of ``shape`` and ``dtype`` (as ``np.empty``)."""
-        # (a frame makes 40 of these, most of them small: the common cases tested first)
-        if type(shape) is not tuple:
-            shape = (shape,) if isinstance(shape, int | np.integer) else tuple(shape)
-        dtype = np.dtype(dtype)
-        nbytes = math.prod(shape) * dtype.itemsize
+        # (a frame makes 35-60 of these, most of them small: the common cases tested first,
+        # the item size from a table rather than np.dtype, a size given as an int without
+        # math.prod: a small request 3.3-4.2 -> ~1.5 us, of a 1 x 1 frame's ~800 us)
+        item = _ITEM_SIZES.get(dtype)
+        if item is None:
+            item = _ITEM_SIZES.setdefault(dtype, np.dtype(dtype).itemsize)
+        if type(shape) is int:
+            nbytes = shape * item
+        else:
+            if type(shape) is not tuple:
+                shape = (shape,) if isinstance(shape, int | np.integer) else tuple(shape)
+            nbytes = math.prod(shape) * item
         if nbytes < self.min_bytes or nbytes > self.max_bytes // 4 or not self.recycles:
             return np.empty(shape, dtype)
+        if type(shape) is not tuple:
+            shape = (shape,)
+        dtype = np.dtype(dtype)
         top = nbytes + nbytes // 4 + 4096
         with self._lock:
             # the smallest free buffer that fits, the least recently used of equal ones; the
