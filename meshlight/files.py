@@ -46,21 +46,31 @@ _ADVICE = {
 }
 
 
-def os_error(path, exc: OSError, doing: str) -> FileAccessError:
-    """The FileAccessError for ``exc`` raised while ``doing`` (e.g. "cannot write") ``path``."""
+def os_error(path, exc: OSError, doing: str, target: Path | None = None) -> FileAccessError:
+    """The FileAccessError for ``exc`` raised while ``doing`` (e.g. "cannot write") ``path``
+    (a symbolic link to ``target``, if given)."""
     reason = exc.strerror or str(exc)
     advice = _ADVICE.get(exc.errno, "")
-    message = f"{path}: {doing} it ({reason}){'; ' + advice if advice else ''}"
+    message = f"{_shown(path, target)}: {doing} it ({reason}){'; ' + advice if advice else ''}"
     return FileAccessError(message, path=path, reason=reason, errno=exc.errno)
 
 
-def check_parent(path: Path) -> None:
-    """Refuse a path whose folder does not exist (FileAccessError), before any work is done."""
-    parent = Path(path).parent
+def _shown(path, target: Path | None) -> str:
+    """``path`` for a message, with the file it links to when that is another: the user
+    knows the path they gave, the folder or file in trouble may be the target's."""
+    if target is None or Path(target) == Path(path):
+        return str(path)
+    return f"{path} (a link to {target})"
+
+
+def check_parent(path: Path, target: Path | None = None) -> None:
+    """Refuse a path whose folder (that of ``target``, the file a link ``path`` points to,
+    if given) does not exist (FileAccessError), before any work is done."""
+    parent = Path(path if target is None else target).parent
     if not parent.is_dir():
         what = "is not a folder" if parent.exists() else "does not exist"
         raise FileAccessError(
-            f"{path}: the folder {parent} {what}; create it first",
+            f"{_shown(path, target)}: the folder {parent} {what}; create it first",
             path=path,
             reason=f"no folder {parent}",
             errno=errno_codes.ENOENT,
@@ -74,23 +84,36 @@ def check_writable(path) -> Path:
     permissions and system folders that refuse writes. Returns the path."""
     path = Path(path)
     target = _through_links(path)
-    check_parent(target)
+    check_parent(path, target)
     if target.is_dir():
-        _refuse_folder(path)
-    _probe(target.parent, path)
+        _refuse_folder(path, target)
+    _probe(target.parent, path, target)
     return path
 
 
 def _through_links(path: Path) -> Path:
     """The file a symbolic link ``path`` points to (through every link), else ``path``:
     where ``open`` writes. Renaming onto the link itself replaced it with a file, and the
-    file it pointed to kept its old contents."""
-    return Path(os.path.realpath(path)) if path.is_symlink() else path
+    file it pointed to kept its old contents. A loop of links (which ``realpath`` returns
+    unresolved, and ``open`` refuses) is a FileAccessError."""
+    if not path.is_symlink():
+        return path
+    try:
+        os.stat(path)
+    except OSError as exc:  # (a dangling link is fine: the write makes its file)
+        if exc.errno == errno_codes.ELOOP:
+            raise FileAccessError(
+                f"{path}: is a loop of symbolic links; remove or fix it",
+                path=path,
+                reason="a loop of symbolic links",
+                errno=errno_codes.ELOOP,
+            ) from None
+    return Path(os.path.realpath(path))
 
 
-def _refuse_folder(path: Path) -> None:
+def _refuse_folder(path: Path, target: Path | None = None) -> None:
     raise FileAccessError(
-        f"{path}: is a folder; give a file name for the output",
+        f"{_shown(path, target)}: is a folder; give a file name for the output",
         path=path,
         reason="is a folder",
         errno=errno_codes.EISDIR,
@@ -131,19 +154,21 @@ def make_folder(folder) -> Path:
     return folder
 
 
-def _probe(folder: Path, target: Path) -> None:
+def _probe(folder: Path, path: Path, target: Path | None = None) -> None:
+    """Make and remove a file in ``folder``, where ``path`` (a link to ``target``, if given)
+    will be written; FileAccessError naming ``path`` if that fails."""
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".meshlight-probe-")
     except FileNotFoundError:  # the folder is there (checked) but takes no new files: /proc
         raise FileAccessError(
-            f"{target}: cannot write it (the folder {folder} does not take new files); "
-            "choose another folder",
-            path=target,
+            f"{_shown(path, target)}: cannot write it (the folder {folder} does not take new "
+            "files); choose another folder",
+            path=path,
             reason="the folder does not take new files",
             errno=errno_codes.ENOENT,
         ) from None
     except OSError as exc:
-        raise os_error(target, exc, "cannot write") from None
+        raise os_error(path, exc, "cannot write", target) from None
     os.close(fd)
     with contextlib.suppress(OSError):
         os.unlink(tmp)
@@ -158,26 +183,27 @@ def atomic_path(path) -> Iterator[Path]:
     The temporary name keeps the extension, for writers that look at it. A symbolic link
     is written through (the file it points to is replaced), as ``open`` writes.
     """
-    path = _through_links(Path(path))
-    check_parent(path)
-    if path.is_dir():
-        _refuse_folder(path)
+    path = Path(path)
+    target = _through_links(path)
+    check_parent(path, target)
+    if target.is_dir():
+        _refuse_folder(path, target)
     tmp = None  # the temporary file while it exists
     try:
         with _ctrl_c_held():  # (made and named at once: a Ctrl-C never falls in between)
             fd, name = tempfile.mkstemp(
-                dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix
+                dir=target.parent, prefix=f".{target.name}.", suffix=target.suffix
             )
             os.close(fd)
             tmp = Path(name)
         yield tmp
-        mode = _mode_of(path)
+        mode = _mode_of(target)
         with _ctrl_c_held():  # (moved and forgotten at once)
             os.chmod(tmp, mode)  # mkstemp makes 0600
-            os.replace(tmp, path)
+            os.replace(tmp, target)
             tmp = None
     except OSError as exc:
-        raise os_error(path, exc, "cannot write") from None
+        raise os_error(path, exc, "cannot write", target) from None
     finally:
         if tmp is not None:
             with contextlib.suppress(OSError):

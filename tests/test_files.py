@@ -129,3 +129,42 @@ def test_a_symbolic_link_is_written_through_as_open_writes(tmp_path):
     dangling.symlink_to(data / "later.csv")
     files.atomic_write_text(dangling, "a,b\n")
     assert dangling.is_symlink() and (data / "later.csv").read_text() == "a,b\n"
+
+
+@pytest.mark.skipif(not hasattr(os, "symlink"), reason="no symbolic links")
+def test_a_loop_of_symbolic_links_is_refused_not_replaced(tmp_path):
+    """``realpath`` returns a looping link unresolved, so the write replaced the link with a
+    regular file where ``open`` fails ("too many levels of symbolic links"). Now refused in
+    one line naming the path, and the links are left as they were."""
+    loop = tmp_path / "loop"
+    loop.symlink_to("loop")
+    a, b = tmp_path / "a.txt", tmp_path / "b.txt"
+    a.symlink_to("b.txt")
+    b.symlink_to("a.txt")
+    for path in (loop, a):
+        for fn, *args in ((files.check_writable,), (files.atomic_write_text, "x")):
+            e = _refused(fn, path, *args, match="is a loop of symbolic links; remove or fix it")
+            assert str(e).startswith(f"{path}: ") and e.path == path and e.errno == errno.ELOOP
+    assert sorted(os.listdir(tmp_path)) == ["a.txt", "b.txt", "loop"]
+    assert all(p.is_symlink() for p in (loop, a, b))
+    assert os.readlink(loop) == "loop" and os.readlink(a) == "b.txt"
+
+
+@pytest.mark.skipif(not hasattr(os, "symlink"), reason="no symbolic links")
+def test_a_link_that_cannot_be_written_through_is_named_as_given(tmp_path):
+    """The error named the link's resolved target only (``.../nowhere/x.txt: the folder
+    .../nowhere does not exist``), a path the user never typed: now the link, and what it
+    points to."""
+    link = tmp_path / "dang2"
+    link.symlink_to("nowhere/x.txt")
+    target = tmp_path / "nowhere" / "x.txt"
+    shown = f"{link} (a link to {target}): the folder {target.parent} does not exist"
+    for fn, *args in ((files.check_writable,), (files.atomic_write_text, "x")):
+        e = _refused(fn, link, *args, match="create it first")
+        assert str(e).startswith(shown) and e.path == link
+    (tmp_path / "folder").mkdir()
+    to_folder = tmp_path / "to-folder"
+    to_folder.symlink_to("folder")
+    for fn, *args in ((files.check_writable,), (files.atomic_write_text, "x")):
+        e = _refused(fn, to_folder, *args, match="is a folder; give a file name")
+        assert str(e).startswith(f"{to_folder} (a link to {tmp_path / 'folder'}): ")
