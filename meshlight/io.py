@@ -291,13 +291,12 @@ class _ObjCorners:
     """The corners of an OBJ's face lines (``f`` then corners ``v``, ``v/vt``, ``v//vn`` or
     ``v/vt/vn``, space-separated: ``_plain_obj``'s bytes), found with array operations over
     the file's bytes, not a loop over its lines. ``buf`` the bytes (N,) uint8; per line
-    (L,): ``line_start``, ``kind`` its first two bytes (``b"f "``, ``b"v "``, ...) as
-    uint16; per face line (g,): ``face_line`` its line; per corner (k,): ``begin``, ``end``
+    (L,): ``kind`` its first two bytes (``b"f "``, ``b"v "``, ...) as uint16; per face
+    line (g,): ``face_line`` its line; per corner (k,): ``begin``, ``end``
     its bytes [begin, end), ``face`` its face line (into ``face_line``), ``slashes`` how many
     '/' it holds; ``slash_at`` the face lines' slashes, sorted positions."""
 
     buf: np.ndarray
-    line_start: np.ndarray
     kind: np.ndarray
     face_line: np.ndarray
     begin: np.ndarray
@@ -337,7 +336,7 @@ class _ObjCorners:
         begin, end, face = begin[real], end[real], face[real]
         slash_at = np.flatnonzero((buf == ord("/")) & inside)
         slashes = np.searchsorted(slash_at, end) - np.searchsorted(slash_at, begin)
-        return cls(buf, start, kind, face_line, begin, end, face, slashes, slash_at)
+        return cls(buf, kind, face_line, begin, end, face, slashes, slash_at)
 
     def line_number(self, face: int) -> int:
         """The 1-based line number of face line ``face``."""
