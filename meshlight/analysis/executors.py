@@ -38,7 +38,7 @@ import time
 import warnings
 from collections import deque
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager, redirect_stdout
+from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
@@ -316,11 +316,80 @@ class LocalExecutor:
 
 
 # ---- Dask ----------------------------------------------------------------------------------------
+#: ``depth`` > 0 in a thread while it runs a Dask row
+_in_row = threading.local()
+_install_lock = threading.Lock()
+
+
+def _row_thread() -> bool:
+    return getattr(_in_row, "depth", 0) > 0
+
+
+class _RowStdout:
+    """``sys.stdout`` of a process that runs Dask rows: a row's thread writes to stderr,
+    every other thread (the driver's, when the workers share its process) to the stdout this
+    replaced. Set once and never undone, unlike ``redirect_stdout`` per row, which is
+    process-wide: rows overlapping on a worker's threads restored it out of order (leaving
+    stdout on stderr), and a row on an in-process worker sent the driver's output away."""
+
+    def __init__(self, stdout):
+        self.stdout = stdout
+
+    def _target(self):
+        return sys.stderr if _row_thread() else self.stdout
+
+    def write(self, text: str) -> int:
+        return self._target().write(text)
+
+    def flush(self) -> None:
+        self._target().flush()
+
+    def __getattr__(self, name: str):  # (writelines, buffer, fileno, encoding, isatty...)
+        return getattr(self._target(), name)
+
+
+class _RowWarnings:
+    """``warnings.showwarning`` likewise: one line on stderr (``_warning_line``) for a row's
+    thread, the replaced function for any other."""
+
+    def __init__(self, showwarning):
+        self.showwarning = showwarning
+
+    def __call__(self, message, category, filename, lineno, file=None, line=None) -> None:
+        show = _warning_line if _row_thread() else self.showwarning
+        show(message, category, filename, lineno, file, line)
+
+
+class _RowStart(Warning):
+    """Never raised. Its filter, added again at each row's start (``append=True``: it is
+    there once), is the public way to tell ``warnings`` its filters changed, which forgets
+    the warnings already shown: each row shows its own, as when each ran in its own
+    ``catch_warnings``."""
+
+
+@contextmanager
+def _row_output() -> Iterator[None]:
+    """The current thread's prints to stderr and warnings in one line, inside the block
+    (``_RowStdout``, ``_RowWarnings`` put in place first if someone replaced them)."""
+    with _install_lock:
+        if not isinstance(sys.stdout, _RowStdout):
+            sys.stdout = _RowStdout(sys.stdout)
+        if not isinstance(warnings.showwarning, _RowWarnings):
+            warnings.showwarning = _RowWarnings(warnings.showwarning)
+        warnings.simplefilter("ignore", _RowStart, append=True)
+    _in_row.depth = getattr(_in_row, "depth", 0) + 1
+    try:
+        yield
+    finally:
+        _in_row.depth -= 1
+
+
 def dask_row(fn_name: str, task: Any) -> Any:
     """``fn_name``'s result for ``task`` on a Dask worker, printing to stderr and warning in
-    one line as ``worker_main``'s rows do (a local:N worker's stdout is the driver's)."""
-    with redirect_stdout(sys.stderr), warnings.catch_warnings():
-        warnings.showwarning = _warning_line
+    one line as ``worker_main``'s rows do (a local:N worker's stdout is the driver's), on
+    any of the worker's threads, and leaving the driver's own output alone when the worker
+    runs in its process."""
+    with _row_output():
         return resolve(fn_name)(task)
 
 

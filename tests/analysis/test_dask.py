@@ -215,3 +215,55 @@ def test_a_rows_prints_and_warnings_never_reach_stdout_on_dask(tmp_path, monkeyp
     assert json.loads(out)["ok"] == 2
     assert err.count("row chatter") == 2
     assert err.count("warning: row warning second line") == 2
+
+
+_EVENTS: dict = {}
+
+
+def _overlapping_row(task: str) -> str:
+    """Row "a" prints, warns and has another thread (not a row's: the driver's, in an
+    in-process cluster) print, then waits for row "b" to be running; "b" outlives "a"."""
+    import threading
+    import time
+    import warnings
+
+    if task == "a":
+        print("row a")
+        warnings.warn("row a warns", stacklevel=1)
+        driver = threading.Thread(target=print, args=("driver line",))
+        driver.start()
+        driver.join()
+        _EVENTS["a"].set()
+        assert _EVENTS["b"].wait(30)
+    else:
+        assert _EVENTS["a"].wait(30)
+        print("row b")
+        _EVENTS["b"].set()
+        time.sleep(0.3)  # row a leaves first
+    return task
+
+
+def test_rows_on_threads_of_an_in_process_worker_keep_the_drivers_stdout(capsys):
+    """``redirect_stdout`` per row is process-wide: on a worker of two threads, row a leaving
+    before row b left stdout on stderr for good, and while a row ran on a worker in the
+    driver's process, the driver's own prints went to stderr. Now only the rows' threads
+    write to stderr."""
+    import threading
+
+    from meshlight.analysis.executors import DaskExecutor
+
+    _EVENTS.update(a=threading.Event(), b=threading.Event())
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0"
+    ) as local:
+        ex = DaskExecutor(local.scheduler_address)
+        try:
+            tasks = [("a", "a"), ("b", "b")]
+            got = dict(ex.run(f"{__name__}:_overlapping_row", tasks, timeout_s=60))
+        finally:
+            ex.close()
+    assert got == {"a": "a", "b": "b"}
+    print("after")
+    out, err = capsys.readouterr()
+    assert out == "driver line\nafter\n"
+    assert "row a\n" in err and "row b\n" in err and "warning: row a warns\n" in err
