@@ -88,9 +88,9 @@ def test_render_dispatches_on_render_method():
     assert "rasterize" in raster.timings
 
 
-def test_a_shadowed_light_gives_only_its_ambient_term():
-    """The floor in the sphere's shadow, seen from above, is lit by the light model's
-    ambient and the light's ambient term only: the kernel with a visibility of 0."""
+def _shadow_from_above():
+    """(scene, world): a ball over the floor seen from above at 48 x 48, a point light
+    with an ambient term beside it, no specular highlight."""
     sc = scene(
         n=48,
         samples=1,
@@ -99,7 +99,13 @@ def test_a_shadowed_light_gives_only_its_ambient_term():
         lights=[{"position": [3.0, 5.0, 0.0, 1.0], "ambient": [0.1, 0.05, 0.0]}],
         material={"specular": [0, 0, 0]},
     )  # fmt: skip
-    world = World.of([ball(level=3, center=(0.0, 1.0, 0.0), radius=0.5), floor()])
+    return sc, World.of([ball(level=3, center=(0.0, 1.0, 0.0), radius=0.5), floor()])
+
+
+def test_a_shadowed_light_gives_only_its_ambient_term():
+    """The floor in the sphere's shadow, seen from above, is lit by the light model's
+    ambient and the light's ambient term only: the kernel with a visibility of 0."""
+    sc, world = _shadow_from_above()
     traced = render_raytrace(sc, world)
     lit = render_raytrace(sc, world, shadows=False)
     eye = eye_space_lights(sc.lights, np.eye(4))
@@ -151,18 +157,11 @@ def test_a_scene_scaled_by_a_power_of_two_casts_the_same_shadow():
 
 def test_a_telephoto_view_from_far_away_keeps_the_shadow():
     """The ball's shadow seen from 1e5 away through a 0.004 degree lens (the framing of
-    ``test_a_shadowed_light_gives_only_its_ambient_term``): the shadow rays' offset grew
+    ``_shadow_from_above``): the shadow rays' offset grew
     with the eye's distance (1e-4 of it: 10 units, the ball 1.5 above the floor), so every
     shadow ray started past the ball and the shadow was gone. Embree's rays from that far
     start near the scene: the eye counts only so far, and the shadow is the near view's."""
-    near = scene(
-        n=48,
-        samples=1,
-        camera={"eye": [0.0, 6.0, 0.0], "target": [0.0, -1.0, 0.0], "up": [0, 0, -1],
-                "fovy": 50.0},
-        lights=[{"position": [3.0, 5.0, 0.0, 1.0], "ambient": [0.1, 0.05, 0.0]}],
-        material={"specular": [0, 0, 0]},
-    )  # fmt: skip
+    near, world = _shadow_from_above()
     d = 1e5
     fovy = float(np.degrees(2 * np.arctan(7.0 * np.tan(np.radians(25.0)) / (d + 1.0))))
     far = near.with_overrides(
@@ -177,7 +176,6 @@ def test_a_telephoto_view_from_far_away_keeps_the_shadow():
             }
         }  # fmt: skip
     )
-    world = World.of([ball(level=3, center=(0.0, 1.0, 0.0), radius=0.5), floor()])
     ambient = np.asarray(near.material.ambient[:3]) * (
         np.asarray(near.light_model.ambient[:3]) + np.array([0.1, 0.05, 0.0])
     )
