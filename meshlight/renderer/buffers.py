@@ -70,7 +70,10 @@ class BufferPool:
         # (a frame makes 35-60 of these, most of them small: the common cases tested first,
         # the item size from a table rather than np.dtype, a size given as an int without
         # math.prod: a small request 3.3-4.2 -> ~1.5 us, of a 1 x 1 frame's ~800 us)
-        item = _ITEM_SIZES.get(dtype)
+        try:
+            item = _ITEM_SIZES.get(dtype)
+        except TypeError:  # an unhashable spec (a list or dict of fields): no table entry
+            item = np.dtype(dtype).itemsize
         if item is None:
             item = _ITEM_SIZES.setdefault(dtype, np.dtype(dtype).itemsize)
         if type(shape) is int:

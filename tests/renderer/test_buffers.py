@@ -6,6 +6,7 @@ from __future__ import annotations
 import threading
 
 import numpy as np
+import pytest
 
 from meshlight.assembly import prepare_mesh, render
 from meshlight.renderer.buffers import BufferPool
@@ -41,6 +42,20 @@ def test_small_and_huge_requests_are_plain_arrays():
     assert pool.empty(10).base is None
     assert pool.empty((1 << 20) // 8).base is None  # beyond max_bytes // 4
     assert pool.held_bytes() == 0
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [[("a", "f8"), ("b", "i4")], {"names": ["a", "b"], "formats": ["f8", "i4"]}],
+    ids=["list", "dict"],
+)
+def test_an_unhashable_dtype_spec_gives_the_structured_array(spec):
+    want = np.dtype(spec)
+    for pool in (BufferPool(min_bytes=0), BufferPool(max_bytes=1 << 20, min_bytes=KB)):
+        for shape in (10, (200, 2)):
+            a = pool.empty(shape, spec)
+            assert a.dtype == want and a.shape == np.empty(shape, want).shape
+            assert a.flags.c_contiguous
 
 
 def test_the_pool_never_refers_to_more_than_max_bytes():
