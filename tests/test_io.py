@@ -436,9 +436,7 @@ def test_an_off_file_with_fewer_faces_than_its_header_announces_is_an_error(tmp_
     data = save_mesh(mesh, tmp_path / "whole.off").read_bytes()
     cut = data[: data.rindex(b"\n3 ") + 1]  # the last face line gone
     (tmp_path / "cut.off").write_bytes(cut)
-    with pytest.raises(
-        MeshlightError, match=r"cut\.off: the header announces 80 faces, but only 79 could"
-    ):
+    with pytest.raises(MeshlightError, match=r"cut\.off: .* 80 faces, but only 79 lines of faces"):
         load_mesh(tmp_path / "cut.off")
     (tmp_path / "quads.off").write_bytes(  # polygons are announced, triangles read
         b"# c\nOFF\n# counts\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"
@@ -458,6 +456,27 @@ def test_an_off_file_with_fewer_faces_than_its_header_announces_is_an_error(tmp_
     (tmp_path / "grid.off").write_text("\n".join(text) + "\n")
     assert load_mesh(tmp_path / "grid.off").n_faces == 200
     assert load_mesh(tmp_path / "whole.off").n_faces == 80
+
+
+def test_the_off_face_count_check_reads_every_line_ending_indentation_and_value(tmp_path):
+    """The check of the header's face count counted lines after LF only and lines that
+    start like a number after at most 64 blanks: a CR-only file (old Mac) was refused as
+    holding no faces, a NaN vertex as a missing face (not as the NaN it is), a line
+    indented by 70 blanks was not counted."""
+    lines = ["OFF", "4 2 0", "0 0 0", "1 0 0", "0 1 0", "0 0 1", "3 0 1 2", "3 0 2 3"]
+    for name, text in (
+        ("cr", "\r".join(lines) + "\r"),
+        ("crlf", "\r\n".join(lines)),
+        ("deep", "\n".join([*lines[:2], " " * 70 + lines[2], *lines[3:]])),
+    ):
+        (tmp_path / f"{name}.off").write_bytes(text.encode())
+        assert load_mesh(tmp_path / f"{name}.off").faces.tolist() == [[0, 1, 2], [0, 2, 3]], name
+    (tmp_path / "nan.off").write_text("\n".join(["OFF", "4 2 0", "nan 0 0", *lines[3:]]))
+    with pytest.raises(MeshlightError, match=r"nan\.off: some vertex coordinates are NaN"):
+        load_mesh(tmp_path / "nan.off")
+    (tmp_path / "one.off").write_text("OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2\n")
+    with pytest.raises(MeshlightError, match=r"announces 1 face, but its last face lists 3 of"):
+        load_mesh(tmp_path / "one.off")
 
 
 @pytest.mark.parametrize("ext", ["obj", "ply"])
@@ -566,3 +585,13 @@ def test_continued_obj_lines_read_as_one_line(tmp_path):
             load_mesh(tmp_path / "bad.obj")
     (tmp_path / "end.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n3")  # no last break
     assert load_mesh(tmp_path / "end.obj").faces.tolist() == [[0, 1, 2]]
+    # a comment ends on its own line, whatever else the file holds; blanks may follow a
+    # continuation's backslash
+    for name, text in (
+        ("comment", "# a comment \\\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n"),
+        ("inline", "# a comment \\\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3 # c\n"),
+        ("blanks", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 \\ \t \r\n3\n"),
+    ):
+        (tmp_path / f"{name}.obj").write_text(text)
+        back = load_mesh(tmp_path / f"{name}.obj")
+        assert back.n_vertices == 3 and back.vertices[0].tolist() == [0, 0, 0], name

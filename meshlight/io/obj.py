@@ -22,6 +22,7 @@ from ..errors import MeshlightError
 _BOM = b"\xef\xbb\xbf"  # UTF-8's byte-order mark, which editors on Windows write
 _OBJ_COMMENT = re.compile(rb"#[^\r\n]*")
 _OBJ_INDENT = re.compile(rb"(?m)^ +")
+_BACKSLASH_BLANKS = re.compile(rb"\\ +(?=\r?\n)")
 
 
 def _inline_comment(data: bytes) -> bool:
@@ -45,11 +46,16 @@ def plain_text(data: bytes) -> bytes:
     tab-separated or indented vertex or face line without a word (another mesh, or faces
     missing, silently)."""
     data = data.removeprefix(_BOM)
-    if _inline_comment(data):  # (a whole-line comment trimesh skips: no pass over the file)
-        data = _OBJ_COMMENT.sub(b"", data)
     if b"\t" in data:
         data = data.replace(b"\t", b" ")
-    if b"\\\n" in data or b"\\\r\n" in data:
+    if b"\\ " in data:  # (blanks after a continuation's backslash: still a continuation)
+        data = _BACKSLASH_BLANKS.sub(rb"\\", data)
+    continued = b"\\\n" in data or b"\\\r\n" in data
+    # a comment ends on its own line, continued or not: taken out before lines are joined
+    # (a whole-line comment trimesh skips otherwise: no pass over the file)
+    if _inline_comment(data) or (continued and b"#" in data):
+        data = _OBJ_COMMENT.sub(b"", data)
+    if continued:
         data = _joined_lines(data)
     if data.startswith(b" ") or b"\n " in data:  # (the scan costs, the test does not)
         data = _OBJ_INDENT.sub(b"", data)
