@@ -399,6 +399,10 @@ class _Rays:
             raise MeshlightError("raycast: t_min must be >= 0 (rays start at their origin)")
         if np.any(self.t1 < self.t0):
             raise MeshlightError("raycast: t_max must be >= t_min for every ray")
+        endless = np.isinf(self.t0)
+        if endless.any():  # no distance is >= inf: such a ray hits nothing (a negative length)
+            self.t0 = np.where(endless, 0.0, self.t0)
+            self.t1 = np.where(endless, -1.0, self.t1)
         self._shifted = bool(np.any(self.t0))
 
     def unit(self, rows) -> np.ndarray:
@@ -561,10 +565,9 @@ def _finite(a, what: str) -> np.ndarray:
     got = ""
     try:
         x = np.asarray(a)
-        if x.dtype.kind not in "iufO":  # (complex, booleans, text: not coordinates)
+        if x.dtype.kind not in "iufO":
             got = f", got dtype {x.dtype}"
-            raise TypeError
-        x = np.asarray(x, dtype=np.float64)
+        x = _reals(x)
     except (TypeError, ValueError):
         raise MeshlightError(
             f"raycast: {what} must be real numbers of shape (..., 3){got}"
@@ -582,12 +585,23 @@ def _finite(a, what: str) -> np.ndarray:
     return x
 
 
+def _reals(a) -> np.ndarray:
+    """a as a float64 array: numbers, also those NumPy holds as objects (Fraction, Decimal)
+    that convert; TypeError or ValueError for complex numbers, booleans and text."""
+    x = np.asarray(a)
+    if x.dtype.kind not in "iufO" or (x.dtype.kind == "O" and np.any(_unreal(x))):
+        raise TypeError
+    return x.astype(np.float64)
+
+
+_unreal = np.frompyfunc(
+    lambda v: isinstance(v, bool | np.bool_ | str | bytes | complex | np.complexfloating), 1, 1
+)  # (what float() would take but is not a real number: objects are looked at one by one)
+
+
 def _limit(t, what: str, shape) -> np.ndarray:
     try:
-        x = np.asarray(t)
-        if x.dtype.kind not in "iuf":  # (text, booleans, objects: not distances)
-            raise TypeError
-        x = x.astype(np.float64)
+        x = _reals(t)
     except (TypeError, ValueError):
         raise MeshlightError(
             f"raycast: {what} must be a distance or an array of them, got {t!r}"

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from decimal import Decimal
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -265,6 +267,41 @@ def test_t_min_skips_the_nearer_of_two_surfaces():
     assert near.object == 0
     nothing = scene.intersect([0.2, 0.3, 5.0], [0.0, 0.0, -2.0], t_max=4.0)
     assert not nothing.hit
+
+
+@pytest.mark.parametrize("limit", [Fraction(11, 2), Decimal("5.5")])
+def test_limits_that_convert_to_float64_are_distances(limit):
+    # (as origins and directions are: a Fraction or a Decimal was refused as "not a distance")
+    scene = RayScene([quad(z=0.0), quad(z=-1.0)])
+    far = scene.intersect([0.2, 0.3, 5.0], [0.0, 0.0, -2.0], t_min=limit)
+    assert far.object.tolist() in (1, [1])
+    near = scene.intersect([0.2, 0.3, 5.0], [0.0, 0.0, -2.0], t_max=limit)
+    assert near.object.tolist() in (0, [0])
+    assert scene.occluded([0, 0, 1], [0, 0, -1], t_min=Fraction(1, 2), t_max=Decimal(2)).all()
+
+
+@pytest.mark.parametrize("limit", [True, "1.5", 1.5 + 0j, np.array([True], object)])
+def test_limits_that_are_not_real_numbers_are_refused(limit):
+    with pytest.raises(MeshlightError, match="t_max must be a distance or an array of them"):
+        RayScene(quad()).intersect([0, 0, 1], [0, 0, -1], t_max=limit)
+    with pytest.raises(MeshlightError, match="origins must be real numbers"):
+        RayScene(quad()).intersect(np.array([0, 0, limit], object), [0, 0, -1])
+
+
+@pytest.mark.filterwarnings("error")
+def test_rays_from_an_infinite_t_min_hit_nothing_quietly():
+    # (no distance is >= inf; inf - inf made NaN lengths and RuntimeWarnings)
+    scene = RayScene([quad(z=0.0), quad(z=-1.0)])
+    o, d = [[0.2, 0.3, 5.0], [0.2, 0.3, 1e9]], [0.0, 0.0, -1.0]
+    t_min = np.array([np.inf, np.inf])
+    for precise in (False, True):
+        hits = scene.intersect(o, d, t_min=t_min, precise=precise)
+        assert not hits.hit.any() and np.isposinf(hits.distance).all()
+        assert (hits.object == -1).all() and np.isnan(hits.barycentric).all()
+    assert not scene.occluded(o, d, t_min=t_min).any()
+    two = [o[0], o[0]]
+    assert scene.intersect(two, d, t_min=[0.0, np.inf]).object.tolist() == [0, -1]
+    assert scene.occluded(two, d, t_min=[0.0, np.inf]).tolist() == [True, False]
 
 
 def test_shapes_broadcast_one_origin_against_an_image_of_directions():
