@@ -68,6 +68,7 @@ def check_parent(path: Path, target: Path | None = None) -> None:
     if given) does not exist (FileAccessError), before any work is done."""
     parent = Path(path if target is None else target).parent
     if not parent.is_dir():
+        _refuse_a_loop(parent)
         what = "is not a folder" if parent.exists() else "does not exist"
         raise FileAccessError(
             f"{_shown(path, target)}: the folder {parent} {what}; create it first",
@@ -102,13 +103,35 @@ def _through_links(path: Path) -> Path:
         os.stat(path)
     except OSError as exc:  # (a dangling link is fine: the write makes its file)
         if exc.errno == errno_codes.ELOOP:
-            raise FileAccessError(
-                f"{path}: is a loop of symbolic links; remove or fix it",
-                path=path,
-                reason="a loop of symbolic links",
-                errno=errno_codes.ELOOP,
-            ) from None
+            raise _loop(path) from None
     return Path(os.path.realpath(path))
+
+
+def _refuse_a_loop(folder: Path) -> None:
+    """Refuse ``folder`` (FileAccessError) if it, or a folder on its way, is a loop of
+    symbolic links, naming the first such one: ``is_dir`` says only that it is missing."""
+    try:
+        os.stat(folder)
+    except OSError as exc:
+        if exc.errno != errno_codes.ELOOP:
+            return
+    else:
+        return
+    for part in (*reversed(folder.parents), folder):
+        try:
+            os.stat(part)
+        except OSError as exc:
+            if exc.errno == errno_codes.ELOOP:
+                raise _loop(part) from None
+
+
+def _loop(link: Path) -> FileAccessError:
+    return FileAccessError(
+        f"{link}: is a loop of symbolic links; remove or fix it",
+        path=link,
+        reason="a loop of symbolic links",
+        errno=errno_codes.ELOOP,
+    )
 
 
 def _refuse_folder(path: Path, target: Path | None = None) -> None:

@@ -2,6 +2,7 @@
 
 import errno
 import os
+from pathlib import Path
 
 import pytest
 
@@ -148,6 +149,25 @@ def test_a_loop_of_symbolic_links_is_refused_not_replaced(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["a.txt", "b.txt", "loop"]
     assert all(p.is_symlink() for p in (loop, a, b))
     assert os.readlink(loop) == "loop" and os.readlink(a) == "b.txt"
+
+
+@pytest.mark.skipif(not hasattr(os, "symlink"), reason="no symbolic links")
+def test_a_loop_of_symbolic_links_on_the_way_to_a_file_is_named(tmp_path, monkeypatch):
+    """A folder of the path that loops was reported as missing ("the folder loopdir does
+    not exist; create it first"): now as the loop it is, by the name of the looping link."""
+    monkeypatch.chdir(tmp_path)
+    Path("loopdir").symlink_to("loopdir")
+    Path("real").mkdir()
+    Path("real/a").symlink_to("b")
+    Path("real/b").symlink_to("a")
+    cases = [(Path("loopdir/x.txt"), "loopdir"), (Path("real/a/deeper/x.txt"), "real/a")]
+    for path, loop in cases:
+        for fn, *args in ((files.check_writable,), (files.atomic_write_text, "x")):
+            e = _refused(fn, path, *args, match="is a loop of symbolic links; remove or fix it")
+            assert str(e).startswith(f"{loop}: ") and e.errno == errno.ELOOP
+            assert e.path == Path(loop)
+    assert sorted(os.listdir(".")) == ["loopdir", "real"] and os.readlink("loopdir") == "loopdir"
+    assert sorted(os.listdir("real")) == ["a", "b"]
 
 
 @pytest.mark.skipif(not hasattr(os, "symlink"), reason="no symbolic links")
