@@ -4,8 +4,10 @@ normals checked against trimesh's own, and ``meshlight.render(mesh)`` framed aut
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -66,6 +68,25 @@ def test_vertex_colours_come_and_go_with_the_trimesh(blob):
     )
     drawn = meshlight.render(sc, t)
     np.testing.assert_array_equal(drawn.rgb, meshlight.render(sc, blob.with_colors(rgb)).rgb)
+
+
+def test_the_guide_names_every_array_that_travels_across(blob):
+    """docs/pages/index.md's "What travels across" named vertices, faces and normals after
+    vertex colours had started to travel both ways too (3fa7764)."""
+    rgb = np.random.default_rng(1).integers(0, 256, (blob.n_vertices, 3)) / 255.0
+    mesh = compute_normals(blob.with_colors(rgb), "area")
+    back = Mesh.from_trimesh(mesh.to_trimesh())
+    travels = [
+        f.name
+        for f in dataclasses.fields(Mesh)
+        if isinstance(getattr(mesh, f.name), np.ndarray)
+        and np.array_equal(getattr(back, f.name), getattr(mesh, f.name))
+    ]
+    assert travels == ["vertices", "faces", "normals", "colors"]
+    page = (Path(__file__).resolve().parents[1] / "docs" / "pages" / "index.md").read_text()
+    section = page.split("What travels across", 1)[1].split("\n## ", 1)[0]
+    for name in travels:
+        assert name in section, name
 
 
 def test_normals_trimesh_would_compute_are_not_taken(blob):
