@@ -474,6 +474,31 @@ def test_the_off_face_count_check_reads_every_line_ending_indentation_and_value(
     (tmp_path / "nan.off").write_text("\n".join(["OFF", "4 2 0", "nan 0 0", *lines[3:]]))
     with pytest.raises(MeshlightError, match=r"nan\.off: some vertex coordinates are NaN"):
         load_mesh(tmp_path / "nan.off")
+    # as trimesh reads lines: a line of other blanks is blank, a form feed breaks a line,
+    # a face of two corners gives no triangle but is a face line; comments read right
+    # (trimesh's comment stripping repeated the text before the first '#': faces shifted)
+    head, faces = "\n".join(lines[:6]), "\n".join(lines[6:])
+    for name, text in (
+        ("vt", f"{head}\n3 0 1 2\n\v\n3 0 2 3\n"),
+        ("ff", f"{head}\n3 0 1 2\f3 0 2 3\n"),
+        ("nbsp", f"{head}\n\u00a0\n{faces}\n"),
+        ("degenerate", f"{head.replace('4 2 0', '4 3 0')}\n3 0 1 2\n2 1 3\n3 0 2 3\n"),
+        (
+            "comments",
+            "OFF\n4 2 0 # counts\n0 0 0\n1 0 0 # x\n0 1 0\n0 0 1\n3 0 1 2\n# c\n3 0 2 3\n",
+        ),
+    ):
+        (tmp_path / f"{name}.off").write_text(text)
+        assert load_mesh(tmp_path / f"{name}.off").faces.tolist() == [[0, 1, 2], [0, 2, 3]], name
+    for name, text in (  # cut short: the last face gone
+        ("nbsp-cut", f"{head}\n4 0 1 2 3\n\u00a0\n"),
+        ("noff", "NOFF\n4 2 0\n" + "0 0 0 0 0 1\n" * 4 + "3 0 1 2\n"),
+        ("stoff", "STOFF\n4 2 0\n" + "0 0 0 0 0\n" * 4 + "3 0 1 2\n"),
+        ("bom", f"\ufeff{head}\n3 0 1 2\n"),
+    ):
+        (tmp_path / f"{name}.off").write_text(text)
+        with pytest.raises(MeshlightError, match=rf"{name}\.off: the header announces 2 faces"):
+            load_mesh(tmp_path / f"{name}.off")
     (tmp_path / "one.off").write_text("OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2\n")
     with pytest.raises(MeshlightError, match=r"announces 1 face, but its last face lists 3 of"):
         load_mesh(tmp_path / "one.off")

@@ -130,7 +130,7 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         raise MeshlightError(f"{path}: is not a regular file; give a mesh file")
     source, options = str(path), {}
     if ext == "off":
-        data = read_bytes(path, "mesh file")
+        data = off.plain_text(read_bytes(path, "mesh file"))
         source = BytesIO(data)
     if ext == "obj":
         data = obj.checked_text(obj.plain_text(read_bytes(path, "mesh file")), path)
@@ -149,7 +149,7 @@ def load_mesh(path, name: str | None = None) -> Mesh:
         ) from exc
     parts_V, parts_F, parts_N, parts_C = zip(*_triangle_parts(loaded, path), strict=True)
     if ext == "off":
-        off.refuse_missing_faces(path, data, len(parts_F[0]))
+        off.refuse_missing_faces(path, data)
     offsets = np.cumsum([0] + [len(v) for v in parts_V[:-1]])
     V = np.concatenate(parts_V)
     F = np.concatenate([f + o for f, o in zip(parts_F, offsets, strict=True)])
