@@ -36,6 +36,7 @@ __all__ = [
     "Torus",
     "as_array",
     "as_mesh",
+    "colors_8bit",
     "frozen",
     "is_mesh",
     "trimesh_colors",
@@ -209,20 +210,27 @@ class Mesh:
         normals (``normal_faces``) split each vertex into one per distinct (position,
         normal) pair, the way PLY, glTF and trimesh keep normals; otherwise the mesh's own
         arrays."""
-        if self.normals is None or self.normal_faces is None:
+        split = self._split_corners()
+        if split is None:
             return self.vertices, self.faces, self.normals
-        pairs = np.stack([self.faces.ravel(), self.normal_faces.ravel()], axis=1)
-        unique, inverse = np.unique(pairs, axis=0, return_inverse=True)
+        unique, inverse = split
         F = inverse.reshape(-1, 3).astype(np.int64)
         return self.vertices[unique[:, 0]], F, self.normals[unique[:, 1]]
 
     def per_vertex_colors(self) -> np.ndarray | None:
         """(n', 4) the colour of every vertex of ``per_vertex`` (a vertex split by crease
         normals keeps its colour on every copy), or None without colours."""
-        if self.colors is None or self.normals is None or self.normal_faces is None:
-            return self.colors
+        split = None if self.colors is None else self._split_corners()
+        return self.colors if split is None else self.colors[split[0][:, 0]]
+
+    def _split_corners(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """None without crease normals; else the distinct (vertex, normal) pairs of the face
+        corners (n', 2) int64, sorted, and each corner's row of them (3m,): the vertices of
+        ``per_vertex``."""
+        if self.normals is None or self.normal_faces is None:
+            return None
         pairs = np.stack([self.faces.ravel(), self.normal_faces.ravel()], axis=1)
-        return self.colors[np.unique(pairs, axis=0)[:, 0]]
+        return np.unique(pairs, axis=0, return_inverse=True)
 
     @classmethod
     def from_trimesh(cls, mesh, name: str | None = None) -> Mesh:
@@ -268,7 +276,7 @@ class Mesh:
 
         V, F, N = self.per_vertex()
         C = self.per_vertex_colors()
-        colours = None if C is None else np.rint(255.0 * C).astype(np.uint8)
+        colours = None if C is None else colors_8bit(C)
         t = trimesh.Trimesh(
             V.copy(), F.copy(), vertex_normals=N, vertex_colors=colours, process=False
         )
@@ -299,6 +307,12 @@ def _check_values(name: str, V: np.ndarray, F: np.ndarray, N: np.ndarray | None)
         )
     if N is not None and not np.isfinite(N).all():
         raise MeshlightError(f"{name}: normals contain NaN or infinite values")
+
+
+def colors_8bit(colors: np.ndarray) -> np.ndarray:
+    """Colours (n, 3 or 4) in [0, 1] as uint8 (0-255, rounded to the nearest, half to
+    even): as PLY files and trimesh keep them (``trimesh_colors`` reads them back)."""
+    return np.rint(255.0 * colors).astype(np.uint8)
 
 
 def trimesh_colors(geometry) -> np.ndarray | None:

@@ -18,7 +18,7 @@ from meshlight.assembly import default_scene, fit_camera
 from meshlight.camera import CameraMatrices
 from meshlight.errors import MeshlightError
 from meshlight.geometry.normals import compute_normals, vertex_normals
-from meshlight.mesh import Mesh, as_mesh
+from meshlight.mesh import Mesh, as_mesh, colors_8bit
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +87,22 @@ def test_the_guide_names_every_array_that_travels_across(blob):
     section = page.split("What travels across", 1)[1].split("\n## ", 1)[0]
     for name in travels:
         assert name in section, name
+
+
+def test_one_8_bit_conversion_for_files_and_trimesh(blob, tmp_path):
+    """The 8-bit colours of to_trimesh and of PLY files came from two copies of one line:
+    now both from mesh.colors_8bit, on the vertices of per_vertex."""
+    assert (colors_8bit(np.arange(256) / 255.0) == np.arange(256)).all()
+    rgb = np.random.default_rng(2).uniform(0.0, 1.0, (blob.n_vertices, 3))
+    creased = compute_normals(blob.with_colors(rgb), "area", 30.0)
+    V, _, _ = creased.per_vertex()
+    want = colors_8bit(creased.per_vertex_colors())
+    assert len(V) > blob.n_vertices and want.shape == (len(V), 4)
+    np.testing.assert_array_equal(creased.to_trimesh().visual.vertex_colors, want)
+    meshlight.save_mesh(creased, tmp_path / "c.ply")
+    read = trimesh.load(tmp_path / "c.ply", process=False)
+    np.testing.assert_array_equal(read.vertices, V)
+    np.testing.assert_array_equal(read.visual.vertex_colors, want)
 
 
 def test_normals_trimesh_would_compute_are_not_taken(blob):

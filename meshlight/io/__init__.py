@@ -48,7 +48,7 @@ import numpy as np
 
 from ..errors import MeshlightError, MeshlightWarning
 from ..files import atomic_write_bytes, atomic_write_text, check_file, check_parent, read_bytes
-from ..mesh import Mesh, as_mesh, trimesh_colors
+from ..mesh import Mesh, as_mesh, colors_8bit, trimesh_colors
 from . import obj, off
 
 MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
@@ -306,7 +306,7 @@ def _colors_per_vertex(mesh: Mesh) -> np.ndarray | None:
     """(n', 4) uint8 RGBA per vertex of ``mesh.per_vertex()`` (crease normals split
     vertices, each keeps its colour), or None without colours."""
     C = mesh.per_vertex_colors()
-    return None if C is None else np.rint(255.0 * C).astype(np.uint8)
+    return None if C is None else colors_8bit(C)
 
 
 def _trimesh_bytes(mesh: Mesh, ext: str) -> bytes:
