@@ -18,9 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshlightError
+from .text import BOM, COMMENT
 
-_BOM = b"\xef\xbb\xbf"  # UTF-8's byte-order mark, which editors on Windows write
-_OBJ_COMMENT = re.compile(rb"#[^\r\n]*")
 _OBJ_INDENT = re.compile(rb"(?m)^ +")
 _BACKSLASH_BLANKS = re.compile(rb"\\ +(?=\r?\n)")
 
@@ -45,7 +44,7 @@ def plain_text(data: bytes) -> bytes:
     first vertex as junk, failed on a comment after a vertex or face, and skipped a
     tab-separated or indented vertex or face line without a word (another mesh, or faces
     missing, silently)."""
-    data = data.removeprefix(_BOM)
+    data = data.removeprefix(BOM)
     if b"\t" in data:
         data = data.replace(b"\t", b" ")
     if b"\\ " in data:  # (blanks after a continuation's backslash: still a continuation)
@@ -54,7 +53,7 @@ def plain_text(data: bytes) -> bytes:
     # a comment ends on its own line, continued or not: taken out before lines are joined
     # (a whole-line comment trimesh skips otherwise: no pass over the file)
     if _inline_comment(data) or (continued and b"#" in data):
-        data = _OBJ_COMMENT.sub(b"", data)
+        data = COMMENT.sub(b"", data)
     if continued:
         data = _joined_lines(data)
     if data.startswith(b" ") or b"\n " in data:  # (the scan costs, the test does not)

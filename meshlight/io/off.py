@@ -11,12 +11,11 @@ import numpy as np
 
 from ..errors import MeshlightError
 from ..mesh import Mesh
+from .text import BOM, COMMENT
 
 # an OFF header up to its vertex and face counts (``plain_text``'s: no comments), its
 # keyword's prefixes (C, N, ST, 4...) as trimesh takes them: anything before "OFF"
 _OFF_COUNTS = re.compile(rb"\A\s*[A-Za-z0-9]*OFF\s+(\d+)\s+(\d+)")
-_COMMENT = re.compile(rb"#[^\r\n]*")
-_BOM = b"\xef\xbb\xbf"
 # UTF-8 blanks and line breaks (no-break space, next line, line and paragraph separator) as
 # ASCII ones of the same length, so the checks below see what trimesh's str methods see
 _UNICODE_SPACES = (
@@ -40,11 +39,11 @@ def plain_text(data: bytes) -> bytes:
     line). trimesh's comment stripping repeats the
     text before a file's first ``#`` (a comment after the counts or between faces shifted
     every face after it, silently, or failed)."""
-    data = data.removeprefix(_BOM)
+    data = data.removeprefix(BOM)
     for text, ascii_text in _UNICODE_SPACES:  # (as trimesh's text reading sees them)
         if text in data:
             data = data.replace(text, ascii_text)
-    return _COMMENT.sub(b"", data) if b"#" in data else data
+    return COMMENT.sub(b"", data) if b"#" in data else data
 
 
 def refuse_missing_faces(path: Path, data: bytes) -> None:
