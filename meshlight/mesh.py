@@ -91,8 +91,13 @@ def as_array(value, integer: bool, what: str) -> np.ndarray:
     if a.dtype.kind not in allowed and not (a.size == 0 and a.dtype.kind in "iuf"):
         if a.dtype.kind == "O":  # mixed Python objects: accept only if they are all numbers
             kinds = {np.asarray(x).dtype.kind for x in a.ravel()}
-            if kinds <= set(allowed):
-                return np.ascontiguousarray(a, dtype=np.int64 if integer else np.float64)
+            # (coordinates may also be objects that convert: Fraction, Decimal; booleans,
+            # strings and complex numbers have kinds of their own)
+            if kinds <= set(allowed) or (not integer and kinds <= set("iufO")):
+                try:
+                    return np.ascontiguousarray(a, dtype=np.int64 if integer else np.float64)
+                except (TypeError, ValueError):
+                    pass
         wanted = "integer vertex indices" if integer else "real numbers"
         hint = (
             "; convert with np.rint(...).astype(int) if they are whole"

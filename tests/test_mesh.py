@@ -235,3 +235,18 @@ def test_a_view_made_before_freezing_cannot_change_a_checked_mesh():
     early[0, 0] = np.nan  # changes V, not the frozen mesh's copy
     assert np.isnan(V[0, 0]) and V.flags.writeable and np.isfinite(mesh.vertices).all()
     mesh.check()
+
+
+def test_coordinates_held_as_objects_convert_when_they_are_real_numbers():
+    """Vertices as Python objects that convert (Fraction, Decimal) are read as raycast's
+    origins are (one check for both: mesh.as_array); booleans and text among them are not."""
+    from decimal import Decimal
+    from fractions import Fraction
+
+    exact = np.array([[Fraction(1, 2), Decimal("0.25"), 0], [1, 0, 0], [0, 1, 0]], dtype=object)
+    assert Mesh(exact, [[0, 1, 2]]).vertices[0].tolist() == [0.5, 0.25, 0.0]
+    for bad in (True, "1"):
+        mixed = exact.copy()
+        mixed[1, 1] = bad
+        with pytest.raises(MeshlightError, match="vertices must be real numbers, got dtype object"):
+            Mesh(mixed, [[0, 1, 2]])

@@ -195,7 +195,7 @@ class _ObjCorners:
         ``vn`` line before the face line) written as the absolute one, or None without
         relative indices; MeshlightError naming the line of one that counts back past the
         first line of its kind."""
-        b, n = self.buf, len(self.buf)
+        b = self.buf
         minus = np.flatnonzero(b == ord("-"))
         minus = minus[(minus > 0) & np.isin(b[np.maximum(minus - 1, 0)], _FIELD_STARTS)]
         corner = np.searchsorted(self.begin, minus, side="right") - 1
@@ -207,15 +207,7 @@ class _ObjCorners:
         field = np.searchsorted(self.slash_at, minus) - np.searchsorted(
             self.slash_at, self.begin[corner]
         )  # 0: v, 1: vt, 2: vn
-        value = np.zeros(len(minus), dtype=np.int64)
-        stop = minus + 1
-        for _ in range(19):  # (digits, at most an int64's)
-            digit = b[np.minimum(stop, n - 1)].astype(np.int64) - ord("0")
-            more = (stop < self.end[corner]) & (digit >= 0) & (digit <= 9)
-            if not more.any():
-                break
-            value = np.where(more, value * 10 + digit, value)
-            stop = stop + more
+        value, stop = _digits(b, minus + 1, self.end[corner])
         counted = (field <= 2) & (stop > minus + 1)
         minus, corner, field, value, stop = (
             a[counted] for a in (minus, corner, field, value, stop)
@@ -251,17 +243,25 @@ def _obj_vertices_used(data: bytes) -> int:
     corners = _ObjCorners.of(data)
     if corners is None:
         return 0
-    b, n = corners.buf, len(corners.buf)
-    value = np.zeros(len(corners.begin), dtype=np.int64)
-    stop = corners.begin.copy()
-    for _ in range(19):  # (digits up to the first '/' or the corner's end: an int64's)
-        digit = b[np.minimum(stop, n - 1)].astype(np.int64) - ord("0")
-        more = (stop < corners.end) & (digit >= 0) & (digit <= 9)
+    value, _ = _digits(corners.buf, corners.begin, corners.end)  # (up to a '/' or the end)
+    return int(np.count_nonzero(np.bincount(value)[1:]))
+
+
+def _digits(buf: np.ndarray, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The decimal numbers whose digits begin at ``start`` (k,) in the bytes ``buf`` and
+    stop at the first other byte or at ``end`` (k,): (value (k,) int64, 0 where no digit
+    follows; stop (k,) the byte after each number's last digit)."""
+    n = len(buf)
+    value = np.zeros(len(start), dtype=np.int64)
+    stop = start.copy()
+    for _ in range(19):  # (digits, at most an int64's: all numbers a digit at a time)
+        digit = buf[np.minimum(stop, n - 1)].astype(np.int64) - ord("0")
+        more = (stop < end) & (digit >= 0) & (digit <= 9)
         if not more.any():
             break
         value = np.where(more, value * 10 + digit, value)
         stop += more
-    return int(np.count_nonzero(np.bincount(value)[1:]))
+    return value, stop
 
 
 _KIND = {k: (k[0] << 8) | k[1] for k in (b"f ", b"v ", b"vt", b"vn")}

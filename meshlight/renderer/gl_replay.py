@@ -536,7 +536,7 @@ class OpenGLRenderer:
         GL.glEnable(GL.GL_DEPTH_TEST)
         GL.glDepthFunc(GL.GL_LESS)
         GL.glDisable(GL.GL_DITHER)
-        if scene.render.cull_backfaces and not scene.light_model.two_side:
+        if scene.culls_back_faces:
             GL.glEnable(GL.GL_CULL_FACE)
             GL.glCullFace(GL.GL_BACK)
         GL.glFrontFace(GL.GL_CCW)

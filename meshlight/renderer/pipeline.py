@@ -85,7 +85,6 @@ def render_mesh(
     _check_mesh(mesh)
     s = scene.image.samples
     W, H = scene.image.width, scene.image.height
-    two_side = scene.light_model.two_side
 
     cam = CameraMatrices.from_camera(scene.camera, W * s, H * s)
     eye = EyeMesh(mesh.vertices, mesh.faces, mesh.normals, mesh.normal_faces, cam.view)
@@ -99,7 +98,7 @@ def render_mesh(
     ts = time.perf_counter()
     xyz = mesh.vertices.T  # (3, n) rows, strided: cheaper than copying them
     clip_matrix = cam.projection @ cam.view
-    cull = scene.render.cull_backfaces and not two_side
+    cull = scene.culls_back_faces
     # a prepared mesh's clusters (from its 3rd frame): whole clusters of back faces left
     # out, and no per-vertex clipping test where their spheres show none is needed
     frame = cluster_frame(mesh.vertices, mesh.faces, clip_matrix, W * s, H * s, cull)

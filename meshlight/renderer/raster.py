@@ -406,7 +406,7 @@ def rasterize(
     pix, own, vis, rows = _visibility(pix, own, vis, cs, tri, A, back, W, H, rd, spans_left)
     # (the depth test keeps the candidates' order; the bounds hold while it drops none)
     bounds = np.array(span_bounds, np.int64) if len(pix) == n else None
-    if bounds is None or not few_runs:
+    if bounds is None:  # (span_counts is None unless few_runs)
         span_counts = None
     if len(own) == len(pix):  # (every pixel's triangle: none left to the spans)
         span_tri = None

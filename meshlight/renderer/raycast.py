@@ -66,7 +66,7 @@ import numpy as np
 
 from ..errors import MeshlightError
 from ..extras import require
-from ..mesh import Mesh, as_mesh, is_mesh
+from ..mesh import Mesh, as_array, as_mesh, is_mesh
 from .context import Renderer, default_renderer
 
 INSTALL_HINT = 'pip install "meshlight[ray]"'
@@ -567,8 +567,8 @@ def _finite(a, what: str) -> np.ndarray:
         x = np.asarray(a)
         if x.dtype.kind not in "iufO":
             got = f", got dtype {x.dtype}"
-        x = _reals(x)
-    except (TypeError, ValueError):
+        x = as_array(x, integer=False, what=what).reshape(x.shape)
+    except (TypeError, ValueError, MeshlightError):
         raise MeshlightError(
             f"raycast: {what} must be real numbers of shape (..., 3){got}"
         ) from None
@@ -585,24 +585,10 @@ def _finite(a, what: str) -> np.ndarray:
     return x
 
 
-def _reals(a) -> np.ndarray:
-    """a as a float64 array: numbers, also those NumPy holds as objects (Fraction, Decimal)
-    that convert; TypeError or ValueError for complex numbers, booleans and text."""
-    x = np.asarray(a)
-    if x.dtype.kind not in "iufO" or (x.dtype.kind == "O" and np.any(_unreal(x))):
-        raise TypeError
-    return x.astype(np.float64)
-
-
-_unreal = np.frompyfunc(
-    lambda v: isinstance(v, bool | np.bool_ | str | bytes | complex | np.complexfloating), 1, 1
-)  # (what float() would take but is not a real number: objects are looked at one by one)
-
-
 def _limit(t, what: str, shape) -> np.ndarray:
     try:
-        x = _reals(t)
-    except (TypeError, ValueError):
+        x = as_array(t, integer=False, what=what).reshape(np.shape(t))
+    except (TypeError, ValueError, MeshlightError):
         raise MeshlightError(
             f"raycast: {what} must be a distance or an array of them, got {t!r}"
         ) from None

@@ -316,7 +316,7 @@ def render_reference(scene, surface=None, meshes=None) -> ReferenceImage:
     origin = np.zeros(3)
     near, far = scene.camera.near, scene.camera.far
     two_side = scene.light_model.two_side
-    cull = scene.render.cull_backfaces and not two_side  # the rasterizer's rule (pipeline)
+    cull = scene.culls_back_faces
     background = np.asarray(scene.image.background[:3], dtype=np.float64)
     timings = {"trace": 0.0, "shade": 0.0}
 
@@ -464,7 +464,7 @@ def _render_world_reference(scene, meshes=None) -> ReferenceImage:
     materials = [(f, b) for *_, f, b in traced] + [(f, b) for *_, f, b in meshed]
     near, far = scene.camera.near, scene.camera.far
     two_side = scene.light_model.two_side
-    cull = scene.render.cull_backfaces and not two_side  # the rasterizer's rule (pipeline)
+    cull = scene.culls_back_faces
     background = np.asarray(scene.image.background[:3], dtype=np.float64)
     timings = {"trace": 0.0, "shade": 0.0}
 

@@ -91,6 +91,13 @@ class Scene:
         as it is, with the scene's ``[material]``)."""
         return self.objects or (ObjectSpec(mesh=self.mesh),)
 
+    @property
+    def culls_back_faces(self) -> bool:
+        """Whether back faces are left out: ``render.cull_backfaces`` and not
+        ``light_model.two_side`` (two-sided lighting draws the inside too). The rasterizer's
+        rule, which the exact references follow."""
+        return self.render.cull_backfaces and not self.light_model.two_side
+
     # -- reading ---------------------------------------------------------------------------
     @classmethod
     def from_dict(
